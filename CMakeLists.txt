@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.22)
+project(wingswarm VERSION 0.1.0 DESCRIPTION "Dense fixed-wing swarming with receding-horizon NMPC"
+        LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(WINGSWARM_BUILD_TESTS "Build the test suites" ON)
+option(WINGSWARM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(WINGSWARM_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+set(WINGSWARM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(WingswarmOptions)
+
+# Dependencies: all from Debian 12's packages (scripts/setup.sh installs them).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(fcl REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+enable_testing()
+if(WINGSWARM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(WINGSWARM_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+if(WINGSWARM_BUILD_FUZZERS)
+  add_custom_target(wingswarm_fuzzers)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(idl)
+foreach(component IN ITEMS sim_world agent mocap_gateway rc_gateway tests)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()

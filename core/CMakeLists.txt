@@ -1,0 +1,31 @@
+# core: pure algorithms (flight model, optimizer, controller, metrics). No DDS, threads, sockets
+# or wall clock: time is an argument.
+
+add_library(wingswarm_core STATIC
+  src/aircraft.cpp
+  src/flight_model.cpp
+  src/frames.cpp
+  src/integrator.cpp
+  src/swarm_types.cpp
+  src/trim.cpp
+  src/yaml_config.cpp)
+add_library(wingswarm::core ALIAS wingswarm_core)
+target_include_directories(wingswarm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wingswarm_core
+  PUBLIC Eigen3::Eigen yaml-cpp
+  PRIVATE wingswarm::warnings)
+target_compile_definitions(wingswarm_core PRIVATE
+  WINGSWARM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+set_target_properties(wingswarm_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+wingswarm_add_gtest(NAME core_flight_model_test LABEL unit
+  SOURCES tests/flight_model_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_aircraft_test LABEL unit
+  SOURCES tests/aircraft_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_trim_test LABEL unit
+  SOURCES tests/trim_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_frames_test LABEL unit
+  SOURCES tests/frames_test.cpp LIBS wingswarm::core)
+
+wingswarm_add_benchmark(NAME core_flight_model_bench
+  SOURCES bench/flight_model_bench.cpp LIBS wingswarm::core)

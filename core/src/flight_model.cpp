@@ -1,0 +1,246 @@
+#include "wingswarm/core/flight_model.hpp"
+
+#include <stdexcept>
+
+namespace wingswarm::core {
+
+namespace {
+
+Eigen::Matrix3d surface_frame(SurfaceOrientation orientation) {
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  if (orientation == SurfaceOrientation::kVertical) {
+    // Chord along x_B, span along -z_B, normal along y_B (right-handed: x_S x y_S = z_S).
+    r.col(0) = Eigen::Vector3d::UnitX();
+    r.col(1) = -Eigen::Vector3d::UnitZ();
+    r.col(2) = Eigen::Vector3d::UnitY();
+  }
+  return r;
+}
+
+template <int N>
+using D = Dual<double, N>;
+
+template <int N>
+Vec3<D<N>> dual_vec(const double* values, int first_direction) {
+  return {D<N>::variable(values[0], first_direction), D<N>::variable(values[1], first_direction + 1),
+          D<N>::variable(values[2], first_direction + 2)};
+}
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
+  Eigen::Matrix3d s;
+  s << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;
+  return s;
+}
+
+}  // namespace
+
+FlightModel::FlightModel(AircraftParameters parameters) : p_(std::move(parameters)) {
+  p_.validate(p_.name);
+  inertia_inv_ = p_.inertia.inverse();
+  eps2_ = p_.airspeed_epsilon * p_.airspeed_epsilon;
+  thrust_eps2_ = p_.thrust_epsilon * p_.thrust_epsilon;
+  // Without air there is no backwash (and the actuator-disk formula would divide by zero).
+  disk_coeff_ = p_.air_density > 0.0 ? 2.0 / (p_.air_density * p_.prop_disk_area) : 0.0;
+  for (const Surface& s : p_.surfaces) {
+    Plate plate;
+    plate.r_BS0 = surface_frame(s.orientation);
+    plate.r_h_B = s.r_h_B;
+    plate.r_s_S = s.r_s_S;
+    plate.rho_s = p_.air_density * s.effective_area();
+    plate.gamma = s.backwash;
+    switch (s.actuator) {
+      case SurfaceActuator::kNone: plate.deflection_index = -1; break;
+      case SurfaceActuator::kAileronRight: plate.deflection_index = ix::kAileron; break;
+      case SurfaceActuator::kAileronLeft:
+        plate.deflection_index = ix::kAileron;
+        plate.deflection_sign = -1.0;
+        break;
+      case SurfaceActuator::kElevator: plate.deflection_index = ix::kElevator; break;
+      case SurfaceActuator::kRudder: plate.deflection_index = ix::kRudder; break;
+    }
+    plates_.push_back(plate);
+  }
+}
+
+StateVector FlightModel::f(const StateVector& x, const InputVector& u) const {
+  StateVector xdot;
+  dynamics(x.data(), u.data(), xdot.data());
+  return xdot;
+}
+
+void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVector* xdot,
+                            StateMatrix* a, InputMatrix* b) const {
+  // Each block of the model is differentiated over only the inputs it depends on (at most 9),
+  // then the blocks are assembled: far cheaper than 20 directions through the whole model.
+  a->setZero();
+  b->setZero();
+  const double* xs = x.data();
+
+  // Position rate: r' = R_WB(roll, pitch, yaw) v_B.
+  {
+    using D6 = D<6>;
+    const Vec3<D6> e = dual_vec<6>(xs + ix::kRoll, 0);
+    const Vec3<D6> v = dual_vec<6>(xs + ix::kVx, 3);
+    const Vec3<D6> pd = rotation_from_euler(e.x, e.y, e.z) * v;
+    const D6* rows[3] = {&pd.x, &pd.y, &pd.z};
+    constexpr int cols[6] = {ix::kRoll, ix::kPitch, ix::kYaw, ix::kVx, ix::kVy, ix::kVz};
+    for (int r = 0; r < 3; ++r) {
+      (*xdot)(ix::kPx + r) = rows[r]->v;
+      for (int c = 0; c < 6; ++c) (*a)(ix::kPx + r, cols[c]) = rows[r]->d[c];
+    }
+  }
+  // Euler rates from body rates.
+  {
+    using D5 = D<5>;
+    const D5 roll = D5::variable(xs[ix::kRoll], 0), pitch = D5::variable(xs[ix::kPitch], 1);
+    const Vec3<D5> w = dual_vec<5>(xs + ix::kWx, 2);
+    const Vec3<D5> ed = euler_rates(roll, pitch, w);
+    const D5* rows[3] = {&ed.x, &ed.y, &ed.z};
+    constexpr int cols[5] = {ix::kRoll, ix::kPitch, ix::kWx, ix::kWy, ix::kWz};
+    for (int r = 0; r < 3; ++r) {
+      (*xdot)(ix::kRoll + r) = rows[r]->v;
+      for (int c = 0; c < 5; ++c) (*a)(ix::kRoll + r, cols[c]) = rows[r]->d[c];
+    }
+  }
+  // Actuators.
+  for (int i = 0; i < 3; ++i) {
+    (*xdot)(ix::kAileron + i) = u(iu::kAileronRate + i);
+    (*b)(ix::kAileron + i, iu::kAileronRate + i) = 1.0;
+  }
+  (*xdot)(ix::kThrust) = p_.thrust_a * xs[ix::kThrust] + p_.thrust_b * u(iu::kThrottle);
+  (*a)(ix::kThrust, ix::kThrust) = p_.thrust_a;
+  (*b)(ix::kThrust, iu::kThrottle) = p_.thrust_b;
+
+  // Forces and moments, with their derivatives over z = (x, u).
+  Eigen::Vector3d force(xs[ix::kThrust], 0.0, 0.0), moment = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 3, kNz> d_force = Eigen::Matrix<double, 3, kNz>::Zero();
+  Eigen::Matrix<double, 3, kNz> d_moment = Eigen::Matrix<double, 3, kNz>::Zero();
+  d_force(0, ix::kThrust) = 1.0;
+  const double bw_value = backwash_speed(Vec3<double>(x.segment<3>(ix::kVx)),
+                                         Vec3<double>(x.segment<3>(ix::kWx)), xs[ix::kThrust]);
+  for (const Plate& plate : plates_) {
+    if (!plate.needs_thrust_input()) {
+      using D6 = D<6>;
+      const Vec3<D6> v = dual_vec<6>(xs + ix::kVx, 0), w = dual_vec<6>(xs + ix::kWx, 3);
+      Vec3<D6> f, m;
+      plate_wrench(plate, v, w, D6(0.0), D6(0.0), D6(bw_value), &f, &m);
+      const D6* fr[3] = {&f.x, &f.y, &f.z};
+      const D6* mr[3] = {&m.x, &m.y, &m.z};
+      for (int r = 0; r < 3; ++r) {
+        force(r) += fr[r]->v;
+        moment(r) += mr[r]->v;
+        for (int c = 0; c < 6; ++c) {
+          d_force(r, ix::kVx + c) += fr[r]->d[c];
+          d_moment(r, ix::kVx + c) += mr[r]->d[c];
+        }
+      }
+      continue;
+    }
+    // Inputs: v_B (3), w_B (3), thrust, signed deflection, signed deflection rate.
+    using D9 = D<9>;
+    const Vec3<D9> v = dual_vec<9>(xs + ix::kVx, 0), w = dual_vec<9>(xs + ix::kWx, 3);
+    const D9 thrust = D9::variable(xs[ix::kThrust], 6);
+    D9 delta(0.0), delta_rate(0.0);
+    if (plate.deflection_index >= 0) {
+      delta = D9::variable(plate.deflection_sign * xs[plate.deflection_index], 7);
+      delta_rate =
+          D9::variable(plate.deflection_sign * u(plate.deflection_index - ix::kAileron), 8);
+    }
+    const D9 bw = backwash_speed(v, w, thrust);
+    Vec3<D9> f, m;
+    plate_wrench(plate, v, w, delta, delta_rate, bw, &f, &m);
+    const D9* fr[3] = {&f.x, &f.y, &f.z};
+    const D9* mr[3] = {&m.x, &m.y, &m.z};
+    for (int r = 0; r < 3; ++r) {
+      force(r) += fr[r]->v;
+      moment(r) += mr[r]->v;
+      for (int c = 0; c < 6; ++c) {
+        d_force(r, ix::kVx + c) += fr[r]->d[c];
+        d_moment(r, ix::kVx + c) += mr[r]->d[c];
+      }
+      d_force(r, ix::kThrust) += fr[r]->d[6];
+      d_moment(r, ix::kThrust) += mr[r]->d[6];
+      if (plate.deflection_index >= 0) {
+        const int xi = plate.deflection_index;
+        const int ui = kNx + plate.deflection_index - ix::kAileron;
+        d_force(r, xi) += plate.deflection_sign * fr[r]->d[7];
+        d_moment(r, xi) += plate.deflection_sign * mr[r]->d[7];
+        d_force(r, ui) += plate.deflection_sign * fr[r]->d[8];
+        d_moment(r, ui) += plate.deflection_sign * mr[r]->d[8];
+      }
+    }
+  }
+
+  // Gravity in B and its derivative over roll and pitch.
+  const double g = p_.gravity;
+  const double cr = std::cos(xs[ix::kRoll]), sr = std::sin(xs[ix::kRoll]);
+  const double cp = std::cos(xs[ix::kPitch]), sp = std::sin(xs[ix::kPitch]);
+  const Eigen::Vector3d g_B(g * sp, -g * cp * sr, -g * cp * cr);
+  Eigen::Matrix<double, 3, 2> d_g;
+  d_g << 0.0, g * cp, -g * cp * cr, g * sp * sr, g * cp * sr, g * sp * cr;
+
+  const Eigen::Vector3d v_B = x.segment<3>(ix::kVx), w_B = x.segment<3>(ix::kWx);
+  const double inv_m = 1.0 / p_.mass;
+  xdot->segment<3>(ix::kVx) = inv_m * force + g_B - w_B.cross(v_B);
+  const Eigen::Vector3d jw = p_.inertia * w_B;
+  xdot->segment<3>(ix::kWx) = inertia_inv_ * (moment - w_B.cross(jw));
+
+  const Eigen::Matrix<double, 3, kNz> dv = inv_m * d_force;
+  const Eigen::Matrix<double, 3, kNz> dw = inertia_inv_ * d_moment;
+  a->block<3, kNx>(ix::kVx, 0) = dv.leftCols<kNx>();
+  b->block<3, kNu>(ix::kVx, 0) = dv.rightCols<kNu>();
+  a->block<3, kNx>(ix::kWx, 0) = dw.leftCols<kNx>();
+  b->block<3, kNu>(ix::kWx, 0) = dw.rightCols<kNu>();
+  a->block<3, 2>(ix::kVx, ix::kRoll) += d_g;
+  // d(-w x v)/dv = -[w]x, d(-w x v)/dw = [v]x.
+  a->block<3, 3>(ix::kVx, ix::kVx) -= skew(w_B);
+  a->block<3, 3>(ix::kVx, ix::kWx) += skew(v_B);
+  // d(-J^-1 (w x J w))/dw = -J^-1 ([w]x J - [J w]x).
+  a->block<3, 3>(ix::kWx, ix::kWx) -= inertia_inv_ * (skew(w_B) * p_.inertia - skew(jw));
+}
+
+std::vector<SurfaceForce> FlightModel::surface_forces(const StateVector& x,
+                                                      const InputVector& u) const {
+  const Vec3<double> v_B(x.segment<3>(ix::kVx)), w_B(x.segment<3>(ix::kWx));
+  const double bw = backwash_speed(v_B, w_B, x(ix::kThrust));
+  std::vector<SurfaceForce> out;
+  out.reserve(plates_.size());
+  for (const Plate& plate : plates_) {
+    double delta = 0.0, delta_rate = 0.0;
+    if (plate.deflection_index >= 0) {
+      delta = plate.deflection_sign * x(plate.deflection_index);
+      delta_rate = plate.deflection_sign * u(plate.deflection_index - ix::kAileron);
+    }
+    Vec3<double> f, m;
+    plate_wrench(plate, v_B, w_B, delta, delta_rate, bw, &f, &m);
+    // Recompute the surface-frame velocity for the diagnostics.
+    const Eigen::Matrix3d r_BS =
+        plate.r_BS0 * Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    Eigen::Vector3d v_h = Eigen::Vector3d(v_B.x, v_B.y, v_B.z) +
+                          Eigen::Vector3d(w_B.x, w_B.y, w_B.z).cross(plate.r_h_B);
+    v_h.x() += plate.gamma * bw;
+    const Eigen::Vector3d w_S =
+        r_BS.transpose() * Eigen::Vector3d(w_B.x, w_B.y, w_B.z) + Eigen::Vector3d(0, delta_rate, 0);
+    SurfaceForce sf;
+    sf.v_S = r_BS.transpose() * v_h + w_S.cross(plate.r_s_S);
+    sf.normal_B = r_BS.col(2);
+    sf.force_B = Eigen::Vector3d(f.x, f.y, f.z);
+    sf.moment_B = Eigen::Vector3d(m.x, m.y, m.z);
+    sf.normal_force = sf.force_B.dot(sf.normal_B);
+    sf.angle_of_attack = std::atan2(sf.v_S.z(), sf.v_S.x());
+    out.push_back(sf);
+  }
+  return out;
+}
+
+void FlightModel::wrench(const StateVector& x, const InputVector& u, Eigen::Vector3d* force_B,
+                         Eigen::Vector3d* moment_B) const {
+  *force_B = Eigen::Vector3d(x(ix::kThrust), 0.0, 0.0);
+  *moment_B = Eigen::Vector3d::Zero();
+  for (const SurfaceForce& sf : surface_forces(x, u)) {
+    *force_B += sf.force_B;
+    *moment_B += sf.moment_B;
+  }
+}
+
+}  // namespace wingswarm::core

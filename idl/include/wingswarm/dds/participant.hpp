@@ -1,0 +1,154 @@
+#pragma once
+// A small RAII layer over Fast DDS 2.9: one Participant per process (or per simulated plane),
+// typed Writers and Readers created from the XML QoS profiles of idl/qos. Every entity is checked
+// on creation (a failure throws std::runtime_error naming the entity) and deleted in the
+// destructor, in reverse order.
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "wingswarm/dds/qos.hpp"
+
+namespace wingswarm::dds {
+
+/// Settings of one DDS participant.
+struct ParticipantSettings {
+  int domain_id = 0;                 ///< one DDS domain per swarm
+  std::string name = "wingswarm";    ///< participant name shown by discovery tools
+  std::string qos_file;              ///< Fast DDS XML profiles; empty: the project's default file
+  Transport transport = Transport::kDefault;  ///< builtin (UDP + shared memory) or UDPv4 only
+};
+
+/// One DDS domain participant with one publisher and one subscriber, and the topics it uses.
+class Participant {
+ public:
+  /// @throws std::runtime_error if the profiles cannot be loaded or an entity cannot be created.
+  explicit Participant(const ParticipantSettings& settings);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  /// The topic of that name, created (and its type registered) on first use.
+  eprosima::fastdds::dds::Topic* topic(const std::string& name,
+                                       eprosima::fastdds::dds::TypeSupport type);
+
+  eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
+  const ParticipantSettings& settings() const { return settings_; }
+
+ private:
+  ParticipantSettings settings_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::mutex mutex_;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+/// A typed data writer. PubSubType is a fastddsgen TopicDataType (e.g. msg::StatePubSubType).
+template <class PubSubType>
+class Writer {
+ public:
+  using Sample = typename PubSubType::type;
+
+  /// @param profile data-writer profile name in the XML file (e.g. "wingswarm.state").
+  Writer(Participant& participant, const std::string& topic_name, const std::string& profile)
+      : participant_(participant) {
+    auto* topic = participant.topic(topic_name,
+                                    eprosima::fastdds::dds::TypeSupport(new PubSubType()));
+    writer_ = create_writer(participant.publisher(), topic, profile);
+  }
+  ~Writer() { participant_.publisher()->delete_datawriter(writer_); }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  /// Publishes one sample; false if the middleware refused it.
+  bool write(const Sample& sample) {
+    // DataWriter::write takes a non-const pointer but does not modify the sample.
+    return writer_->write(const_cast<Sample*>(&sample));  // NOLINT(cppcoreguidelines-pro-type-const-cast)
+  }
+
+  /// Number of readers currently matched (discovered and compatible).
+  int matched_readers() const { return matched_subscriptions(writer_); }
+
+ private:
+  Participant& participant_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+/// A typed data reader that calls a callback for every valid sample, on the middleware's thread.
+template <class PubSubType>
+class Reader {
+ public:
+  using Sample = typename PubSubType::type;
+  using Callback = std::function<void(const Sample&, const eprosima::fastdds::dds::SampleInfo&)>;
+
+  Reader(Participant& participant, const std::string& topic_name, const std::string& profile,
+         Callback on_sample)
+      : participant_(participant), listener_(std::move(on_sample)) {
+    auto* topic = participant.topic(topic_name,
+                                    eprosima::fastdds::dds::TypeSupport(new PubSubType()));
+    reader_ = create_reader(participant.subscriber(), topic, profile, &listener_);
+  }
+  ~Reader() {
+    reader_->set_listener(nullptr);
+    participant_.subscriber()->delete_datareader(reader_);
+  }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  /// Samples handed to the callback so far.
+  std::uint64_t received() const { return listener_.received.load(); }
+  /// Writers currently matched.
+  int matched_writers() const { return listener_.matched.load(); }
+
+ private:
+  class Listener : public eprosima::fastdds::dds::DataReaderListener {
+   public:
+    explicit Listener(Callback callback) : callback_(std::move(callback)) {}
+    void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
+      Sample sample;
+      eprosima::fastdds::dds::SampleInfo info;
+      while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        ++received;
+        if (callback_) callback_(sample, info);
+      }
+    }
+    void on_subscription_matched(
+        eprosima::fastdds::dds::DataReader* /*reader*/,
+        const eprosima::fastdds::dds::SubscriptionMatchedStatus& status) override {
+      matched.store(status.current_count);
+    }
+    std::atomic<std::uint64_t> received{0};
+    std::atomic<int> matched{0};
+
+   private:
+    Callback callback_;
+  };
+
+  Participant& participant_;
+  Listener listener_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+};
+
+}  // namespace wingswarm::dds
