@@ -1,0 +1,117 @@
+#include "gateway.hpp"
+
+#include <wingswarm/msg/StatePubSubTypes.h>
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <sstream>
+
+#include "wingswarm/dds/conversions.hpp"
+#include "wingswarm/dds/participant.hpp"
+
+namespace wingswarm::mocap {
+
+struct Gateway::Dds {
+  explicit Dds(const DdsSettings& s)
+      : participant({s.domain_id, s.participant_name, s.qos_file,
+                     s.udp_only ? dds::Transport::kUdpOnly : dds::Transport::kDefault}),
+        writer(participant, dds::topics::kState, dds::profiles::kState) {}
+  dds::Participant participant;
+  dds::Writer<msg::StatePubSubType> writer;
+};
+
+double system_clock_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+Gateway::Gateway(const GatewayConfig& config, std::function<double()> clock)
+    : config_(config),
+      clock_(std::move(clock)),
+      planes_(config.planes, config.axes.conversion(), config.estimator) {
+  if (config.source == SourceKind::kNatNet) {
+    natnet_ = std::make_unique<NatNetClient>(config.natnet, clock_);
+  } else {
+    vrpn_ = std::make_unique<VrpnClient>(config.vrpn, clock_);
+  }
+  dds_ = std::make_unique<Dds>(config.dds);
+}
+
+Gateway::~Gateway() = default;
+
+void Gateway::run(const std::atomic<bool>& stop) {
+  while (!stop.load()) step(kPollInterval);
+}
+
+bool Gateway::stream_alive(double now) const {
+  const double last = natnet_ ? natnet_->last_frame_receipt() : vrpn_->last_pose_receipt();
+  return now - last <= config_.silence_timeout();
+}
+
+void Gateway::step(double max_wait) {
+  if (natnet_) {
+    natnet_->poll(max_wait, *this);
+  } else {
+    vrpn_->poll(max_wait, *this);
+  }
+  const double now = clock_();
+  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_alive(now))) {
+    publish(s);
+  }
+}
+
+void Gateway::on_rigid_body(const RigidBodyObservation& body) {
+  if (const auto s = planes_.observe(body)) publish(*s);
+}
+
+void Gateway::on_rigid_body_names(const std::map<std::int32_t, std::string>& names) {
+  planes_.set_rigid_body_names(names);
+  for (std::size_t i = 0; i < planes_.size(); ++i) {
+    if (!planes_.bound(i)) {
+      spdlog::warn("natnet: no rigid body named in the config for agent {}",
+                   planes_.estimator(i).agent_id());
+    }
+  }
+}
+
+void Gateway::on_source_restart() {
+  ++counters_.restarts;
+  planes_.restart();
+}
+
+void Gateway::publish(const core::MeasuredState& s) {
+  if (dds_->writer.write(dds::to_msg(s))) {
+    ++counters_.published;
+    if (s.quality != core::StateQuality::kValid && s.quality != core::StateQuality::kFirstFrame) {
+      ++counters_.invalid_published;
+    }
+  } else {
+    ++counters_.write_failures;
+  }
+}
+
+std::string Gateway::summary() const {
+  std::ostringstream o;
+  o << "published " << counters_.published << " (invalid " << counters_.invalid_published
+    << ", write failures " << counters_.write_failures << "), restarts " << counters_.restarts
+    << ", unbound bodies " << planes_.unbound_observations();
+  if (natnet_) {
+    const auto& c = natnet_->counters();
+    o << "; natnet packets " << c.packets << ", frames " << c.frames << ", dropped " << c.dropped
+      << " (oversized " << c.oversized << "), foreign " << c.foreign;
+  } else {
+    const auto c = vrpn_->counters();
+    o << "; vrpn connections " << c.connections << ", poses " << c.stream.poses
+      << ", bad pose lengths " << c.stream.bad_pose_lengths << ", bad descriptions "
+      << c.stream.bad_descriptions << ", bad framing " << c.bad_lengths;
+  }
+  for (std::size_t i = 0; i < planes_.size(); ++i) {
+    const auto& e = planes_.estimator(i).counters();
+    o << "; agent " << planes_.estimator(i).agent_id() << ": jumps " << e.rejected_jumps
+      << ", untracked " << e.untracked << ", silences " << e.silences;
+  }
+  return o.str();
+}
+
+}  // namespace wingswarm::mocap
