@@ -1,0 +1,55 @@
+#include "wingswarm/rc/dds_link.hpp"
+
+#include <chrono>
+
+#include "wingswarm/dds/conversions.hpp"
+#include "wingswarm/dds/qos.hpp"
+
+namespace wingswarm::rc {
+
+static_assert(static_cast<int>(LinkState::kDisarmed) == msg::RcLinkState::kDisarmed);
+static_assert(static_cast<int>(LinkState::kArmed) == msg::RcLinkState::kArmed);
+static_assert(static_cast<int>(LinkState::kHold) == msg::RcLinkState::kHold);
+static_assert(static_cast<int>(LinkState::kFailsafe) == msg::RcLinkState::kFailsafe);
+
+msg::RcLinkHealth to_msg(const LinkHealth& h, double stamp_s) {
+  msg::RcLinkHealth m;
+  m.agent_id(h.agent_id);
+  m.stamp(dds::to_msg_time(stamp_s));
+  m.frames_sent(h.frames_sent);
+  m.frames_acknowledged(h.frames_acknowledged);
+  m.round_trip_time(h.round_trip_time_s);
+  m.last_ack_age(h.last_ack_age_s);
+  m.link_state(static_cast<std::uint8_t>(h.state));
+  std::array<std::uint16_t, 8> channels{};
+  for (std::size_t i = 0; i < channels.size() && i < h.channels.size(); ++i) channels[i] = h.channels[i];
+  m.channels(channels);
+  return m;
+}
+
+DdsLink::DdsLink(dds::Participant& participant, core::AgentId agent_id, CommandCallback on_command)
+    : agent_id_(agent_id),
+      on_command_(std::move(on_command)),
+      writer_(participant, dds::topics::kRcLinkHealth, dds::profiles::kRcLinkHealth),
+      reader_(participant, dds::topics::kCommand, dds::profiles::kCommand,
+              [this](const msg::Command& m, const eprosima::fastdds::dds::SampleInfo&) {
+                if (m.agent_id() != agent_id_) {
+                  ++other_agents_;
+                  return;
+                }
+                const auto command = dds::from_msg(m);
+                if (!command) {
+                  ++malformed_;
+                  return;
+                }
+                ++received_;
+                if (on_command_) on_command_(*command);
+              }) {}
+
+bool DdsLink::publish(const LinkHealth& health) {
+  const double now =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return writer_.write(to_msg(health, now));
+}
+
+}  // namespace wingswarm::rc

@@ -1,0 +1,44 @@
+#pragma once
+// Helpers for the link tests: seeded byte streams of RC frames and a frame collector.
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "rc_shared/msp.hpp"
+#include "rc_shared/rc_frame.hpp"
+
+namespace wingswarm::rc::testing {
+
+/// Uniform integer in [lo, hi] from the raw engine output (same sequence on every platform).
+inline std::uint32_t uniform(std::mt19937& rng, std::uint32_t lo, std::uint32_t hi) {
+  return lo + static_cast<std::uint32_t>(rng() % (hi - lo + 1U));
+}
+
+/// An MSP_SET_RAW_RC frame's bytes for `pulses`.
+inline std::vector<std::uint8_t> rc_frame_bytes(const std::vector<std::uint16_t>& pulses) {
+  std::vector<std::uint8_t> out(kMspMaxFrameSize);
+  out.resize(encode_set_raw_rc(pulses.data(), static_cast<std::uint8_t>(pulses.size()), out.data(),
+                               out.size()));
+  return out;
+}
+
+/// Random valid pulses: count channels in [1000, 2000] with the arm channel armed or disarmed.
+inline std::vector<std::uint16_t> random_pulses(std::mt19937& rng, std::uint8_t count,
+                                                std::uint8_t arm_channel) {
+  std::vector<std::uint16_t> p(count);
+  for (auto& x : p) x = static_cast<std::uint16_t>(uniform(rng, 1000, 2000));
+  p[arm_channel] = (rng() & 1U) != 0 ? kArmedPulse : kDisarmedPulse;
+  return p;
+}
+
+/// Channel values of a decoded MSP_SET_RAW_RC frame.
+inline std::vector<std::uint16_t> pulses_of(const MspFrame& f) {
+  std::vector<std::uint16_t> p(f.size / 2U);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p[i] = static_cast<std::uint16_t>(f.payload[2 * i] | (f.payload[2 * i + 1] << 8));
+  }
+  return p;
+}
+
+}  // namespace wingswarm::rc::testing
