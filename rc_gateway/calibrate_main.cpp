@@ -31,12 +31,12 @@ rc::Calibration load_or_default(const std::string& path) {
 
 void print_table(const rc::ChannelMap& map) {
   const auto& cal = map.calibration();
-  std::printf("%-4s %-9s %-22s %-12s %s\n", "ch", "function", "points value->us", "safe us", "failsafe us");
+  std::printf("%-4s %-9s %-36s %-12s %s\n", "ch", "function", "points value->us", "safe us", "failsafe us");
   for (std::size_t i = 0; i < cal.channels.size(); ++i) {
     const auto& c = cal.channels[i];
     std::string points;
     for (const auto& p : c.points) points += std::to_string(p.value).substr(0, 6) + "->" + std::to_string(static_cast<int>(p.pulse_us)) + " ";
-    std::printf("%-4zu %-9s %-22s %4u-%-7u %u\n", i + 1, rc::to_string(c.function).c_str(), points.c_str(),
+    std::printf("%-4zu %-9s %-36s %4u-%-7u %u\n", i + 1, rc::to_string(c.function).c_str(), points.c_str(),
                 c.safe_min_us, c.safe_max_us, map.failsafe()[i]);
   }
   std::printf("\nrelay_config.h to match:\n  kChannelCount = %u; kArmChannel = %u;\n  kFailsafePulses = {", map.count(),

@@ -9,7 +9,10 @@ constexpr std::size_t kMaxWaiting = 64;  // frames in flight kept at most (older
 LinkMonitor::LinkMonitor(std::uint64_t ack_timeout_us) : timeout_us_(ack_timeout_us) {}
 
 void LinkMonitor::expire(std::uint64_t now_us) {
-  while (!waiting_.empty() && (now_us - waiting_.front() > timeout_us_ || waiting_.size() > kMaxWaiting)) {
+  // Times are monotonic; a send time "after" now_us would only come from a caller's mix-up and
+  // is kept rather than counted lost.
+  while (!waiting_.empty() &&
+         ((now_us > waiting_.front() && now_us - waiting_.front() > timeout_us_) || waiting_.size() > kMaxWaiting)) {
     waiting_.pop_front();
     ++lost_;
   }
@@ -27,7 +30,7 @@ bool LinkMonitor::on_ack(std::uint64_t now_us) {
     ++unmatched_;
     return false;
   }
-  rtt_us_ = now_us - waiting_.front();
+  rtt_us_ = now_us > waiting_.front() ? now_us - waiting_.front() : 0;
   waiting_.pop_front();
   last_ack_us_ = now_us;
   ++acknowledged_;

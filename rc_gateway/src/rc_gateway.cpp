@@ -72,8 +72,9 @@ OutgoingFrame RcGateway::tick(std::uint64_t now_us) {
   LinkState state = failsafe_.state();
   if (armed_state(state) && !armed_state(previous_state_)) link_reference_us_ = now_us;
   if (const auto ack = monitor_.last_ack_us(); ack && *ack > link_reference_us_) link_reference_us_ = *ack;
+  const std::uint64_t silent_us = now_us > link_reference_us_ ? now_us - link_reference_us_ : 0;
   if (settings_.ack_loss_failsafe && armed_state(state) &&
-      now_us - link_reference_us_ >= static_cast<std::uint64_t>(settings_.failsafe_after_s * 1e6)) {
+      silent_us >= static_cast<std::uint64_t>(settings_.failsafe_after_s * 1e6)) {
     // The relay has been deaf for as long as its own failsafe takes: it is in failsafe now and
     // waits for a re-arm, so the gateway must not report (or believe) that it is armed.
     failsafe_.trip();
@@ -116,7 +117,9 @@ LinkHealth RcGateway::health(std::uint64_t now_us) const {
   h.frames_sent = monitor_.frames_sent();
   h.frames_acknowledged = monitor_.frames_acknowledged();
   if (const auto rtt = monitor_.round_trip_us()) h.round_trip_time_s = 1e-6 * static_cast<double>(*rtt);
-  if (const auto ack = monitor_.last_ack_us()) h.last_ack_age_s = 1e-6 * static_cast<double>(now_us - *ack);
+  if (const auto ack = monitor_.last_ack_us()) {
+    h.last_ack_age_s = now_us > *ack ? 1e-6 * static_cast<double>(now_us - *ack) : 0.0;
+  }
   h.state = failsafe_.state();
   h.channels = last_sent_;
   return h;
