@@ -7,12 +7,15 @@ add_library(wingswarm_core STATIC
   src/frames.cpp
   src/integrator.cpp
   src/swarm_types.cpp
+  src/trajectory.cpp
+  src/trajectory_obstacle_map.cpp
+  src/trajectory_optimizer.cpp
   src/trim.cpp
   src/yaml_config.cpp)
 add_library(wingswarm::core ALIAS wingswarm_core)
 target_include_directories(wingswarm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wingswarm_core
-  PUBLIC Eigen3::Eigen yaml-cpp
+  PUBLIC Eigen3::Eigen yaml-cpp PkgConfig::IPOPT fcl
   PRIVATE wingswarm::warnings)
 target_compile_definitions(wingswarm_core PRIVATE
   WINGSWARM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
@@ -29,3 +32,8 @@ wingswarm_add_gtest(NAME core_frames_test LABEL unit
 
 wingswarm_add_benchmark(NAME core_flight_model_bench
   SOURCES bench/flight_model_bench.cpp LIBS wingswarm::core)
+
+wingswarm_add_gtest(NAME core_trajectory_obstacle_map_test LABEL unit
+  SOURCES tests/trajectory_obstacle_map_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_trajectory_optimizer_test LABEL unit
+  SOURCES tests/trajectory_optimizer_test.cpp LIBS wingswarm::core)

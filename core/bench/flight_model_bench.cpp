@@ -73,6 +73,19 @@ void BM_JacobianBlockwiseAD(benchmark::State& state) {
 }
 BENCHMARK(BM_JacobianBlockwiseAD);
 
+void BM_WeightedHessianBlockwiseAD(benchmark::State& state) {
+  const auto s = samples();
+  std::size_t i = 0;
+  Eigen::Matrix<double, kNz, kNz> h;
+  const StateVector w = StateVector::Constant(0.3);
+  for (auto _ : state) {
+    const Sample& p = s[i++ % s.size()];
+    model().weighted_hessian(p.x, p.u, w, &h);
+    benchmark::DoNotOptimize(h.data());
+  }
+}
+BENCHMARK(BM_WeightedHessianBlockwiseAD);
+
 void BM_JacobianWholeModelDual20(benchmark::State& state) {
   const auto s = samples();
   std::size_t i = 0;

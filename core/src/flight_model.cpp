@@ -199,6 +199,131 @@ void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVec
   a->block<3, 3>(ix::kWx, ix::kWx) -= inertia_inv_ * (skew(w_B) * p_.inertia - skew(jw));
 }
 
+namespace {
+
+template <int N>
+using D2 = Dual<Dual<double, N>, N>;
+
+// A second-order variable: value x, first derivative 1 along i at both levels.
+template <int N>
+D2<N> var2(double x, int i) {
+  D2<N> r;
+  r.v = Dual<double, N>::variable(x, i);
+  for (int k = 0; k < N; ++k) r.d[k] = Dual<double, N>(0.0);
+  r.d[i] = Dual<double, N>(1.0);
+  return r;
+}
+
+template <int N>
+Vec3<D2<N>> var2_vec(const double* values, int first) {
+  return {var2<N>(values[0], first), var2<N>(values[1], first + 1),
+          var2<N>(values[2], first + 2)};
+}
+
+// Adds the N x N Hessian of s, scaled by signs, at z indices idx.
+template <int N>
+void scatter(const D2<N>& s, const int (&idx)[N], const double (&sign)[N],
+             Eigen::Matrix<double, kNz, kNz>* h) {
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) (*h)(idx[i], idx[j]) += sign[i] * sign[j] * s.d[i].d[j];
+  }
+}
+
+template <class S>
+S weighted(const Eigen::Vector3d& w, const Vec3<S>& v) {
+  return w.x() * v.x + w.y() * v.y + w.z() * v.z;
+}
+
+}  // namespace
+
+void FlightModel::weighted_hessian(const StateVector& x, const InputVector& u,
+                                   const StateVector& w,
+                                   Eigen::Matrix<double, kNz, kNz>* hessian) const {
+  hessian->setZero();
+  const double* xs = x.data();
+  const Eigen::Vector3d w_p = w.segment<3>(ix::kPx), w_e = w.segment<3>(ix::kRoll);
+  const Eigen::Vector3d w_v = w.segment<3>(ix::kVx), w_w = w.segment<3>(ix::kWx);
+  // Weights of the force and moment sums: w_v . F/m + w_w . J^-1 M = a . F + b . M.
+  const Eigen::Vector3d a = w_v / p_.mass;
+  const Eigen::Vector3d b = inertia_inv_.transpose() * w_w;
+
+  // Position rate.
+  if (w_p.squaredNorm() > 0.0) {
+    const Vec3<D2<6>> e = var2_vec<6>(xs + ix::kRoll, 0), v = var2_vec<6>(xs + ix::kVx, 3);
+    const D2<6> s = weighted(w_p, rotation_from_euler(e.x, e.y, e.z) * v);
+    constexpr int idx[6] = {ix::kRoll, ix::kPitch, ix::kYaw, ix::kVx, ix::kVy, ix::kVz};
+    constexpr double sign[6] = {1, 1, 1, 1, 1, 1};
+    scatter<6>(s, idx, sign, hessian);
+  }
+  // Euler rates.
+  if (w_e.squaredNorm() > 0.0) {
+    const D2<5> roll = var2<5>(xs[ix::kRoll], 0), pitch = var2<5>(xs[ix::kPitch], 1);
+    const Vec3<D2<5>> om = var2_vec<5>(xs + ix::kWx, 2);
+    const D2<5> s = weighted(w_e, euler_rates(roll, pitch, om));
+    constexpr int idx[5] = {ix::kRoll, ix::kPitch, ix::kWx, ix::kWy, ix::kWz};
+    constexpr double sign[5] = {1, 1, 1, 1, 1};
+    scatter<5>(s, idx, sign, hessian);
+  }
+  if (a.squaredNorm() == 0.0 && b.squaredNorm() == 0.0) return;
+
+  // Rigid-body terms: w_v . (g_B - w x v) - b . (w x J w) over roll, pitch, v, w.
+  {
+    const D2<8> roll = var2<8>(xs[ix::kRoll], 0), pitch = var2<8>(xs[ix::kPitch], 1);
+    const Vec3<D2<8>> v = var2_vec<8>(xs + ix::kVx, 2), om = var2_vec<8>(xs + ix::kWx, 5);
+    const double g = p_.gravity;
+    const D2<8> cp = cos(pitch);
+    const Vec3<D2<8>> g_B(g * sin(pitch), -g * cp * sin(roll), -g * cp * cos(roll));
+    const D2<8> s = weighted(w_v, g_B - cross(om, v)) - weighted(b, cross(om, mul(p_.inertia, om)));
+    constexpr int idx[8] = {ix::kRoll, ix::kPitch, ix::kVx, ix::kVy, ix::kVz,
+                            ix::kWx,   ix::kWy,    ix::kWz};
+    constexpr double sign[8] = {1, 1, 1, 1, 1, 1, 1, 1};
+    scatter<8>(s, idx, sign, hessian);
+  }
+
+  const double bw_value = backwash_speed(Vec3<double>(x.segment<3>(ix::kVx)),
+                                         Vec3<double>(x.segment<3>(ix::kWx)), xs[ix::kThrust]);
+  for (const Plate& plate : plates_) {
+    if (!plate.needs_thrust_input()) {
+      const Vec3<D2<6>> v = var2_vec<6>(xs + ix::kVx, 0), om = var2_vec<6>(xs + ix::kWx, 3);
+      Vec3<D2<6>> f, m;
+      plate_wrench(plate, v, om, D2<6>(0.0), D2<6>(0.0), D2<6>(bw_value), &f, &m);
+      const D2<6> s = weighted(a, f) + weighted(b, m);
+      constexpr int idx[6] = {ix::kVx, ix::kVy, ix::kVz, ix::kWx, ix::kWy, ix::kWz};
+      constexpr double sign[6] = {1, 1, 1, 1, 1, 1};
+      scatter<6>(s, idx, sign, hessian);
+      continue;
+    }
+    const Vec3<D2<9>> v = var2_vec<9>(xs + ix::kVx, 0), om = var2_vec<9>(xs + ix::kWx, 3);
+    const D2<9> thrust = var2<9>(xs[ix::kThrust], 6);
+    const bool actuated = plate.deflection_index >= 0;
+    const double sg = plate.deflection_sign;
+    D2<9> delta(0.0), delta_rate(0.0);
+    if (actuated) {
+      delta = var2<9>(sg * xs[plate.deflection_index], 7);
+      delta_rate = var2<9>(sg * u(plate.deflection_index - ix::kAileron), 8);
+    }
+    const D2<9> bw = backwash_speed(v, om, thrust);
+    Vec3<D2<9>> f, m;
+    plate_wrench(plate, v, om, delta, delta_rate, bw, &f, &m);
+    const D2<9> s = weighted(a, f) + weighted(b, m);
+    if (actuated) {
+      const int idx[9] = {ix::kVx, ix::kVy, ix::kVz, ix::kWx, ix::kWy, ix::kWz, ix::kThrust,
+                          plate.deflection_index, kNx + plate.deflection_index - ix::kAileron};
+      const double sign[9] = {1, 1, 1, 1, 1, 1, 1, sg, sg};
+      scatter<9>(s, idx, sign, hessian);
+    } else {
+      // Backwash-fed fixed plate: the deflection directions are zero; only the first 7 matter.
+      for (int i = 0; i < 7; ++i) {
+        const int zi = i < 6 ? ix::kVx + i : ix::kThrust;
+        for (int j = 0; j < 7; ++j) {
+          const int zj = j < 6 ? ix::kVx + j : ix::kThrust;
+          (*hessian)(zi, zj) += s.d[i].d[j];
+        }
+      }
+    }
+  }
+}
+
 std::vector<SurfaceForce> FlightModel::surface_forces(const StateVector& x,
                                                       const InputVector& u) const {
   const Vec3<double> v_B(x.segment<3>(ix::kVx)), w_B(x.segment<3>(ix::kWx));

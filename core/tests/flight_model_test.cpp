@@ -86,6 +86,46 @@ TEST(FlightModel, BlockwiseJacobianEqualsWholeModelForwardAD) {
   }
 }
 
+TEST(FlightModel, WeightedHessianMatchesFiniteDifferencesOfTheJacobian) {
+  const FlightModel model(edge540());
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> uw(-1.0, 1.0);
+  for (int trial = 0; trial < 100; ++trial) {
+    const StateVector x = random_state(rng);
+    const InputVector u = random_input(rng);
+    StateVector w;
+    for (int i = 0; i < kNx; ++i) w(i) = uw(rng);
+    Eigen::Matrix<double, kNz, kNz> h;
+    model.weighted_hessian(x, u, w, &h);
+    ASSERT_LT((h - h.transpose()).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + h.norm()));
+    // Column i of the Hessian is d/dz_i of the gradient J^T w (4th-order central differences).
+    auto gradient = [&](const StateVector& xs, const InputVector& us) {
+      StateVector xdot;
+      StateMatrix a;
+      InputMatrix b;
+      model.linearize(xs, us, &xdot, &a, &b);
+      Eigen::Matrix<double, kNz, 1> g;
+      g << a.transpose() * w, b.transpose() * w;
+      return g;
+    };
+    for (int i = 0; i < kNz; ++i) {
+      auto at = [&](double step) {
+        StateVector xs = x;
+        InputVector us = u;
+        if (i < kNx) xs(i) += step; else us(i - kNx) += step;
+        return gradient(xs, us);
+      };
+      const double e = 1e-4;
+      const Eigen::Matrix<double, kNz, 1> fd =
+          (8.0 * (at(e) - at(-e)) - (at(2 * e) - at(-2 * e))) / (12.0 * e);
+      for (int r = 0; r < kNz; ++r) {
+        ASSERT_NEAR(h(r, i), fd(r), 1e-6 * std::max(1.0, std::abs(fd(r))))
+            << "trial " << trial << " H(" << r << "," << i << ")";
+      }
+    }
+  }
+}
+
 AircraftParameters vacuum() {
   AircraftParameters p = edge540();
   p.air_density = 0.0;

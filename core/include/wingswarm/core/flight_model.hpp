@@ -57,6 +57,11 @@ class FlightModel {
   void linearize(const StateVector& x, const InputVector& u, StateVector* xdot, StateMatrix* a,
                  InputMatrix* b) const;
 
+  /// The Hessian over z = (x, u) of the weighted dynamics w^T f(x, u), exact (nested forward AD
+  /// on the same blocks as linearize). `hessian` is a full symmetric 20 x 20 matrix.
+  void weighted_hessian(const StateVector& x, const InputVector& u, const StateVector& w,
+                        Eigen::Matrix<double, kNz, kNz>* hessian) const;
+
   /// Every plate's velocity, force and moment.
   std::vector<SurfaceForce> surface_forces(const StateVector& x, const InputVector& u) const;
 

@@ -1,0 +1,160 @@
+#pragma once
+// The paper's trajectory generation (section "Trajectory Generation"): Hermite-Simpson direct
+// transcription with one free time step h, state and input bounds, a box around the predicted
+// start state and one around the goal, a quadratic cost, and trajectory-obstacle constraints
+// against peers' plans (section "Trajectory Obstacle Constraints"), solved with Ipopt using exact
+// sparse first and second derivatives.
+//
+// Decision variables z = [x_0, u_0, x_1, u_1, ..., x_N, u_N, h]. For each interval k < N:
+//   x_k - x_{k+1} + h/6 (f_k + 4 f_c,k + f_{k+1}) = 0,
+//   x_c,k = (x_k + x_{k+1})/2 + h (f_k - f_{k+1})/8,  u_c,k = (u_k + u_{k+1})/2.
+// Cost: sum_{k<N} (x_k - x_ref)' Q (x_k - x_ref) + (u_k - u_ref)' R (u_k - u_ref)
+//       + (x_N - x_goal)' Q_f (x_N - x_goal).
+//
+// Collision pairing (which (k, l) of the paper's ||p_k - p^j_l|| - d >= 0 are constrained):
+//  - kInterpolated (default): each own knot k against peer j's plan evaluated at the same swarm
+//    time t_k = t0 + k h (the peer's Hermite curve; it moves with h). One row per (k, peer). To
+//    hold the separation between knots too, the bound is inflated by the largest dip possible
+//    between two knots: ||p_k - p^j(t_k)||^2 >= (d + a h^2/8)^2 + (V h/2)^2, with V a bound on the
+//    relative speed and a on the relative acceleration (docs/planner.md derives it).
+//  - kWindow: the paper's form, own knot k against every peer knot l with |t_l - t_k| <= window
+//    (times from the initial guess, fixed during the solve); an infinite window is the paper's
+//    every-pair form, which treats the peer's whole path as a static obstacle.
+// A broad phase (FCL, capsules around the swept segments of the initial guess and of each peer's
+// plan) drops peers that cannot come within reach of this solve.
+
+#include <Eigen/Core>
+
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wingswarm/core/flight_model.hpp"
+#include "wingswarm/core/trajectory.hpp"
+#include "wingswarm/core/trajectory_obstacle_map.hpp"
+
+namespace wingswarm::core {
+
+enum class CollisionPairing { kInterpolated, kWindow };
+
+/// Everything the transcription and the solver need, with units. Defaults: shared/reference.
+struct PlannerSettings {
+  int intervals = 10;          ///< N (knots x_0..x_N)
+  double h_min = 0.001;        ///< [s]
+  double h_max = 0.2;          ///< [s]
+  StateVector q;               ///< running state weights (diagonal of Q)
+  InputVector r;               ///< running input weights (diagonal of R)
+  StateVector q_final;         ///< terminal weights (diagonal of Q_f)
+  StateVector initial_box;     ///< delta_i: |x_0 - x_start| <= delta_i
+  StateVector final_box;       ///< delta_f: |x_N - x_goal| <= delta_f
+  StateVector x_min, x_max;    ///< state bounds (x_0 is bounded by its box only)
+  InputVector u_min, u_max;    ///< input bounds
+  double separation = 0.7;     ///< d between plan centres [m]
+  CollisionPairing pairing = CollisionPairing::kInterpolated;
+  double pairing_window = std::numeric_limits<double>::infinity();  ///< kWindow only [s]
+  double own_speed_bound = 8.0;      ///< for the between-knot margin [m/s]
+  double acceleration_bound = 15.0;  ///< relative acceleration bound for the margin [m/s^2]
+  double broad_phase_slack = 2.0;    ///< how far a solution may move from its initial guess [m]
+  int max_iterations = 200;
+  double cpu_time_budget = 1.0;      ///< Ipopt's max_cpu_time [s]
+  double wall_time_budget = 0.0;     ///< stop after this much clock time [s]; 0: none
+  double tolerance = 1e-5;           ///< Ipopt tol (scaled NLP error)
+  double constraint_tolerance = 1e-8;  ///< Ipopt constr_viol_tol (defects)
+  /// Ipopt's acceptable stop: 3 consecutive iterates with scaled NLP error below this, defects
+  /// below 1e-7 and relative objective change below acceptable_objective_change. Encounters with
+  /// active trajectory-obstacle constraints converge linearly near the end (the constraints are
+  /// concave); a feasible plan within 0.1 % of the optimal cost is what the controller needs.
+  double acceptable_tolerance = 5e-2;
+  double acceptable_objective_change = 1e-3;
+  double warm_start_mu_init = 1e-6;  ///< Ipopt mu_init when warm-starting multipliers
+  /// Extra Ipopt options (name -> value as text), e.g. {"derivative_test", "second-order"}.
+  std::map<std::string, std::string> ipopt_options;
+
+  /// The reference defaults for an airframe (deflection, thrust and rate limits from it).
+  static PlannerSettings defaults(const AircraftParameters& aircraft);
+  /// Throws std::invalid_argument naming the field if inconsistent.
+  void validate() const;
+};
+
+/// Loads planner settings from YAML on top of the defaults. @throws ConfigError.
+PlannerSettings load_planner_settings(const std::string& path, const AircraftParameters& aircraft);
+
+/// One planning request.
+struct PlanningProblem {
+  double t0 = 0.0;                                  ///< swarm time of knot 0 [s]
+  StateVector x_start = StateVector::Zero();        ///< predicted start state x_hat_0
+  StateVector x_goal = StateVector::Zero();         ///< goal state x_f
+  StateVector x_ref = StateVector::Zero();          ///< running-cost reference state
+  InputVector u_ref = InputVector::Zero();          ///< running-cost reference input
+  double h_guess = 0.1;                             ///< initial guess of h [s]
+  const TrajectoryObstacleMap* obstacles = nullptr; ///< peers' plans, may be null
+  /// Initial guess (for example the previous plan shifted by T); null: straight-line guess.
+  const HermiteTrajectory* initial_guess = nullptr;
+  /// Also reuse the last solve's multipliers (Ipopt warm start), shifted by this many seconds.
+  bool warm_start_multipliers = false;
+  double multiplier_shift = 0.0;
+};
+
+enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
+const char* to_string(SolveStatus s);
+
+/// What a solve produced. A plan is present only when status is kSolved or kAcceptable.
+struct PlanResult {
+  SolveStatus status = SolveStatus::kFailed;
+  HermiteTrajectory plan;
+  int iterations = 0;
+  double solve_time = 0.0;        ///< [s] (injected clock if any, else Ipopt's CPU time)
+  double max_defect = 0.0;        ///< largest |defect| at the returned point
+  double min_clearance_margin = std::numeric_limits<double>::infinity();  ///< smallest c (>= 0 ok) [m^2]
+  int collision_constraints = 0;
+  int peers_considered = 0;       ///< peers kept by the broad phase
+  int peers_total = 0;
+  double cost = 0.0;
+  std::string message;
+  bool usable() const {
+    return status == SolveStatus::kSolved || status == SolveStatus::kAcceptable;
+  }
+};
+
+/// A monotonic clock in seconds, injected so that core reads no wall clock of its own.
+using Clock = std::function<double()>;
+
+class TrajectoryNlp;
+
+/// Solves PlanningProblems with one reusable Ipopt application. Not thread-safe: one per agent.
+class TrajectoryOptimizer {
+ public:
+  /// @throws std::invalid_argument for inconsistent settings, std::runtime_error if Ipopt fails
+  /// to initialise.
+  TrajectoryOptimizer(const FlightModel& model, PlannerSettings settings, Clock clock = {});
+  ~TrajectoryOptimizer();
+  TrajectoryOptimizer(const TrajectoryOptimizer&) = delete;
+  TrajectoryOptimizer& operator=(const TrajectoryOptimizer&) = delete;
+
+  /// Never throws for a bad solve: the status says what happened.
+  PlanResult solve(const PlanningProblem& problem);
+
+  const PlannerSettings& settings() const { return settings_; }
+  const FlightModel& model() const { return model_; }
+
+  /// Multipliers of the last solve, for warm starts.
+  struct Multipliers {
+    Eigen::VectorXd z_lower, z_upper, lambda_defects;
+    int intervals = 0;
+    double h = 0.0;
+    bool valid = false;
+  };
+
+ private:
+  const FlightModel& model_;
+  PlannerSettings settings_;
+  Clock clock_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  Multipliers last_;
+};
+
+}  // namespace wingswarm::core

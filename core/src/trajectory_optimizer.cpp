@@ -1,0 +1,979 @@
+#include "wingswarm/core/trajectory_optimizer.hpp"
+
+#include <coin/IpIpoptApplication.hpp>
+#include <coin/IpSolveStatistics.hpp>
+#include <coin/IpTNLP.hpp>
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/sphere.h>
+#include <fcl/narrowphase/collision_object.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#include "wingswarm/core/frames.hpp"
+#include "wingswarm/core/yaml_config.hpp"
+
+namespace wingswarm::core {
+
+namespace {
+
+constexpr int kNv = 2 * kNz + 1;  // variables of one interval: z_k, z_{k+1}, h
+using IntervalMatrix = Eigen::Matrix<double, kNv, kNv>;
+using ZMatrix = Eigen::Matrix<double, kNz, kNz>;
+
+// One trajectory-obstacle row.
+struct CollisionRow {
+  int knot = 0;             // own knot k
+  AgentId peer = 0;
+  int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
+};
+
+}  // namespace
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kSolved: return "solved";
+    case SolveStatus::kAcceptable: return "acceptable";
+    case SolveStatus::kInfeasible: return "infeasible";
+    case SolveStatus::kBudgetExceeded: return "budget exceeded";
+    case SolveStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Settings.
+
+PlannerSettings PlannerSettings::defaults(const AircraftParameters& aircraft) {
+  PlannerSettings s;
+  // Running cost: attitude, airspeed and rates near the reference; small input effort.
+  s.q << 0, 0, 0, 2, 2, 0, 0.1, 0.1, 0.1, 0, 2, 2, 2, 0.2, 0.2, 0.2;
+  s.r << 0.01, 0.01, 0.01, 1.0;
+  // Terminal cost, as the reference's TVLQR Q_f: position and Euler 100, the rest 1.
+  s.q_final << 100, 100, 100, 100, 100, 100, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1;
+  s.initial_box = StateVector::Constant(0.02);
+  // Terminal box of the reference: position, Euler, loose surfaces and thrust, velocity, rates.
+  s.final_box << 0.1, 0.1, 0.2, 0.5, 1.0, 0.2, 100, 100, 100, 100, 3, 3, 0.5, 2, 2, 2;
+  const double dl = aircraft.deflection_limit;
+  s.x_min << -1e3, -1e3, -1e3, -3.0, -1.2, -1e3, -dl, -dl, -dl, 0.0, -3.0, -5.0, -8.0, -8.0, -8.0, -8.0;
+  s.x_max << 1e3, 1e3, 1e3, 3.0, 1.2, 1e3, dl, dl, dl, aircraft.max_thrust(), 12.0, 5.0, 8.0, 8.0, 8.0, 8.0;
+  const double rl = aircraft.surface_rate_limit;
+  s.u_min << -rl, -rl, -rl, 0.0;
+  s.u_max << rl, rl, rl, 1.0;
+  return s;
+}
+
+void PlannerSettings::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("planner settings: " + what); };
+  if (intervals < 1 || intervals + 1 > static_cast<int>(kMaxPlanKnots)) {
+    fail("intervals must be in [1, " + std::to_string(kMaxPlanKnots - 1) + "]");
+  }
+  if (!(h_min > 0.0 && h_max >= h_min)) fail("need 0 < h_min <= h_max");
+  if ((q.array() < 0).any() || (r.array() < 0).any() || (q_final.array() < 0).any()) {
+    fail("weights must not be negative");
+  }
+  if ((initial_box.array() < 0).any() || (final_box.array() < 0).any()) fail("boxes must not be negative");
+  if ((x_min.array() > x_max.array()).any() || (u_min.array() > u_max.array()).any()) {
+    fail("a lower bound exceeds its upper bound");
+  }
+  if (!(separation >= 0.0)) fail("separation must not be negative");
+  if (!(pairing_window > 0.0)) fail("pairing_window must be positive");
+  if (max_iterations < 1) fail("max_iterations must be >= 1");
+  if (!(cpu_time_budget > 0.0) || wall_time_budget < 0.0) fail("budgets must be positive");
+}
+
+PlannerSettings load_planner_settings(const std::string& path, const AircraftParameters& aircraft) {
+  const ConfigNode root = ConfigNode::load_file(path);
+  PlannerSettings s = PlannerSettings::defaults(aircraft);
+  root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
+                    "x_min", "x_max", "u_min", "u_max", "separation", "pairing", "pairing_window",
+                    "own_speed_bound", "acceleration_bound", "broad_phase_slack",
+                    "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
+                    "constraint_tolerance", "acceptable_tolerance", "acceptable_objective_change",
+                    "warm_start_mu_init"});
+  s.intervals = root.integer_in_or("intervals", 1, static_cast<int>(kMaxPlanKnots) - 1, s.intervals);
+  s.h_min = root.number_in_or("h_min", 1e-5, 1.0, s.h_min);
+  s.h_max = root.number_in_or("h_max", 1e-5, 1.0, s.h_max);
+  auto vec16 = [&](const char* key, StateVector* v) {
+    if (root.has(key)) *v = root.vector(key, kNx);
+  };
+  auto vec4 = [&](const char* key, InputVector* v) {
+    if (root.has(key)) *v = root.vector(key, kNu);
+  };
+  vec16("q", &s.q);
+  vec4("r", &s.r);
+  vec16("q_final", &s.q_final);
+  vec16("initial_box", &s.initial_box);
+  vec16("final_box", &s.final_box);
+  vec16("x_min", &s.x_min);
+  vec16("x_max", &s.x_max);
+  vec4("u_min", &s.u_min);
+  vec4("u_max", &s.u_max);
+  s.separation = root.number_in_or("separation", 0.0, 100.0, s.separation);
+  if (root.has("pairing")) {
+    const std::string p = root.string("pairing");
+    if (p == "interpolated") {
+      s.pairing = CollisionPairing::kInterpolated;
+    } else if (p == "window") {
+      s.pairing = CollisionPairing::kWindow;
+    } else {
+      root["pairing"].fail("pairing must be interpolated or window");
+    }
+  }
+  s.pairing_window = root.number_in_or("pairing_window", 1e-3, 1e9, s.pairing_window);
+  s.own_speed_bound = root.number_in_or("own_speed_bound", 0.0, 100.0, s.own_speed_bound);
+  s.acceleration_bound = root.number_in_or("acceleration_bound", 0.0, 1000.0, s.acceleration_bound);
+  s.broad_phase_slack = root.number_in_or("broad_phase_slack", 0.0, 100.0, s.broad_phase_slack);
+  s.max_iterations = root.integer_in_or("max_iterations", 1, 100000, s.max_iterations);
+  s.cpu_time_budget = root.number_in_or("cpu_time_budget", 1e-3, 1e4, s.cpu_time_budget);
+  s.wall_time_budget = root.number_in_or("wall_time_budget", 0.0, 1e4, s.wall_time_budget);
+  s.tolerance = root.number_in_or("tolerance", 1e-12, 1.0, s.tolerance);
+  s.constraint_tolerance = root.number_in_or("constraint_tolerance", 1e-12, 1.0, s.constraint_tolerance);
+  s.acceptable_tolerance = root.number_in_or("acceptable_tolerance", 1e-12, 1.0, s.acceptable_tolerance);
+  s.acceptable_objective_change =
+      root.number_in_or("acceptable_objective_change", 1e-12, 1.0, s.acceptable_objective_change);
+  s.warm_start_mu_init = root.number_in_or("warm_start_mu_init", 1e-12, 1.0, s.warm_start_mu_init);
+  try {
+    s.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The NLP.
+
+class TrajectoryNlp : public Ipopt::TNLP {
+ public:
+  TrajectoryNlp(const FlightModel& model, const PlannerSettings& s, const PlanningProblem& p,
+                const TrajectoryOptimizer::Multipliers* warm, Clock clock, double start_time)
+      : model_(model), s_(s), p_(p), warm_(warm), clock_(std::move(clock)), start_time_(start_time) {
+    n_knots_ = s_.intervals + 1;
+    n_ = kNz * n_knots_ + 1;
+    h_index_ = kNz * n_knots_;
+    goal_ = p_.x_goal;
+    goal_(ix::kYaw) = unwrap_angle(goal_(ix::kYaw), p_.x_start(ix::kYaw));
+    build_guess();
+    build_collision_rows();
+    build_hessian_structure();
+    knot_f_.resize(static_cast<std::size_t>(n_knots_));
+    knot_a_.resize(static_cast<std::size_t>(n_knots_));
+    knot_b_.resize(static_cast<std::size_t>(n_knots_));
+    mid_x_.resize(static_cast<std::size_t>(s_.intervals));
+    mid_u_.resize(static_cast<std::size_t>(s_.intervals));
+    mid_f_.resize(static_cast<std::size_t>(s_.intervals));
+    mid_a_.resize(static_cast<std::size_t>(s_.intervals));
+    mid_b_.resize(static_cast<std::size_t>(s_.intervals));
+  }
+
+  int peers_considered() const { return static_cast<int>(peers_.size()); }
+  int collision_rows() const { return static_cast<int>(rows_.size()); }
+  const Eigen::VectorXd& solution() const { return solution_; }
+  const Eigen::VectorXd& lambda() const { return lambda_; }
+  const Eigen::VectorXd& z_lower() const { return zl_; }
+  const Eigen::VectorXd& z_upper() const { return zu_; }
+  bool stopped_by_budget() const { return stopped_by_budget_; }
+  double final_cost() const { return final_cost_; }
+  const Eigen::VectorXd& guess() const { return guess_; }
+
+  // Position of own knot k must clear peer at time t: squared-distance constraint value and
+  // derivatives are computed in eval_g / eval_jac_g / eval_h.
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = n_;
+    m = kNx * s_.intervals + static_cast<int>(rows_.size());
+    nnz_jac = kNx * kNv * s_.intervals + jac_collision_nnz();
+    nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
+    style = TNLP::C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    (void)n;
+    for (int k = 0; k < n_knots_; ++k) {
+      for (int i = 0; i < kNx; ++i) {
+        double lo = s_.x_min(i), hi = s_.x_max(i);
+        if (k == 0) {
+          // The start box alone: the plane is where it is, even outside the state bounds.
+          lo = p_.x_start(i) - s_.initial_box(i);
+          hi = p_.x_start(i) + s_.initial_box(i);
+        } else if (k == n_knots_ - 1) {
+          lo = std::max(lo, goal_(i) - s_.final_box(i));
+          hi = std::min(hi, goal_(i) + s_.final_box(i));
+        }
+        x_l[kNz * k + i] = lo;
+        x_u[kNz * k + i] = hi;
+      }
+      for (int i = 0; i < kNu; ++i) {
+        x_l[kNz * k + kNx + i] = s_.u_min(i);
+        x_u[kNz * k + kNx + i] = s_.u_max(i);
+      }
+    }
+    x_l[h_index_] = s_.h_min;
+    x_u[h_index_] = s_.h_max;
+    for (int j = 0; j < m; ++j) {
+      const bool defect = j < kNx * s_.intervals;
+      g_l[j] = 0.0;
+      g_u[j] = defect ? 0.0 : 2e19;
+    }
+    return true;
+  }
+
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
+                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m, bool init_lambda,
+                          Ipopt::Number* lambda) override {
+    if (init_x) {
+      for (int i = 0; i < n; ++i) x[i] = guess_(i);
+    }
+    const bool use_warm = warm_ != nullptr && warm_->valid && warm_->intervals == s_.intervals;
+    if (init_z) {
+      for (int i = 0; i < n; ++i) {
+        z_L[i] = 1e-4;
+        z_U[i] = 1e-4;
+      }
+      if (use_warm) {
+        // Interior knots take the multipliers of the knot `shift` later; the start and goal
+        // knots keep their own (their box bounds stay the active ones).
+        const int shift = multiplier_shift_knots();
+        for (int k = 0; k < n_knots_; ++k) {
+          const int last = n_knots_ - 1;
+          const int src = (k == 0 || k == last) ? k : std::min(k + shift, last - 1);
+          for (int i = 0; i < kNz; ++i) {
+            z_L[kNz * k + i] = std::max(1e-8, warm_->z_lower(kNz * src + i));
+            z_U[kNz * k + i] = std::max(1e-8, warm_->z_upper(kNz * src + i));
+          }
+        }
+        z_L[h_index_] = std::max(1e-8, warm_->z_lower(h_index_));
+        z_U[h_index_] = std::max(1e-8, warm_->z_upper(h_index_));
+      }
+    }
+    if (init_lambda) {
+      for (int j = 0; j < m; ++j) lambda[j] = 0.0;
+      if (use_warm) {
+        const int shift = multiplier_shift_knots();
+        for (int k = 0; k < s_.intervals; ++k) {
+          const int src = std::min(k + shift, s_.intervals - 1);
+          for (int i = 0; i < kNx; ++i) lambda[kNx * k + i] = warm_->lambda_defects(kNx * src + i);
+        }
+      }
+    }
+    return true;
+  }
+
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj) override {
+    (void)n;
+    (void)new_x;
+    obj = cost(x);
+    return std::isfinite(obj);
+  }
+
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool new_x,
+                   Ipopt::Number* grad) override {
+    (void)new_x;
+    for (int i = 0; i < n; ++i) grad[i] = 0.0;
+    for (int k = 0; k < n_knots_; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k);
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx);
+      if (k < s_.intervals) {
+        const StateVector gx = 2.0 * s_.q.cwiseProduct(xk - p_.x_ref);
+        const InputVector gu = 2.0 * s_.r.cwiseProduct(uk - p_.u_ref);
+        for (int i = 0; i < kNx; ++i) grad[kNz * k + i] = gx(i);
+        for (int i = 0; i < kNu; ++i) grad[kNz * k + kNx + i] = gu(i);
+      } else {
+        const StateVector gx = 2.0 * s_.q_final.cwiseProduct(xk - goal_);
+        for (int i = 0; i < kNx; ++i) grad[kNz * k + i] = gx(i);
+      }
+    }
+    return true;
+  }
+
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Index m,
+              Ipopt::Number* g) override {
+    (void)n;
+    (void)m;
+    (void)new_x;  // the cache compares x itself (Ipopt's derivative checker does not flag new points)
+    if (!ensure_values(x)) return false;
+    const double h = x[h_index_];
+    for (int k = 0; k < s_.intervals; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k), xk1(x + kNz * (k + 1));
+      const StateVector d = xk - xk1 + (h / 6.0) * (knot_f_[k] + 4.0 * mid_f_[k] + knot_f_[k + 1]);
+      for (int i = 0; i < kNx; ++i) g[kNx * k + i] = d(i);
+    }
+    for (std::size_t r = 0; r < rows_.size(); ++r) {
+      g[kNx * s_.intervals + static_cast<int>(r)] = collision_value(rows_[r], x);
+    }
+    return true;
+  }
+
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Index m,
+                  Ipopt::Index nele, Ipopt::Index* irow, Ipopt::Index* jcol,
+                  Ipopt::Number* values) override {
+    (void)n;
+    (void)m;
+    (void)nele;
+    if (values == nullptr) {
+      int e = 0;
+      for (int k = 0; k < s_.intervals; ++k) {
+        for (int i = 0; i < kNx; ++i) {
+          for (int c = 0; c < kNv; ++c) {
+            irow[e] = kNx * k + i;
+            jcol[e] = interval_var(k, c);
+            ++e;
+          }
+        }
+      }
+      for (std::size_t r = 0; r < rows_.size(); ++r) {
+        const int row = kNx * s_.intervals + static_cast<int>(r);
+        for (int c = 0; c < 3; ++c) {
+          irow[e] = row;
+          jcol[e] = kNz * rows_[r].knot + ix::kPx + c;
+          ++e;
+        }
+        if (interpolated()) {
+          irow[e] = row;
+          jcol[e] = h_index_;
+          ++e;
+        }
+      }
+      return true;
+    }
+    (void)new_x;  // the cache compares x itself (Ipopt's derivative checker does not flag new points)
+    if (!ensure_jacobians(x)) return false;
+    const double h = x[h_index_];
+    int e = 0;
+    for (int k = 0; k < s_.intervals; ++k) {
+      Eigen::Matrix<double, kNx, kNv> d;
+      defect_jacobian(k, h, &d);
+      for (int i = 0; i < kNx; ++i) {
+        for (int c = 0; c < kNv; ++c) values[e++] = d(i, c);
+      }
+    }
+    for (const CollisionRow& row : rows_) {
+      Eigen::Vector3d dp;
+      double dh = 0.0;
+      collision_gradient(row, x, &dp, &dh);
+      for (int c = 0; c < 3; ++c) values[e++] = dp(c);
+      if (interpolated()) values[e++] = dh;
+    }
+    return true;
+  }
+
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
+              Ipopt::Index m, const Ipopt::Number* lambda, bool new_lambda, Ipopt::Index nele,
+              Ipopt::Index* irow, Ipopt::Index* jcol, Ipopt::Number* values) override {
+    (void)n;
+    (void)m;
+    (void)new_lambda;
+    if (values == nullptr) {
+      for (int e = 0; e < nele; ++e) {
+        irow[e] = hess_rows_[static_cast<std::size_t>(e)];
+        jcol[e] = hess_cols_[static_cast<std::size_t>(e)];
+      }
+      return true;
+    }
+    (void)new_x;  // the cache compares x itself (Ipopt's derivative checker does not flag new points)
+    if (!ensure_jacobians(x)) return false;
+    for (int e = 0; e < nele; ++e) values[e] = 0.0;
+    const double h = x[h_index_];
+    std::vector<StateVector> knot_w(static_cast<std::size_t>(n_knots_), StateVector::Zero());
+
+    for (int k = 0; k < s_.intervals; ++k) {
+      const Eigen::Map<const StateVector> lam(lambda + kNx * k);
+      IntervalMatrix hi = IntervalMatrix::Zero();
+      Eigen::Matrix<double, kNz, kNv> mm;
+      midpoint_jacobian(k, h, &mm);
+      Eigen::Matrix<double, kNx, kNz> jc;
+      jc << mid_a_[k], mid_b_[k];
+      // 4h/6 lambda' f(z_c): M' H_f(z_c) M.
+      ZMatrix hc;
+      model_.weighted_hessian(mid_x_[k], mid_u_[k], (4.0 * h / 6.0) * lam, &hc);
+      hi.noalias() += mm.transpose() * hc * mm;
+      // Gradient of phi = lambda' f(z_c) over the interval's variables, and its x_c part g.
+      const Eigen::Matrix<double, kNz, 1> jcl = jc.transpose() * lam;
+      const Eigen::Matrix<double, kNv, 1> grad_phi = mm.transpose() * jcl;
+      const StateVector g = jcl.head<kNx>();
+      // (4/6) (e_h grad' + grad e_h').
+      hi.row(kNv - 1) += (4.0 / 6.0) * grad_phi.transpose();
+      hi.col(kNv - 1) += (4.0 / 6.0) * grad_phi;
+      // Cross terms between h and the knots: from h/6 lambda' f_k, h/6 lambda' f_{k+1}, and the
+      // h/8 (f_k - f_{k+1}) inside x_c.
+      Eigen::Matrix<double, kNx, kNz> jk, jk1;
+      jk << knot_a_[k], knot_b_[k];
+      jk1 << knot_a_[k + 1], knot_b_[k + 1];
+      const Eigen::Matrix<double, 1, kNz> cross_k =
+          (lam / 6.0 + (h / 12.0) * g).transpose() * jk;
+      const Eigen::Matrix<double, 1, kNz> cross_k1 =
+          (lam / 6.0 - (h / 12.0) * g).transpose() * jk1;
+      hi.block<1, kNz>(kNv - 1, 0) += cross_k;
+      hi.block<kNz, 1>(0, kNv - 1) += cross_k.transpose();
+      hi.block<1, kNz>(kNv - 1, kNz) += cross_k1;
+      hi.block<kNz, 1>(kNz, kNv - 1) += cross_k1.transpose();
+      knot_w[static_cast<std::size_t>(k)] += (h / 6.0) * lam + (h * h / 12.0) * g;
+      knot_w[static_cast<std::size_t>(k + 1)] += (h / 6.0) * lam - (h * h / 12.0) * g;
+      scatter_interval(k, hi, values);
+    }
+    // Knot Hessians of the weighted dynamics plus the cost.
+    for (int k = 0; k < n_knots_; ++k) {
+      ZMatrix hk;
+      const Eigen::Map<const StateVector> xk(x + kNz * k);
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx);
+      model_.weighted_hessian(xk, uk, knot_w[static_cast<std::size_t>(k)], &hk);
+      if (k < s_.intervals) {
+        hk.diagonal().head<kNx>() += 2.0 * obj_factor * s_.q;
+        hk.diagonal().tail<kNu>() += 2.0 * obj_factor * s_.r;
+      } else {
+        hk.diagonal().head<kNx>() += 2.0 * obj_factor * s_.q_final;
+      }
+      scatter_knot(k, hk, values);
+    }
+    // Trajectory-obstacle rows.
+    for (std::size_t r = 0; r < rows_.size(); ++r) {
+      const double mu = lambda[kNx * s_.intervals + static_cast<int>(r)];
+      if (mu == 0.0) continue;
+      collision_hessian(rows_[r], x, mu, values);
+    }
+    return true;
+  }
+
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Index,
+                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    if (clock_ && s_.wall_time_budget > 0.0 && clock_() - start_time_ > s_.wall_time_budget) {
+      stopped_by_budget_ = true;
+      return false;
+    }
+    return true;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number* z_L, const Ipopt::Number* z_U, Ipopt::Index m,
+                         const Ipopt::Number*, const Ipopt::Number* lambda, Ipopt::Number obj,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    solution_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    zl_ = Eigen::Map<const Eigen::VectorXd>(z_L, n);
+    zu_ = Eigen::Map<const Eigen::VectorXd>(z_U, n);
+    lambda_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    final_cost_ = obj;
+  }
+
+  // Builds the plan from a solution vector (also evaluates knot rates); false if not finite.
+  bool make_plan(const Eigen::VectorXd& z, HermiteTrajectory* plan, double* max_defect,
+                 double* min_margin) {
+    if (!z.allFinite()) return false;
+    invalidate();
+    if (!ensure_values(z.data())) return false;
+    const double h = z(h_index_);
+    std::vector<StateVector> xs, fs;
+    std::vector<InputVector> us;
+    for (int k = 0; k < n_knots_; ++k) {
+      xs.push_back(z.segment<kNx>(kNz * k));
+      us.push_back(z.segment<kNu>(kNz * k + kNx));
+      fs.push_back(knot_f_[k]);
+    }
+    *max_defect = 0.0;
+    for (int k = 0; k < s_.intervals; ++k) {
+      const StateVector d = xs[k] - xs[k + 1] + (h / 6.0) * (fs[k] + 4.0 * mid_f_[k] + fs[k + 1]);
+      *max_defect = std::max(*max_defect, d.cwiseAbs().maxCoeff());
+    }
+    *min_margin = std::numeric_limits<double>::infinity();
+    for (const CollisionRow& row : rows_) *min_margin = std::min(*min_margin, collision_value(row, z.data()));
+    *plan = HermiteTrajectory(p_.t0, h, std::move(xs), std::move(us), std::move(fs));
+    return true;
+  }
+
+ private:
+  bool interpolated() const { return s_.pairing == CollisionPairing::kInterpolated; }
+  int jac_collision_nnz() const { return static_cast<int>(rows_.size()) * (interpolated() ? 4 : 3); }
+  int interval_var(int k, int c) const { return c < 2 * kNz ? kNz * k + c : h_index_; }
+  int multiplier_shift_knots() const {
+    if (warm_ == nullptr || !(warm_->h > 0.0)) return 0;
+    return std::max(0, static_cast<int>(std::lround(p_.multiplier_shift / warm_->h)));
+  }
+
+  double cost(const Ipopt::Number* x) const {
+    double c = 0.0;
+    for (int k = 0; k < n_knots_; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k);
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx);
+      if (k < s_.intervals) {
+        c += (xk - p_.x_ref).cwiseAbs2().dot(s_.q) + (uk - p_.u_ref).cwiseAbs2().dot(s_.r);
+      } else {
+        c += (xk - goal_).cwiseAbs2().dot(s_.q_final);
+      }
+    }
+    return c;
+  }
+
+  // Initial guess: the given trajectory re-sampled on this grid, or a straight line.
+  void build_guess() {
+    guess_.resize(n_);
+    double h = std::clamp(p_.h_guess, s_.h_min, s_.h_max);
+    if (p_.initial_guess != nullptr && !p_.initial_guess->empty()) {
+      const HermiteTrajectory& g = *p_.initial_guess;
+      h = std::clamp(g.time_step(), s_.h_min, s_.h_max);
+      for (int k = 0; k < n_knots_; ++k) {
+        const double t = g.start_time() + h * k;
+        StateVector xk = g.state(t);
+        if (t > g.end_time()) xk += (t - g.end_time()) * g.knot_rates().back();
+        guess_.segment<kNx>(kNz * k) = xk;
+        guess_.segment<kNu>(kNz * k + kNx) = g.input(t);
+      }
+    } else {
+      for (int k = 0; k < n_knots_; ++k) {
+        const double s = static_cast<double>(k) / s_.intervals;
+        StateVector xk = (1.0 - s) * p_.x_start + s * goal_;
+        guess_.segment<kNx>(kNz * k) = xk;
+        guess_.segment<kNu>(kNz * k + kNx) = p_.u_ref;
+      }
+    }
+    guess_(h_index_) = h;
+  }
+
+  // Broad phase over swept segments (FCL), then the rows.
+  void build_collision_rows() {
+    if (p_.obstacles == nullptr || s_.separation <= 0.0) return;
+    const TrajectoryObstacleMap& map = *p_.obstacles;
+    const double h = guess_(h_index_);
+    const double horizon = h * s_.intervals;
+    // Own swept volume: capsules around the guess's segments, inflated by how far the solution may
+    // move and by the separation.
+    auto own_manager = std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>();
+    std::vector<std::unique_ptr<fcl::CollisionObjectd>> own_objects;
+    const double own_radius = s_.broad_phase_slack + 0.5 * s_.separation;
+    for (int k = 0; k < s_.intervals; ++k) {
+      own_objects.push_back(segment_object(guess_.segment<3>(kNz * k + ix::kPx),
+                                           guess_.segment<3>(kNz * (k + 1) + ix::kPx), own_radius));
+    }
+    for (auto& o : own_objects) own_manager->registerObject(o.get());
+    own_manager->setup();
+    for (AgentId peer : map.peers()) {
+      ++peers_total_;
+      // The peer over the same time span, sampled at its own knots and at ours.
+      std::vector<Eigen::Vector3d> pts;
+      for (int k = 0; k <= s_.intervals; ++k) pts.push_back(map.sample(peer, p_.t0 + h * k)->p_W);
+      const double peer_radius = 0.5 * s_.separation + 0.5 * s_.acceleration_bound * h * h / 8.0;
+      bool near = false;
+      for (std::size_t i = 0; i + 1 < pts.size() && !near; ++i) {
+        auto obj = segment_object(pts[i], pts[i + 1], peer_radius);
+        struct Data { bool hit = false; } data;
+        own_manager->collide(obj.get(), &data, [](fcl::CollisionObjectd*, fcl::CollisionObjectd*,
+                                                  void* cdata) {
+          static_cast<Data*>(cdata)->hit = true;
+          return true;  // stop at the first overlap
+        });
+        near = data.hit;
+      }
+      if (!near) continue;
+      peers_.push_back(peer);
+      if (interpolated()) {
+        for (int k = 0; k <= s_.intervals; ++k) rows_.push_back({k, peer, -1});
+      } else {
+        const SharedPlan& plan = *map.plan(peer);
+        for (int k = 0; k <= s_.intervals; ++k) {
+          const double tk = p_.t0 + h * k;
+          for (std::size_t l = 0; l < plan.knots.size(); ++l) {
+            const double tl = plan.start + plan.knots[l].t;
+            if (std::abs(tl - tk) <= s_.pairing_window) rows_.push_back({k, peer, static_cast<int>(l)});
+          }
+        }
+      }
+      peer_speed_[peer] = map.max_speed(peer);
+    }
+    (void)horizon;
+  }
+
+  static std::unique_ptr<fcl::CollisionObjectd> segment_object(const Eigen::Vector3d& a,
+                                                               const Eigen::Vector3d& b,
+                                                               double radius) {
+    const Eigen::Vector3d axis = b - a;
+    const double length = axis.norm();
+    fcl::Transform3d tf = fcl::Transform3d::Identity();
+    tf.translation() = 0.5 * (a + b);
+    if (length < 1e-9) {
+      return std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Sphered>(radius), tf);
+    }
+    tf.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis / length)
+                      .toRotationMatrix();
+    return std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Capsuled>(radius, length), tf);
+  }
+
+  // Squared inflated separation D(h)^2 and its first two derivatives in h (interpolated pairing).
+  void inflated_separation(AgentId peer, double h, double* d2, double* dd2, double* ddd2) const {
+    const double v = s_.own_speed_bound + peer_speed_.at(peer);
+    const double a = s_.acceleration_bound;
+    const double base = s_.separation + a * h * h / 8.0;
+    *d2 = base * base + 0.25 * v * v * h * h;
+    *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
+    *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
+  }
+
+  PeerSample peer_at(const CollisionRow& row, double h) const {
+    if (interpolated()) return *p_.obstacles->sample(row.peer, p_.t0 + h * row.knot);
+    const PlanKnot& k = p_.obstacles->plan(row.peer)->knots[static_cast<std::size_t>(row.peer_knot)];
+    PeerSample s;
+    s.p_W = k.p_W;
+    return s;
+  }
+
+  double collision_value(const CollisionRow& row, const Ipopt::Number* x) const {
+    const double h = x[h_index_];
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const PeerSample q = peer_at(row, h);
+    if (interpolated()) {
+      double d2, dd2, ddd2;
+      inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+      return (p - q.p_W).squaredNorm() - d2;
+    }
+    return (p - q.p_W).squaredNorm() - s_.separation * s_.separation;
+  }
+
+  void collision_gradient(const CollisionRow& row, const Ipopt::Number* x, Eigen::Vector3d* dp,
+                          double* dh) const {
+    const double h = x[h_index_];
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const PeerSample q = peer_at(row, h);
+    const Eigen::Vector3d delta = p - q.p_W;
+    *dp = 2.0 * delta;
+    *dh = 0.0;
+    if (interpolated()) {
+      double d2, dd2, ddd2;
+      inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+      *dh = -2.0 * row.knot * delta.dot(q.v_W) - dd2;
+    }
+  }
+
+  void collision_hessian(const CollisionRow& row, const Ipopt::Number* x, double mu,
+                         Ipopt::Number* values) const {
+    const int base = kNz * row.knot + ix::kPx;
+    for (int c = 0; c < 3; ++c) values[hess_index(base + c, base + c)] += 2.0 * mu;
+    if (!interpolated()) return;
+    const double h = x[h_index_];
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const PeerSample q = peer_at(row, h);
+    const Eigen::Vector3d delta = p - q.p_W;
+    const double k = row.knot;
+    for (int c = 0; c < 3; ++c) values[hess_index(h_index_, base + c)] += mu * (-2.0 * k * q.v_W(c));
+    double d2, dd2, ddd2;
+    inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+    values[hess_index(h_index_, h_index_)] +=
+        mu * (2.0 * k * k * q.v_W.squaredNorm() - 2.0 * k * k * delta.dot(q.a_W) - ddd2);
+  }
+
+  // Derivative of z_c = (x_c, u_c) over the interval's variables.
+  void midpoint_jacobian(int k, double h, Eigen::Matrix<double, kNz, kNv>* mm) const {
+    mm->setZero();
+    const Eigen::Matrix<double, kNx, kNx> eye = Eigen::Matrix<double, kNx, kNx>::Identity();
+    mm->block<kNx, kNx>(0, 0) = 0.5 * eye + (h / 8.0) * knot_a_[k];
+    mm->block<kNx, kNu>(0, kNx) = (h / 8.0) * knot_b_[k];
+    mm->block<kNx, kNx>(0, kNz) = 0.5 * eye - (h / 8.0) * knot_a_[k + 1];
+    mm->block<kNx, kNu>(0, kNz + kNx) = -(h / 8.0) * knot_b_[k + 1];
+    mm->block<kNx, 1>(0, kNv - 1) = (knot_f_[k] - knot_f_[k + 1]) / 8.0;
+    mm->block<kNu, kNu>(kNx, kNx) = 0.5 * Eigen::Matrix<double, kNu, kNu>::Identity();
+    mm->block<kNu, kNu>(kNx, kNz + kNx) = 0.5 * Eigen::Matrix<double, kNu, kNu>::Identity();
+  }
+
+  void defect_jacobian(int k, double h, Eigen::Matrix<double, kNx, kNv>* d) const {
+    Eigen::Matrix<double, kNz, kNv> mm;
+    midpoint_jacobian(k, h, &mm);
+    Eigen::Matrix<double, kNx, kNz> jc;
+    jc << mid_a_[k], mid_b_[k];
+    d->noalias() = (4.0 * h / 6.0) * (jc * mm);
+    d->block<kNx, kNx>(0, 0) += Eigen::Matrix<double, kNx, kNx>::Identity() + (h / 6.0) * knot_a_[k];
+    d->block<kNx, kNu>(0, kNx) += (h / 6.0) * knot_b_[k];
+    d->block<kNx, kNx>(0, kNz) += -Eigen::Matrix<double, kNx, kNx>::Identity() + (h / 6.0) * knot_a_[k + 1];
+    d->block<kNx, kNu>(0, kNz + kNx) += (h / 6.0) * knot_b_[k + 1];
+    d->col(kNv - 1) += (knot_f_[k] + 4.0 * mid_f_[k] + knot_f_[k + 1]) / 6.0;
+  }
+
+  void invalidate() {
+    values_ready_ = false;
+    jacobians_ready_ = false;
+  }
+
+  // The evaluation cache is valid for the x it was computed at.
+  void check_point(const Ipopt::Number* x) {
+    if (cached_x_.size() == n_ && std::equal(x, x + n_, cached_x_.data())) return;
+    cached_x_ = Eigen::Map<const Eigen::VectorXd>(x, n_);
+    invalidate();
+  }
+
+  bool ensure_values(const Ipopt::Number* x) {
+    check_point(x);
+    if (values_ready_) return true;
+    const double h = x[h_index_];
+    for (int k = 0; k < n_knots_; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k);
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx);
+      knot_f_[k] = model_.f(xk, uk);
+    }
+    for (int k = 0; k < s_.intervals; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k), xk1(x + kNz * (k + 1));
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx), uk1(x + kNz * (k + 1) + kNx);
+      mid_x_[k] = 0.5 * (xk + xk1) + (h / 8.0) * (knot_f_[k] - knot_f_[k + 1]);
+      mid_u_[k] = 0.5 * (uk + uk1);
+      mid_f_[k] = model_.f(mid_x_[k], mid_u_[k]);
+    }
+    for (const StateVector& f : knot_f_) if (!f.allFinite()) return false;
+    for (const StateVector& f : mid_f_) if (!f.allFinite()) return false;
+    values_ready_ = true;
+    return true;
+  }
+
+  bool ensure_jacobians(const Ipopt::Number* x) {
+    check_point(x);
+    if (jacobians_ready_) return true;
+    if (!ensure_values(x)) return false;
+    for (int k = 0; k < n_knots_; ++k) {
+      const Eigen::Map<const StateVector> xk(x + kNz * k);
+      const Eigen::Map<const InputVector> uk(x + kNz * k + kNx);
+      StateVector f;
+      model_.linearize(xk, uk, &f, &knot_a_[k], &knot_b_[k]);
+    }
+    for (int k = 0; k < s_.intervals; ++k) {
+      StateVector f;
+      model_.linearize(mid_x_[k], mid_u_[k], &f, &mid_a_[k], &mid_b_[k]);
+    }
+    jacobians_ready_ = true;
+    return true;
+  }
+
+  // Hessian structure: the lower triangle of every interval's dense (z_k, z_{k+1}, h) block.
+  void build_hessian_structure() {
+    std::map<std::pair<int, int>, int> index;
+    for (int k = 0; k < s_.intervals; ++k) {
+      for (int a = 0; a < kNv; ++a) {
+        for (int b = 0; b <= a; ++b) {
+          int r = interval_var(k, a), c = interval_var(k, b);
+          if (r < c) std::swap(r, c);
+          index.emplace(std::make_pair(r, c), 0);
+        }
+      }
+    }
+    int e = 0;
+    for (auto& kv : index) {
+      kv.second = e++;
+      hess_rows_.push_back(kv.first.first);
+      hess_cols_.push_back(kv.first.second);
+    }
+    hess_index_ = std::move(index);
+  }
+
+  int hess_index(int r, int c) const {
+    if (r < c) std::swap(r, c);
+    return hess_index_.at({r, c});
+  }
+
+  void scatter_interval(int k, const IntervalMatrix& hi, Ipopt::Number* values) const {
+    for (int a = 0; a < kNv; ++a) {
+      const int r = interval_var(k, a);
+      for (int b = 0; b <= a; ++b) {
+        const int c = interval_var(k, b);
+        values[hess_index(r, c)] += hi(a, b);
+      }
+    }
+  }
+
+  void scatter_knot(int k, const ZMatrix& hk, Ipopt::Number* values) const {
+    for (int a = 0; a < kNz; ++a) {
+      for (int b = 0; b <= a; ++b) values[hess_index(kNz * k + a, kNz * k + b)] += hk(a, b);
+    }
+  }
+
+  const FlightModel& model_;
+  const PlannerSettings& s_;
+  const PlanningProblem& p_;
+  const TrajectoryOptimizer::Multipliers* warm_;
+  Clock clock_;
+  double start_time_ = 0.0;
+  int n_knots_ = 0, n_ = 0, h_index_ = 0;
+  StateVector goal_;
+  Eigen::VectorXd guess_;
+  std::vector<CollisionRow> rows_;
+  std::vector<AgentId> peers_;
+  int peers_total_ = 0;
+  std::map<AgentId, double> peer_speed_;
+  std::vector<int> hess_rows_, hess_cols_;
+  std::map<std::pair<int, int>, int> hess_index_;
+
+  bool values_ready_ = false, jacobians_ready_ = false;
+  Eigen::VectorXd cached_x_;
+  std::vector<StateVector> knot_f_, mid_x_, mid_f_;
+  std::vector<InputVector> mid_u_;
+  std::vector<StateMatrix> knot_a_, mid_a_;
+  std::vector<InputMatrix> knot_b_, mid_b_;
+
+  Eigen::VectorXd solution_, zl_, zu_, lambda_;
+  double final_cost_ = 0.0;
+  bool stopped_by_budget_ = false;
+
+ public:
+  int peers_total() const { return peers_total_; }
+};
+
+// ---------------------------------------------------------------------------------------------
+// The optimizer.
+
+struct TrajectoryOptimizer::Impl {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+};
+
+TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettings settings,
+                                         Clock clock)
+    : model_(model), settings_(std::move(settings)), clock_(std::move(clock)),
+      impl_(std::make_unique<Impl>()) {
+  settings_.validate();
+  impl_->app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *impl_->app->Options();
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("sb", "yes");  // no banner
+  o.SetStringValue("hessian_approximation", "exact");
+  o.SetStringValue("linear_solver", "mumps");
+  o.SetStringValue("mu_strategy", "adaptive");
+  o.SetNumericValue("tol", settings_.tolerance);
+  o.SetNumericValue("constr_viol_tol", settings_.constraint_tolerance);
+  o.SetNumericValue("acceptable_tol", settings_.acceptable_tolerance);
+  o.SetNumericValue("acceptable_constr_viol_tol", 1e-7);
+  o.SetIntegerValue("acceptable_iter", 3);
+  o.SetNumericValue("acceptable_obj_change_tol", settings_.acceptable_objective_change);
+  o.SetIntegerValue("max_iter", settings_.max_iterations);
+  o.SetNumericValue("max_cpu_time", settings_.cpu_time_budget);
+  for (const auto& [name, value] : settings_.ipopt_options) {
+    // Numeric if it parses as one, else integer, else string.
+    char* end = nullptr;
+    const double d = std::strtod(value.c_str(), &end);
+    const bool numeric = end != value.c_str() && *end == '\0';
+    if (numeric && value.find_first_of(".eE") == std::string::npos) {
+      o.SetIntegerValue(name, static_cast<int>(d));
+    } else if (numeric) {
+      o.SetNumericValue(name, d);
+    } else {
+      o.SetStringValue(name, value);
+    }
+  }
+  if (impl_->app->Initialize() != Ipopt::Solve_Succeeded) {
+    throw std::runtime_error("Ipopt failed to initialise (check the Ipopt options)");
+  }
+}
+
+TrajectoryOptimizer::~TrajectoryOptimizer() = default;
+
+PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
+  PlanResult result;
+  const double t_start = clock_ ? clock_() : 0.0;
+  if (!problem.x_start.allFinite() || !problem.x_goal.allFinite() || !problem.x_ref.allFinite() ||
+      !problem.u_ref.allFinite() || !std::isfinite(problem.t0)) {
+    result.status = SolveStatus::kFailed;
+    result.message = "the problem has a non-finite number";
+    return result;
+  }
+  // Quick infeasibility checks: the goal box must intersect the state bounds, and the goal must be
+  // reachable at the fastest speed within the longest horizon.
+  StateVector goal = problem.x_goal;
+  goal(ix::kYaw) = unwrap_angle(goal(ix::kYaw), problem.x_start(ix::kYaw));
+  for (int i = 0; i < kNx; ++i) {
+    if (goal(i) - settings_.final_box(i) > settings_.x_max(i) ||
+        goal(i) + settings_.final_box(i) < settings_.x_min(i)) {
+      result.status = SolveStatus::kInfeasible;
+      result.message = "the goal box lies outside the state bounds (state " + std::to_string(i) + ")";
+      return result;
+    }
+  }
+  const double max_speed = settings_.x_max.segment<3>(ix::kVx).cwiseAbs()
+                               .cwiseMax(settings_.x_min.segment<3>(ix::kVx).cwiseAbs()).norm();
+  const double reach = max_speed * settings_.h_max * settings_.intervals;
+  const double distance = (goal.segment<3>(ix::kPx) - problem.x_start.segment<3>(ix::kPx)).norm() -
+                          settings_.final_box.head<3>().norm() - settings_.initial_box.head<3>().norm();
+  if (distance > reach) {
+    result.status = SolveStatus::kInfeasible;
+    result.message = "the goal is out of reach: " + std::to_string(distance) + " m away, at most " +
+                     std::to_string(reach) + " m in the longest horizon";
+    return result;
+  }
+
+  Ipopt::OptionsList& o = *impl_->app->Options();
+  const bool warm = problem.warm_start_multipliers && last_.valid &&
+                    last_.intervals == settings_.intervals;
+  if (warm) {
+    // The adaptive barrier update ignores mu_init; a warm start needs the monotone one.
+    o.SetStringValue("mu_strategy", "monotone");
+    o.SetStringValue("warm_start_init_point", "yes");
+    o.SetNumericValue("mu_init", settings_.warm_start_mu_init);
+    o.SetNumericValue("warm_start_bound_push", 1e-6);
+    o.SetNumericValue("warm_start_bound_frac", 1e-6);
+    o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+    o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+    o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+  } else {
+    o.SetStringValue("mu_strategy", "adaptive");
+    o.SetStringValue("warm_start_init_point", "no");
+    o.SetNumericValue("mu_init", 0.1);
+  }
+
+  Ipopt::SmartPtr<TrajectoryNlp> nlp =
+      new TrajectoryNlp(model_, settings_, problem, warm ? &last_ : nullptr, clock_, t_start);
+  result.collision_constraints = nlp->collision_rows();
+  result.peers_considered = nlp->peers_considered();
+  result.peers_total = nlp->peers_total();
+
+  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+  try {
+    status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
+  } catch (const std::exception& e) {
+    result.status = SolveStatus::kFailed;
+    result.message = std::string("Ipopt threw: ") + e.what();
+    return result;
+  }
+  if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = impl_->app->Statistics(); IsValid(stats)) {
+    result.iterations = stats->IterationCount();
+    result.solve_time = stats->TotalCPUTime();
+  }
+  if (clock_) result.solve_time = clock_() - t_start;
+
+  switch (status) {
+    case Ipopt::Solve_Succeeded: result.status = SolveStatus::kSolved; break;
+    case Ipopt::Solved_To_Acceptable_Level: result.status = SolveStatus::kAcceptable; break;
+    case Ipopt::Infeasible_Problem_Detected:
+    case Ipopt::Restoration_Failed: result.status = SolveStatus::kInfeasible; break;
+    case Ipopt::Maximum_Iterations_Exceeded:
+    case Ipopt::Maximum_CpuTime_Exceeded: result.status = SolveStatus::kBudgetExceeded; break;
+    case Ipopt::User_Requested_Stop:
+      result.status = nlp->stopped_by_budget() ? SolveStatus::kBudgetExceeded : SolveStatus::kFailed;
+      break;
+    default: result.status = SolveStatus::kFailed; break;
+  }
+  result.message = "Ipopt status " + std::to_string(static_cast<int>(status));
+
+  HermiteTrajectory plan;
+  double max_defect = 0.0, margin = std::numeric_limits<double>::infinity();
+  const bool have_point = nlp->solution().size() > 0;
+  const bool finite = have_point && nlp->make_plan(nlp->solution(), &plan, &max_defect, &margin);
+  result.max_defect = max_defect;
+  result.min_clearance_margin = margin;
+  result.cost = nlp->final_cost();
+  if (result.usable()) {
+    if (!finite || max_defect > 1e-4 || margin < -1e-4) {
+      result.status = SolveStatus::kFailed;
+      result.message += finite ? "; the returned point violates its constraints" : "; non-finite solution";
+    } else {
+      result.plan = std::move(plan);
+      last_.z_lower = nlp->z_lower();
+      last_.z_upper = nlp->z_upper();
+      last_.lambda_defects = nlp->lambda().head(kNx * settings_.intervals);
+      last_.intervals = settings_.intervals;
+      last_.h = result.plan.time_step();
+      last_.valid = true;
+    }
+  }
+  return result;
+}
+
+}  // namespace wingswarm::core

@@ -1,0 +1,289 @@
+#include "wingswarm/core/trajectory_optimizer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "test_support.hpp"
+#include "wingswarm/core/integrator.hpp"
+#include "wingswarm/core/trim.hpp"
+
+namespace wingswarm::core {
+namespace {
+
+using testing::edge540;
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct Fixture {
+  FlightModel model{edge540()};
+  TrimResult trim = trim_level_flight(model, 4.0);
+
+  // Straight and level at 4 m/s from `from`, heading along x, goal 4 m ahead (one horizon).
+  PlanningProblem straight_problem(const Eigen::Vector3d& from, double t0 = 0.0) const {
+    PlanningProblem p;
+    p.t0 = t0;
+    p.x_start = trim.x;
+    p.x_start.segment<3>(ix::kPx) = from;
+    p.x_goal = trim.x;
+    p.x_goal.segment<3>(ix::kPx) = from + Eigen::Vector3d(4.0, 0.0, 0.0);
+    p.x_ref = trim.x;
+    p.u_ref = trim.u;
+    p.h_guess = 0.1;
+    return p;
+  }
+};
+
+SharedPlan straight_peer(AgentId id, double start, const Eigen::Vector3d& p0,
+                         const Eigen::Vector3d& v) {
+  SharedPlan plan;
+  plan.agent_id = id;
+  plan.start = start;
+  for (int k = 0; k <= 12; ++k) {
+    PlanKnot knot;
+    knot.t = 0.1 * k;
+    knot.p_W = p0 + v * knot.t;
+    knot.v_W = v;
+    plan.knots.push_back(knot);
+  }
+  return plan;
+}
+
+// Smallest distance between the plan and the peer, sampled every 1 ms.
+double min_separation(const HermiteTrajectory& plan, const TrajectoryObstacleMap& map, AgentId peer,
+                      double* at = nullptr) {
+  double best = 1e9;
+  for (double t = plan.start_time(); t <= plan.end_time() + 1e-12; t += 1e-3) {
+    const double d = (plan.state(t).segment<3>(ix::kPx) - map.sample(peer, t)->p_W).norm();
+    if (d < best) {
+      best = d;
+      if (at != nullptr) *at = t;
+    }
+  }
+  return best;
+}
+
+TEST(TrajectoryOptimizer, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDerivatives) {
+  Fixture f;
+  TrajectoryObstacleMap map(1);
+  map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}));
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.intervals = 5;  // fewer variables: the second-order check perturbs each one
+  const std::string out = (std::filesystem::temp_directory_path() /
+                           ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
+                              .string();
+  s.ipopt_options = {{"derivative_test", "second-order"},
+                     {"derivative_test_perturbation", "1e-7"},
+                     {"derivative_test_tol", "1e-4"},
+                     {"derivative_test_print_all", "no"},
+                     {"output_file", out},
+                     {"file_print_level", "4"},
+                     {"max_iter", "1"}};
+  TrajectoryOptimizer optimizer(f.model, s);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  // Check at a point that is not trivially trimmed: a perturbed straight-line guess.
+  HermiteTrajectory guess;
+  {
+    std::vector<StateVector> xs;
+    std::vector<InputVector> us;
+    std::vector<StateVector> fs;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> d(-1.0, 1.0);
+    for (int k = 0; k <= s.intervals; ++k) {
+      StateVector x = f.trim.x;
+      x.segment<3>(ix::kPx) << 0.8 * k, 0.05 * d(rng), 2.0 + 0.05 * d(rng);
+      for (int i = ix::kRoll; i < kNx; ++i) x(i) += 0.05 * d(rng);
+      InputVector u = f.trim.u;
+      for (int i = 0; i < kNu; ++i) u(i) += 0.05 * d(rng);
+      xs.push_back(x);
+      us.push_back(u);
+      fs.push_back(f.model.f(x, u));
+    }
+    guess = HermiteTrajectory(0.0, 0.2, xs, us, fs);
+  }
+  p.initial_guess = &guess;
+  p.obstacles = &map;
+  const PlanResult r = optimizer.solve(p);
+  EXPECT_GT(r.collision_constraints, 0);
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string log = text.str();
+  std::filesystem::remove(out);
+  EXPECT_NE(log.find("Starting derivative checker for first derivatives"), std::string::npos);
+  EXPECT_NE(log.find("Starting derivative checker for second derivatives"), std::string::npos);
+  EXPECT_NE(log.find("No errors detected by derivative checker"), std::string::npos) << log.substr(0, 4000);
+}
+
+TEST(TrajectoryOptimizer, SolvedPlanHasTinyDefectsAndMatchesFineIntegrationOfItsControls) {
+  Fixture f;
+  TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()));
+  // A level turn toward a goal one horizon ahead and to the left.
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.x_goal.segment<3>(ix::kPx) << 3.2, 1.6, 2.0;
+  p.x_goal(ix::kYaw) = 0.9;
+  const PlanResult r = optimizer.solve(p);
+  ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+  EXPECT_LT(r.max_defect, 1e-6);
+  // Integrate the plan's own controls (linear between knots) with fine RK4 from x_0.
+  const HermiteTrajectory& plan = r.plan;
+  StateVector x = plan.knot_states().front();
+  double worst = 0.0;
+  const double dt = 1e-4;
+  for (double t = plan.start_time(); t < plan.end_time() - 1e-12; t += dt) {
+    const double step = std::min(dt, plan.end_time() - t);
+    // Input at the midpoint of the step (the plan's inputs are linear in time).
+    x = rk4_step(f.model, x, plan.input(t + 0.5 * step), step);
+    worst = std::max(worst, (x.segment<3>(ix::kPx) - plan.state(t + step).segment<3>(ix::kPx)).norm());
+  }
+  EXPECT_LT(worst, 0.05);
+  std::printf("  turn plan: %d iterations, h = %.4f s, max defect %.2e, RK4 deviation %.4f m\n",
+              r.iterations, plan.time_step(), r.max_defect, worst);
+  // The goal box holds.
+  const StateVector& xn = plan.knot_states().back();
+  EXPECT_LT((xn.segment<3>(ix::kPx) - p.x_goal.segment<3>(ix::kPx)).cwiseAbs().maxCoeff(), 0.2 + 1e-6);
+}
+
+struct Encounter {
+  const char* name;
+  Eigen::Vector3d peer_start;
+  Eigen::Vector3d peer_velocity;
+};
+
+class EncounterTest : public ::testing::TestWithParam<Encounter> {};
+
+TEST_P(EncounterTest, ConstraintKeepsSeparationAtAndBetweenKnotsWhereTheFreePlanWouldConflict) {
+  Fixture f;
+  const Encounter e = GetParam();
+  const PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  TrajectoryObstacleMap map(1);
+  ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+
+  // Without the peer: the plan runs through the conflict.
+  TrajectoryOptimizer free_optimizer(f.model, settings);
+  const PlanResult free = free_optimizer.solve(p);
+  ASSERT_TRUE(free.usable()) << to_string(free.status);
+  const double free_sep = min_separation(free.plan, map, 2);
+  EXPECT_LT(free_sep, settings.separation) << "test premise: the encounter is a conflict";
+
+  TrajectoryOptimizer optimizer(f.model, settings);
+  p.obstacles = &map;
+  const PlanResult r = optimizer.solve(p);
+  ASSERT_TRUE(r.usable()) << e.name << ": " << to_string(r.status) << " " << r.message;
+  EXPECT_EQ(r.peers_considered, 1);
+  EXPECT_LT(r.max_defect, 1e-6);
+  for (int k = 0; k <= r.plan.intervals(); ++k) {
+    const double tk = r.plan.knot_time(k);
+    EXPECT_GE((r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, tk)->p_W).norm(),
+              settings.separation - 1e-6);
+  }
+  double at = 0.0;
+  const double sep = min_separation(r.plan, map, 2, &at);
+  EXPECT_GE(sep, settings.separation - 1e-6) << "between knots, at t = " << at;
+  std::printf("  %s: free plan passes %.3f m from the peer; constrained plan %.3f m (%d its, %.1f ms)\n",
+              e.name, free_sep, sep, r.iterations, 1e3 * r.solve_time);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    HeadOnAndCrossing, EncounterTest,
+    ::testing::Values(Encounter{"head-on, 0.5 m above", {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}},
+                      Encounter{"crossing from the right", {2.0, -2.0, 2.1}, {0.0, 4.0, 0.0}}),
+    [](const ::testing::TestParamInfo<Encounter>& param) {
+      return param.index == 0 ? std::string("HeadOn") : std::string("Crossing");
+    });
+
+TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
+  Fixture f;
+  TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()), now_seconds);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.x_goal.segment<3>(ix::kPx) << 60.0, 0.0, 2.0;
+  const double t0 = now_seconds();
+  const PlanResult r = optimizer.solve(p);
+  EXPECT_EQ(r.status, SolveStatus::kInfeasible);
+  EXPECT_TRUE(r.plan.empty());
+  EXPECT_NE(r.message.find("out of reach"), std::string::npos);
+  EXPECT_LT(now_seconds() - t0, 0.1);
+}
+
+TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.max_iterations = 100;
+  TrajectoryOptimizer optimizer(f.model, s, now_seconds);
+  TrajectoryObstacleMap map(1);
+  // The peer flies exactly our path, at our position, at our speed.
+  map.update(straight_peer(2, 0.0, {0.0, 0.0, 2.0}, {4.0, 0.0, 0.0}));
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.obstacles = &map;
+  const PlanResult r = optimizer.solve(p);
+  EXPECT_TRUE(r.status == SolveStatus::kInfeasible || r.status == SolveStatus::kBudgetExceeded)
+      << to_string(r.status);
+  EXPECT_TRUE(r.plan.empty());
+  EXPECT_FALSE(r.message.empty());
+  EXPECT_LT(r.solve_time, 2.0);
+}
+
+TEST(TrajectoryOptimizer, NonFiniteProblemFailsCleanly) {
+  Fixture f;
+  TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()));
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.x_start(ix::kVx) = std::nan("");
+  const PlanResult r = optimizer.solve(p);
+  EXPECT_EQ(r.status, SolveStatus::kFailed);
+  EXPECT_TRUE(r.plan.empty());
+}
+
+// A receding-horizon sequence: a 3 m circle at 4 m/s, replanned every 0.2 s toward the point one
+// horizon ahead, each plan starting where the previous one is at the switch time.
+int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
+  TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()));
+  HermiteTrajectory previous, guess;
+  StateVector start = f.trim.x;
+  start.segment<3>(ix::kPx) << 0.0, -3.0, 2.0;
+  int total = 0;
+  for (int i = 0; i <= steps; ++i) {
+    const double t0 = 0.2 * i;
+    PlanningProblem p;
+    p.t0 = t0;
+    p.x_start = start;
+    const double angle = (t0 + 1.0) * 4.0 / 3.0;
+    p.x_goal = f.trim.x;
+    p.x_goal.segment<3>(ix::kPx) << 3.0 * std::sin(angle), -3.0 * std::cos(angle), 2.0;
+    p.x_goal(ix::kYaw) = angle;
+    p.x_ref = f.trim.x;
+    p.u_ref = f.trim.u;
+    if (warm && i > 0) {
+      guess = previous.shifted(0.2);
+      p.initial_guess = &guess;
+      p.warm_start_multipliers = true;
+      p.multiplier_shift = 0.2;
+    }
+    const PlanResult r = optimizer.solve(p);
+    EXPECT_TRUE(r.usable()) << "step " << i << ": " << to_string(r.status);
+    if (!r.usable()) return 1 << 20;
+    EXPECT_LT(r.max_defect, 1e-6);
+    if (i > 0) total += r.iterations;  // the first solve is cold either way
+    previous = r.plan;
+    start = previous.state(t0 + 0.2);
+  }
+  return total;
+}
+
+TEST(TrajectoryOptimizer, WarmStartFromTheShiftedPlanAndMultipliersNeedsFewerIterations) {
+  Fixture f;
+  const int cold = receding_horizon_iterations(f, false, 9);
+  const int warm = receding_horizon_iterations(f, true, 9);
+  EXPECT_LT(warm, cold);
+  std::printf("  9 receding-horizon solves: %d iterations cold, %d warm\n", cold, warm);
+}
+
+}  // namespace
+}  // namespace wingswarm::core
