@@ -64,7 +64,7 @@ void FileDescriptor::reset() noexcept {
 }
 
 UdpSocket::UdpSocket(const Endpoint& local, bool reuse_address)
-    : fd_(::socket(AF_INET, SOCK_DGRAM, 0)) {
+    : fd_(::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0)) {
   if (!fd_.valid()) throw_errno("socket(UDP)");
   set_nonblocking(fd_.get());
   if (reuse_address) {
@@ -152,7 +152,7 @@ FileDescriptor connect_tcp(const Endpoint& to, double timeout) noexcept {
   } catch (...) {
     return {};
   }
-  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM, 0));
+  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
   if (!fd.valid()) return {};
   const int flags = fcntl(fd.get(), F_GETFL, 0);
   if (flags < 0 || fcntl(fd.get(), F_SETFL, flags | O_NONBLOCK) < 0) return {};
@@ -170,7 +170,7 @@ FileDescriptor connect_tcp(const Endpoint& to, double timeout) noexcept {
 }
 
 FileDescriptor listen_tcp(const Endpoint& local) {
-  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM, 0));
+  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
   if (!fd.valid()) throw_errno("socket(TCP)");
   const int one = 1;
   setsockopt(fd.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));

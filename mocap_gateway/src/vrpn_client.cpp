@@ -82,7 +82,7 @@ void VrpnClient::poll(double timeout, MocapSink& sink) {
 
 void VrpnClient::start_connect(double now) {
   const sockaddr_in a = server_.to_sockaddr();
-  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM, 0));
+  FileDescriptor fd(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
   state_since_ = now;
   if (!fd.valid() || fcntl(fd.get(), F_SETFL, fcntl(fd.get(), F_GETFL, 0) | O_NONBLOCK) != 0) {
     ++counters_.connect_failures;

@@ -1,0 +1,268 @@
+// The real wingswarm-mocap process against a test NatNet server on 127.0.0.1, read back through
+// a DDS reader in this process: a known trajectory at 100 Hz comes out converted to the world
+// frame, differentiated and stamped with the frames' own times; tracking loss and a server
+// restart are published as invalid within 20 ms and recovered from.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "gateway_test_support.hpp"
+
+namespace wingswarm::mocap::testing {
+namespace {
+
+using core::StateQuality;
+using std::chrono::duration;
+constexpr core::AgentId kAlpha = 11;  // bound by rigid-body name (through MODELDEF)
+constexpr core::AgentId kBravo = 12;  // bound by streaming id
+constexpr double kDt = 0.01;
+
+std::vector<TestBody> bodies() {
+  Trajectory a;
+  Trajectory b;
+  b.phase = 2.0;
+  b.center = {-4.0, 1.0, 2.0};
+  b.omega = -1.5;
+  Trajectory c;
+  c.phase = 1.0;
+  return {{1, "Alpha", a}, {2, "Bravo", b}, {3, "Unbound", c}};
+}
+
+std::string config(std::uint16_t port, bool multicast) {
+  std::ostringstream o;
+  o << "source: natnet\n"
+    << "natnet: {server_address: 127.0.0.1, command_port: " << port
+    << ", local_address: 127.0.0.1, multicast: " << (multicast ? "true" : "false")
+    << ", keepalive_interval: 0.1, reconnect_timeout: 0.2}\n"
+    << "axes: {up: y}\nframe_rate: 100\nsilence_periods: 1.2\n"
+    << "dds: {domain_id: " << test_domain() << ", participant_name: mocap_test_gateway}\n"
+    << "planes:\n  - {agent_id: " << kAlpha << ", rigid_body: Alpha}\n"
+    << "  - {agent_id: " << kBravo << ", rigid_body_id: 2}\n";
+  return o.str();
+}
+
+// The float values the server put on the wire, converted back to W as the gateway must.
+Eigen::Vector3d wire_position(const Trajectory& t, double tau) {
+  const Eigen::Vector3d m = to_motive(t.p_W(tau));
+  const Eigen::Vector3f f = m.cast<float>();
+  return {static_cast<double>(f.x()), -static_cast<double>(f.z()), static_cast<double>(f.y())};
+}
+
+// Checks every valid sample of `agent` from `server` against the trajectory; returns how many.
+std::size_t check_against_trajectory(const std::vector<Received>& samples, core::AgentId agent,
+                                     const Trajectory& trajectory, const TestServerBase& server) {
+  std::size_t checked = 0;
+  std::optional<double> previous_yaw;
+  for (const auto& r : samples) {
+    const auto& s = r.state;
+    if (s.agent_id != agent) continue;
+    if (previous_yaw) {
+      EXPECT_LT(std::abs(s.euler_zyx.z() - *previous_yaw), 0.5) << "yaw must be continuous";
+    }
+    previous_yaw = s.euler_zyx.z();
+    if (s.quality != StateQuality::kValid) continue;
+    const auto sent = server.frame(s.frame_number);
+    if (!sent) continue;
+    const double tau = sent->tau;
+    // Position: the wire's floats, exactly, in W.
+    EXPECT_LT((s.p_W - wire_position(trajectory, tau)).norm(), 1e-9) << "frame " << s.frame_number;
+    // Velocity: the secant of consecutive frames; it equals v at the midpoint to O(dt^2).
+    const Eigen::Vector3d secant =
+        (wire_position(trajectory, tau) - wire_position(trajectory, tau - kDt)) / kDt;
+    EXPECT_LT((s.v_W - secant).norm(), 1e-6) << "frame " << s.frame_number;
+    EXPECT_LT((s.v_W - trajectory.v_W(tau - kDt / 2)).norm(), 5e-4) << "frame " << s.frame_number;
+    EXPECT_LT((s.w_B - trajectory.w_B(tau - kDt / 2)).norm(), 2e-3) << "frame " << s.frame_number;
+    const Eigen::Vector3d e = trajectory.euler(tau);
+    EXPECT_NEAR(s.euler_zyx.x(), e.x(), 1e-5);
+    EXPECT_NEAR(s.euler_zyx.y(), e.y(), 1e-5);
+    EXPECT_NEAR(wrap(s.euler_zyx.z() - e.z()), 0.0, 1e-5);
+    // Stamp: the frame's mid-exposure time on the swarm clock, not its (4 ms later) receipt.
+    EXPECT_NEAR(s.stamp, sent->frame_time, 0.002) << "frame " << s.frame_number;
+    ++checked;
+  }
+  return checked;
+}
+
+bool enough_valid(const std::vector<Received>& s, std::size_t n) {
+  return count(s, kAlpha, StateQuality::kValid) >= n && count(s, kBravo, StateQuality::kValid) >= n;
+}
+
+void stream_known_trajectory(const natnet::Version& version) {
+  // GIVEN a NatNet server streaming three bodies at 100 Hz (with junk packets in between)
+  NatNetServerOptions options;
+  options.version = version;
+  NatNetTestServer server(options, bodies());
+  StateRecorder recorder(test_domain());
+  // WHEN the gateway process reads it in unicast mode
+  GatewayProcess gateway(config(server.command_port(), false));
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 150); }, 20.0))
+      << "valid samples: " << count(recorder.samples(), kAlpha, StateQuality::kValid) << ", "
+      << count(recorder.samples(), kBravo, StateQuality::kValid);
+  EXPECT_EQ(gateway.stop(), 0) << "clean exit on SIGTERM";
+  server.stop();
+  // THEN every valid sample matches the trajectory: converted, differenced and stamped right
+  const auto samples = recorder.samples();
+  const auto b = bodies();
+  EXPECT_GE(check_against_trajectory(samples, kAlpha, b[0].trajectory, server), 100u);
+  EXPECT_GE(check_against_trajectory(samples, kBravo, b[1].trajectory, server), 100u);
+  EXPECT_GE(server.keepalives(), 1u) << "unicast clients keep the server alive";
+  // No sample was invalid except where the server itself paused (a loaded machine can
+  // deschedule its thread for longer than the silence timeout).
+  expect_invalid_only_after_server_pauses(samples, server);
+}
+
+TEST(NatNetGateway, KnownTrajectoryComesOutConvertedDifferencedAndStampedNatNet30) {
+  stream_known_trajectory({3, 0, 0, 0});
+}
+
+TEST(NatNetGateway, KnownTrajectoryComesOutConvertedDifferencedAndStampedNatNet41) {
+  stream_known_trajectory({4, 1, 0, 0});
+}
+
+// Loopback multicast needs a kernel that loops multicast on lo; skip (documented) if it cannot.
+bool loopback_multicast_works(const std::string& group, std::uint16_t port) {
+  try {
+    UdpSocket rx(Endpoint{"0.0.0.0", port}, true);
+    rx.join_multicast(group, "127.0.0.1");
+    UdpSocket tx(Endpoint{"127.0.0.1", 0});
+    tx.set_multicast_interface("127.0.0.1");
+    const std::vector<std::uint8_t> ping{1, 2, 3};
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      tx.send_to(ping, Endpoint{group, port});
+      const std::array<int, 1> fds{rx.fd()};
+      std::array<bool, 1> readable{};
+      wait_readable(fds, 0.05, readable);
+      std::vector<std::uint8_t> buffer(16);
+      Endpoint from;
+      bool truncated = false;
+      if (readable[0] && rx.receive(buffer, from, truncated)) return true;
+    }
+  } catch (const std::exception&) {
+  }
+  return false;
+}
+
+TEST(NatNetGateway, MulticastStreamJoinsTheGroupAnnouncedInServerInfo) {
+  // A free port for the data stream, announced to the gateway only through SERVERINFO.
+  const std::uint16_t data_port = UdpSocket(Endpoint{"127.0.0.1", 0}).local_endpoint().port;
+  const std::string group = "239.255.42.99";
+  if (!loopback_multicast_works(group, data_port)) {
+    GTEST_SKIP() << "multicast does not loop back on 127.0.0.1 here; unicast is tested above";
+  }
+  NatNetServerOptions options;
+  options.version = {4, 0, 0, 0};
+  options.multicast = true;
+  options.multicast_group = group;
+  options.data_port = data_port;
+  NatNetTestServer server(options, bodies());
+  StateRecorder recorder(test_domain());
+  GatewayProcess gateway(config(server.command_port(), true));
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 100); }, 20.0));
+  gateway.stop();
+  server.stop();
+  const auto b = bodies();
+  EXPECT_GE(check_against_trajectory(recorder.samples(), kAlpha, b[0].trajectory, server), 50u);
+}
+
+TEST(NatNetGateway, TrackingLossIsInvalidWithin20msAndRecovers) {
+  NatNetTestServer server({}, bodies());
+  StateRecorder recorder(test_domain());
+  GatewayProcess gateway(config(server.command_port(), false));
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 30); }, 20.0));
+
+  // WHEN Motive loses Alpha (params bit cleared, zero pose)
+  server.set_tracked(1, false);
+  ASSERT_TRUE(recorder.wait_for(
+      [](const auto& s) { return count(s, kAlpha, StateQuality::kTrackingLost) >= 1; }, 5.0));
+  // THEN the first invalid sample is the first untracked frame, published within 20 ms of it
+  const auto samples = recorder.samples();
+  const auto lost = std::find_if(samples.begin(), samples.end(), [](const Received& r) {
+    return r.state.agent_id == kAlpha && r.state.quality == StateQuality::kTrackingLost;
+  });
+  const auto frames = server.frames();
+  const auto first_untracked = std::find_if(frames.begin(), frames.end(),
+                                            [](const SentFrame& f) { return !f.tracked.at(1); });
+  ASSERT_NE(first_untracked, frames.end());
+  EXPECT_EQ(lost->state.frame_number, first_untracked->frame_number);
+  EXPECT_LT(duration<double>(lost->at - first_untracked->sent).count(), 0.020);
+  EXPECT_NEAR(lost->state.stamp, first_untracked->frame_time, 0.002);
+  EXPECT_FALSE(lost->state.valid());
+
+  // Bravo is unaffected meanwhile.
+  const std::size_t bravo_before = count(samples, kBravo, StateQuality::kValid);
+  ASSERT_TRUE(recorder.wait_for(
+      [&](const auto& s) { return count(s, kBravo, StateQuality::kValid) >= bravo_before + 10; }, 5.0));
+
+  // WHEN Alpha is tracked again THEN it restarts with a first frame, then valid samples
+  const std::size_t alpha_valid = count(recorder.samples(), kAlpha, StateQuality::kValid);
+  server.set_tracked(1, true);
+  ASSERT_TRUE(recorder.wait_for(
+      [&](const auto& s) { return count(s, kAlpha, StateQuality::kValid) >= alpha_valid + 20; }, 5.0));
+  // (The very first first-frame sample may predate DDS matching: look after the loss.)
+  const auto after_loss = recorder.samples();
+  EXPECT_TRUE(std::any_of(after_loss.begin(), after_loss.end(), [&](const Received& r) {
+    return r.state.agent_id == kAlpha && r.state.quality == StateQuality::kFirstFrame &&
+           r.state.frame_number > first_untracked->frame_number;
+  }));
+  gateway.stop();
+  server.stop();
+  EXPECT_GE(check_against_trajectory(recorder.samples(), kAlpha, bodies()[0].trajectory, server), 40u);
+}
+
+TEST(NatNetGateway, ServerRestartIsInvalidWithin20msAndRecoversAfterReconnect) {
+  auto server = std::make_unique<NatNetTestServer>(NatNetServerOptions{}, bodies());
+  const std::uint16_t port = server->command_port();
+  StateRecorder recorder(test_domain());
+  GatewayProcess gateway(config(port, false));
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 30); }, 20.0));
+
+  // WHEN the server dies
+  server->stop();
+  const SteadyTime last_sent = server->frames().back().sent;
+  const double last_frame_time = server->frames().back().frame_time;
+  auto invalid = [](const Received& r) {
+    return r.state.quality == StateQuality::kStale || r.state.quality == StateQuality::kTrackingLost;
+  };
+  ASSERT_TRUE(recorder.wait_for(
+      [&](const auto& s) {
+        return std::count_if(s.begin(), s.end(), [&](const Received& r) {
+                 return invalid(r) && r.at > last_sent;
+               }) >= 2;
+      },
+      5.0));
+  // THEN both planes are invalid within 20 ms of the last frame
+  for (core::AgentId agent : {kAlpha, kBravo}) {
+    const auto samples = recorder.samples();
+    const auto first = std::find_if(samples.begin(), samples.end(), [&](const Received& r) {
+      return r.state.agent_id == agent && invalid(r) && r.at > last_sent;
+    });
+    ASSERT_NE(first, samples.end()) << agent;
+    EXPECT_EQ(first->state.quality, StateQuality::kStale);
+    EXPECT_LT(duration<double>(first->at - last_sent).count(), 0.020) << agent;
+    EXPECT_LT(first->state.stamp - last_frame_time, 0.020) << agent;
+  }
+
+  // WHEN a new server (new clock, frame numbers from 0) starts on the same port
+  const std::size_t before = recorder.samples().size();
+  NatNetServerOptions same_port;
+  same_port.command_port = port;
+  server = std::make_unique<NatNetTestServer>(same_port, bodies());
+  // THEN the gateway reconnects and publishes valid, correctly stamped states again
+  ASSERT_TRUE(recorder.wait_for(
+      [&](const auto& s) {
+        std::size_t n = 0;
+        for (std::size_t i = before; i < s.size(); ++i) n += s[i].state.quality == StateQuality::kValid;
+        return n >= 60;
+      },
+      10.0));
+  gateway.stop();
+  server->stop();
+  const auto all = recorder.samples();
+  const std::vector<Received> after(all.begin() + static_cast<std::ptrdiff_t>(before), all.end());
+  EXPECT_GE(check_against_trajectory(after, kAlpha, bodies()[0].trajectory, *server), 20u);
+}
+
+}  // namespace
+}  // namespace wingswarm::mocap::testing

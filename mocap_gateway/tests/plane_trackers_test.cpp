@@ -1,0 +1,97 @@
+// PlaneTrackers: binding rigid bodies to planes and the silence watchdog.
+
+#include <gtest/gtest.h>
+
+#include "plane_trackers.hpp"
+
+namespace wingswarm::mocap {
+namespace {
+
+RigidBodyObservation natnet_body(std::int32_t id, double t, double x) {
+  RigidBodyObservation b;
+  b.id = id;
+  b.p_M = {x, 1.0, 0.0};
+  b.source_time = t;
+  b.stamp = t + 100.0;
+  b.receipt = t + 100.001;
+  b.frame_number = static_cast<std::uint64_t>(t * 100.0);
+  return b;
+}
+
+std::vector<PlaneBinding> bindings() {
+  PlaneBinding by_name;
+  by_name.agent_id = 1;
+  by_name.rigid_body_name = "Alpha";
+  PlaneBinding by_id;
+  by_id.agent_id = 2;
+  by_id.rigid_body_id = 7;
+  return {by_name, by_id};
+}
+
+TEST(PlaneTrackers, BindsNatNetBodiesByIdAndByModelName) {
+  PlaneTrackers t(bindings(), AxisConversion(UpAxis::kY, 0, Eigen::Vector3d::Zero()), {});
+  EXPECT_TRUE(t.observe(natnet_body(7, 1.0, 0.5)).has_value());
+  // "Alpha" is unknown until the model definitions name body 3.
+  EXPECT_FALSE(t.observe(natnet_body(3, 1.0, 0.5)).has_value());
+  EXPECT_EQ(t.unbound_observations(), 1u);
+  t.set_rigid_body_names({{3, "Alpha"}, {4, "Other"}});
+  const auto s = t.observe(natnet_body(3, 1.01, 0.5));
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->agent_id, 1u);
+  // Converted from Y up: (x, y, z)_M = (0.5, 1, 0) -> (0.5, 0, 1)_W.
+  EXPECT_EQ(s->p_W, Eigen::Vector3d(0.5, 0.0, 1.0));
+  EXPECT_DOUBLE_EQ(s->stamp, 101.01);
+}
+
+TEST(PlaneTrackers, BindsVrpnBodiesByNameAndSensor) {
+  PlaneBinding b;
+  b.agent_id = 4;
+  b.rigid_body_name = "Plane1";
+  b.sensor = 1;
+  PlaneTrackers t({b}, AxisConversion(), {});
+  RigidBodyObservation o;
+  o.name = "Plane1";
+  o.sensor = 0;
+  EXPECT_FALSE(t.observe(o).has_value());
+  o.sensor = 1;
+  EXPECT_TRUE(t.observe(o).has_value());
+}
+
+TEST(PlaneTrackers, AZeroQuaternionIsTrackingLoss) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  auto o = natnet_body(7, 1.0, 0.0);
+  o.q_MR = Eigen::Quaterniond(0, 0, 0, 0);
+  const auto s = t.observe(o);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->quality, core::StateQuality::kTrackingLost);
+}
+
+TEST(PlaneTrackers, SilenceIsTrackingLostWhileTheStreamLivesAndStaleWhenItDies) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(natnet_body(3, 1.0, 0.0));
+  t.observe(natnet_body(7, 1.0, 0.0));
+  EXPECT_TRUE(t.check_silence(101.010, 0.015, true).empty());
+  t.observe(natnet_body(7, 1.01, 0.0));  // only body 7 keeps coming
+  const auto lost = t.check_silence(101.0175, 0.015, true);
+  ASSERT_EQ(lost.size(), 1u);
+  EXPECT_EQ(lost[0].agent_id, 1u);
+  EXPECT_EQ(lost[0].quality, core::StateQuality::kTrackingLost);
+  const auto stale = t.check_silence(101.03, 0.015, false);
+  ASSERT_EQ(stale.size(), 1u);
+  EXPECT_EQ(stale[0].agent_id, 2u);
+  EXPECT_EQ(stale[0].quality, core::StateQuality::kStale);
+}
+
+TEST(PlaneTrackers, DuplicateBindingsAreAClearError) {
+  auto b = bindings();
+  b[1].agent_id = 1;
+  EXPECT_THROW(PlaneTrackers(b, AxisConversion(), {}), std::invalid_argument);
+  b = bindings();
+  b.push_back(b[0]);
+  b.back().agent_id = 9;
+  EXPECT_THROW(PlaneTrackers(b, AxisConversion(), {}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wingswarm::mocap
