@@ -74,4 +74,6 @@ wingswarm_add_fuzzer(NAME rc_msp_decoder_fuzz SECONDS 60
           ${rc_shared_dir}/rc_shared/ppm_relay.cpp)
 if(TARGET rc_msp_decoder_fuzz)
   target_include_directories(rc_msp_decoder_fuzz PRIVATE ${rc_shared_dir})
+  # Seed inputs (reference example, acknowledgement, garbage before frames) into its corpus.
+  file(COPY ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/ DESTINATION ${CMAKE_CURRENT_BINARY_DIR}/rc_msp_decoder_fuzz_corpus)
 endif()
