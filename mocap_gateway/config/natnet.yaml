@@ -7,10 +7,11 @@ natnet:
   server_address: 192.168.1.10   # the Motive PC
   command_port: 1510             # Motive's command port (UDP)
   local_address: 192.168.1.20    # this machine's address on the mocap network
-  multicast: true                # false: unicast, kept alive with KEEPALIVE
+  multicast: true                # false: unicast (frames come to the command socket),
+                                 # kept alive with KEEPALIVE
   multicast_group: ""            # "": the group Motive announces in SERVERINFO (239.255.42.99)
   data_port: 0                   # 0: the data port Motive announces (1511)
-  keepalive_interval: 1.0        # unicast keepalive period [s]
+  keepalive_interval: 0.25       # unicast keepalive period [s]
   reconnect_timeout: 0.5         # no frames for this long: send CONNECT again [s]
 
 axes:

@@ -99,7 +99,14 @@ std::string Gateway::summary() const {
   if (natnet_) {
     const auto& c = natnet_->counters();
     o << "; natnet packets " << c.packets << ", frames " << c.frames << ", dropped " << c.dropped
-      << " (oversized " << c.oversized << "), foreign " << c.foreign;
+      << " (oversized " << c.oversized;
+    for (std::size_t e = 1; e < c.dropped_by_error.size(); ++e) {
+      if (c.dropped_by_error[e] != 0) {
+        o << ", " << natnet::to_string(static_cast<natnet::ParseError>(e)) << " "
+          << c.dropped_by_error[e];
+      }
+    }
+    o << "), foreign " << c.foreign;
   } else {
     const auto c = vrpn_->counters();
     o << "; vrpn connections " << c.connections << ", poses " << c.stream.poses

@@ -21,11 +21,11 @@ enum class SourceKind { kNatNet, kVrpn };
 struct NatNetSettings {
   std::string server_address = "127.0.0.1";  ///< Motive's IPv4 address
   std::uint16_t command_port = 1510;         ///< server command port (UDP)
-  std::string local_address = "0.0.0.0";     ///< local interface to bind and join on
+  std::string local_address = "0.0.0.0";     ///< local interface to bind and join on (0.0.0.0: any)
   bool multicast = true;                     ///< multicast data; false: unicast with keepalive
   std::string multicast_group;               ///< "" : the group announced in SERVERINFO
   std::uint16_t data_port = 0;               ///< multicast data port; 0: the one in SERVERINFO
-  double keepalive_interval = 1.0;           ///< unicast KEEPALIVE period [s]
+  double keepalive_interval = 0.25;          ///< unicast KEEPALIVE period [s]
   double reconnect_timeout = 0.5;            ///< silence after which CONNECT is sent again [s]
 };
 

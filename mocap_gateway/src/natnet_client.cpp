@@ -163,9 +163,7 @@ void NatNetClient::handle_server_info(const natnet::ServerInfo& info, MocapSink&
     if (!data_socket_ || group != data_group_ || port != data_port_) {
       try {
         auto socket = std::make_unique<UdpSocket>(Endpoint{"0.0.0.0", port}, true);
-        socket->join_multicast(group, settings_.local_address == "0.0.0.0"
-                                          ? std::string("0.0.0.0")
-                                          : settings_.local_address);
+        socket->join_multicast(group, settings_.local_address);
         data_socket_ = std::move(socket);
         data_group_ = group;
         data_port_ = port;

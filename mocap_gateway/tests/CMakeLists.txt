@@ -4,7 +4,8 @@
 
 set(mocap_test_defs
   WINGSWARM_MOCAP_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  WINGSWARM_MOCAP_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../config")
+  WINGSWARM_MOCAP_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../config"
+  WINGSWARM_MOCAP_FUZZ_SEEDS="${CMAKE_CURRENT_SOURCE_DIR}/../fuzz/seeds")
 
 foreach(unit IN ITEMS natnet_protocol vrpn_protocol plane_state_estimator clock_mapping
                       axis_conversion plane_trackers gateway_config parser_corruption)

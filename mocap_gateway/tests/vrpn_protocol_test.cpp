@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -37,6 +40,25 @@ Bytes typical_stream() {
   append(s, encode_message(3, 6, 100, 260000, 10, Bytes(72, 0)));
   append(s, pose_message(3, 5, 100, 260000, 1.5));
   return s;
+}
+
+TEST(VrpnStream, AStreamWrittenByAnIndependentEncoderParses) {
+  // fuzz/seeds/vrpn_stream.bin was written by a Python struct script from the documented layout
+  // (big-endian header, padded payload); its first byte is the fuzz harness's mode byte.
+  std::ifstream in(std::string(WINGSWARM_MOCAP_FUZZ_SEEDS) + "/vrpn_stream.bin", std::ios::binary);
+  ASSERT_TRUE(in.good());
+  const Bytes file{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  Bytes s = cookie();
+  s.insert(s.end(), file.begin() + 1, file.end());
+  StreamParser p;
+  std::vector<TrackerPose> poses;
+  EXPECT_EQ(p.feed(s, poses), StreamStatus::kOk);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_EQ(poses[0].sender, "Plane1");
+  EXPECT_DOUBLE_EQ(poses[0].time, 100.005);
+  EXPECT_EQ(poses[1].position, (std::array<double, 3>{1.5, 2.0, 3.0}));
+  EXPECT_EQ(poses[1].quaternion, (std::array<double, 4>{0.0, 0.0, 0.0, 1.0}));
+  EXPECT_EQ(p.pending_bytes(), 0u);
 }
 
 TEST(VrpnCookie, MatchesTheDocumentedText) {
