@@ -1,6 +1,7 @@
 // rc_calibrate: the bench tool for a plane's channel calibration.
 //   set     hold one channel at a pulse width through the relay (to measure the throw)
 //   record  write a measured point (value at pulse) into the calibration file
+//   trim    set a surface's failsafe value (neutral or glide trim) in the calibration file
 //   show    check a calibration file and print its table and the relay's failsafe pulses
 // The relay is armed the regular way (arm low, then arm high); every other channel sits at its
 // failsafe pulse, and the throttle channel is refused unless --allow-throttle is given.
@@ -97,7 +98,6 @@ int main(int argc, char** argv) {
   bool allow_throttle = false;
   std::string function;
   double value = 0.0;
-  bool failsafe_point = false;
 
   auto* set = app.add_subcommand("set", "hold one channel at a pulse width through the relay");
   set->add_option("--calibration", file, "calibration YAML (layout and failsafe pulses); default layout if absent");
@@ -113,7 +113,11 @@ int main(int argc, char** argv) {
   record->add_option("--function", function, "throttle, aileron, elevator or rudder")->required();
   record->add_option("--value", value, "measured deflection [rad] (throttle: 0 or 1)")->required();
   record->add_option("--pulse", pulse, "pulse width that gave it [us]")->required()->check(CLI::Range(800, 2200));
-  record->add_flag("--failsafe", failsafe_point, "also make this value the channel's failsafe (glide trim)");
+
+  auto* trim = app.add_subcommand("trim", "set a surface's failsafe value (neutral or glide trim)");
+  trim->add_option("--calibration", file, "calibration YAML to update (created with the default layout)")->required();
+  trim->add_option("--function", function, "aileron, elevator or rudder")->required();
+  trim->add_option("--value", value, "deflection sent in failsafe and while disarmed [rad]")->required();
 
   auto* show = app.add_subcommand("show", "check a calibration file and print its table");
   show->add_option("--calibration", file, "calibration YAML")->required()->check(CLI::ExistingFile);
@@ -124,14 +128,20 @@ int main(int argc, char** argv) {
       print_table(rc::ChannelMap(rc::load_calibration_file(file)));
       return 0;
     }
-    if (*record) {
+    if (*record || *trim) {
       const auto f = rc::channel_function_from_string(function);
-      if (!f || *f == rc::ChannelFunction::kArm || *f == rc::ChannelFunction::kConstant) {
-        throw std::invalid_argument("--function " + function + ": expected throttle, aileron, elevator or rudder");
+      if (!f || *f == rc::ChannelFunction::kArm || *f == rc::ChannelFunction::kConstant ||
+          (*trim && *f == rc::ChannelFunction::kThrottle)) {
+        throw std::invalid_argument("--function " + function + ": expected " +
+                                    (*trim ? "aileron, elevator or rudder" : "throttle, aileron, elevator or rudder"));
       }
       auto cal = load_or_default(file);
       for (auto& c : cal.channels) {
         if (c.function != *f) continue;
+        if (*trim) {
+          c.failsafe_value = value;
+          continue;
+        }
         // A point at the same value (or, for an end point, beyond the old end) replaces it.
         std::erase_if(c.points, [&](const rc::CalibrationPoint& p) { return p.value == value; });
         c.points.push_back({value, static_cast<double>(pulse)});
@@ -143,7 +153,6 @@ int main(int argc, char** argv) {
                                       [](const auto& a, const auto& b) { return std::abs(a.value) < std::abs(b.value); });
           c.points = {c.points.front(), *mid, c.points.back()};
         }
-        if (failsafe_point) c.failsafe_value = value;
       }
       const rc::ChannelMap checked(cal);  // refuses to write an unusable calibration
       const std::string tmp = file + ".tmp";

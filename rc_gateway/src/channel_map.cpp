@@ -204,6 +204,7 @@ Calibration load_calibration_file(const std::string& path) {
 
 std::string to_yaml(const Calibration& cal) {
   YAML::Emitter out;
+  out.SetDoublePrecision(9);
   out << YAML::BeginMap << YAML::Key << "channels" << YAML::Value << YAML::BeginSeq;
   for (const auto& c : cal.channels) {
     out << YAML::BeginMap << YAML::Key << "function" << YAML::Value << to_string(c.function);
