@@ -9,7 +9,7 @@ out="${BUILD_DIR:-$here/../build}"
 mkdir -p "$out"
 avr-g++ -mmcu=atmega328p -DF_CPU=8000000UL -Os -std=gnu++11 -Wall -Wextra -Wshadow \
   -fno-exceptions -fno-rtti -ffunction-sections -fdata-sections -Wl,--gc-sections \
-  -I"$here" -x c++ "$here/ppm_relay.ino" -x none "$here"/src/rc_shared/*.cpp -o "$out/ppm_relay.elf"
+  -I"$here" "$here/relay_main.cpp" "$here"/src/rc_shared/*.cpp -o "$out/ppm_relay.elf"
 avr-objcopy -O ihex -R .eeprom "$out/ppm_relay.elf" "$out/ppm_relay.hex"
 avr-size -C --mcu=atmega328p "$out/ppm_relay.elf"
 if [[ $# -ge 1 ]]; then

@@ -1,0 +1,198 @@
+// The PPM relay's hardware side (see ppm_relay.ino for the overview): Timer1 output compare,
+// USART0 interrupt, status LED, and the glue to the shared relay logic in src/rc_shared.
+// Plain C++11 without the Arduino core, so that the sketch needs no .ino preprocessing and the
+// same file builds with avr-gcc alone.
+
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/wdt.h>
+#include <util/atomic.h>
+
+#include "relay_config.h"
+#include "relay_main.h"
+#include "src/rc_shared/ppm_relay.hpp"
+#include "src/rc_shared/ppm_schedule.hpp"
+#include "src/rc_shared/uart_baud.hpp"
+
+#if !defined(F_CPU) || F_CPU != 8000000
+#error "ppm_relay is timed for the 8 MHz Pro Mini: Timer1 prescaler 8 must give 1 us ticks"
+#endif
+
+static_assert(wingswarm::rc::baud_reachable(F_CPU, relay_config::kBaud),
+              "the 8 MHz UART cannot make relay_config::kBaud within 2 %");
+static_assert(relay_config::kChannelCount >= 1 && relay_config::kChannelCount <= 8, "1 to 8 channels");
+static_assert(relay_config::kArmChannel < relay_config::kChannelCount, "arm channel outside the frame");
+
+namespace {
+
+wingswarm::rc::RelaySettings make_settings() {
+  wingswarm::rc::RelaySettings s;
+  s.rules.channel_count = relay_config::kChannelCount;
+  s.rules.arm_channel = relay_config::kArmChannel;
+  for (uint8_t i = 0; i < wingswarm::rc::kMaxChannels; ++i) {
+    s.failsafe_pulses[i] = relay_config::kFailsafePulses[i];
+    s.safe_min[i] = relay_config::kSafeMin[i];
+    s.safe_max[i] = relay_config::kSafeMax[i];
+  }
+  s.policy.hold_after_us = relay_config::kHoldAfterUs;
+  s.policy.failsafe_after_us = relay_config::kFailsafeAfterUs;
+  s.policy.arm_frames = relay_config::kArmFrames;
+  return s;
+}
+
+wingswarm::rc::PpmRelay g_relay(make_settings());
+wingswarm::rc::PpmSchedule g_schedule(relay_config::kFailsafePulses, relay_config::kChannelCount);
+bool g_settings_ok = false;
+
+// ---- 32-bit microsecond clock from Timer1 --------------------------------------------------
+volatile uint16_t g_timer1_overflows = 0;
+
+}  // namespace
+
+ISR(TIMER1_OVF_vect) { ++g_timer1_overflows; }
+
+namespace {
+
+uint32_t micros32() {
+  uint16_t high;
+  uint16_t low;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    high = g_timer1_overflows;
+    low = TCNT1;
+    // An overflow that happened after interrupts were disabled is not counted yet.
+    if ((TIFR1 & _BV(TOV1)) != 0 && low < 0x8000U) ++high;
+  }
+  return (static_cast<uint32_t>(high) << 16) | low;
+}
+
+// ---- PPM by output compare ----------------------------------------------------------------
+// COM1x1:0 = 0b11 sets the pin on the next compare match, 0b10 clears it.
+uint8_t com_bits_for(bool separator_level) {
+  const bool high = separator_level == relay_config::kSeparatorHigh;
+  uint8_t bits = high ? (_BV(COM1A1) | _BV(COM1A0)) : _BV(COM1A1);
+  if (relay_config::kInvertedCopyOnOc1b) bits |= high ? _BV(COM1B1) : (_BV(COM1B1) | _BV(COM1B0));
+  return bits;
+}
+
+}  // namespace
+
+// The hardware has just switched the pin to the level of the segment that starts now.
+ISR(TIMER1_COMPA_vect) {
+  const wingswarm::rc::PpmSegment segment = g_schedule.next();
+  OCR1A += segment.duration_us;
+  OCR1B = OCR1A;
+  TCCR1A = com_bits_for(!segment.active);  // levels alternate: the next edge goes the other way
+}
+
+namespace {
+
+void start_ppm() {
+  DDRB |= _BV(DDB1);                                          // OC1A = D9
+  if (relay_config::kInvertedCopyOnOc1b) DDRB |= _BV(DDB2);   // OC1B = D10
+  TIMSK1 = 0;
+  TCCR1B = 0;              // stop Timer1 (the Arduino core set it up for analogWrite)
+  TCCR1A = com_bits_for(false);
+  TCCR1C = _BV(FOC1A) | _BV(FOC1B);  // force the idle level now
+  TCNT1 = 0;
+  OCR1A = 1000;            // first separator 1 ms after start
+  OCR1B = OCR1A;
+  TCCR1A = com_bits_for(true);
+  TIFR1 = _BV(OCF1A) | _BV(TOV1);
+  TIMSK1 = _BV(OCIE1A) | _BV(TOIE1);
+  TCCR1B = _BV(CS11);      // normal mode, prescaler 8: 1 us per tick at 8 MHz
+}
+
+// ---- USART0 -------------------------------------------------------------------------------
+const uint8_t kRxSize = 64;  // 2.5 ms of bytes at 250000 baud; a power of two
+volatile uint8_t g_rx[kRxSize];
+volatile uint8_t g_rx_head = 0;
+volatile uint8_t g_rx_tail = 0;
+volatile uint16_t g_rx_overflows = 0;    // ring full: byte dropped
+volatile uint16_t g_rx_line_errors = 0;  // framing error (byte dropped) or hardware overrun
+
+}  // namespace
+
+ISR(USART_RX_vect) {
+  const uint8_t status = UCSR0A;
+  const uint8_t byte = UDR0;
+  if ((status & (_BV(FE0) | _BV(DOR0))) != 0) ++g_rx_line_errors;
+  if ((status & _BV(FE0)) != 0) return;  // a byte with a framing error is not data
+  const uint8_t next = static_cast<uint8_t>((g_rx_head + 1U) & (kRxSize - 1U));
+  if (next == g_rx_tail) {
+    ++g_rx_overflows;
+    return;
+  }
+  g_rx[g_rx_head] = byte;
+  g_rx_head = next;
+}
+
+namespace {
+
+bool rx_pop(uint8_t* byte) {
+  const uint8_t tail = g_rx_tail;
+  if (tail == g_rx_head) return false;  // one-byte reads and writes: no lock needed
+  *byte = g_rx[tail];
+  g_rx_tail = static_cast<uint8_t>((tail + 1U) & (kRxSize - 1U));
+  return true;
+}
+
+void start_uart() {
+  const uint16_t ubrr = static_cast<uint16_t>(wingswarm::rc::ubrr_u2x(F_CPU, relay_config::kBaud));
+  UCSR0B = 0;
+  UCSR0A = _BV(U2X0);
+  UBRR0H = static_cast<uint8_t>(ubrr >> 8);
+  UBRR0L = static_cast<uint8_t>(ubrr & 0xFFU);
+  UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);  // 8N1
+  UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
+}
+
+// ---- status LED on D13 (PB5) --------------------------------------------------------------
+void show_state(uint32_t now_us) {
+  bool on = false;
+  switch (g_relay.state()) {
+    case wingswarm::rc::LinkState::kDisarmed: on = false; break;
+    case wingswarm::rc::LinkState::kArmed: on = true; break;
+    case wingswarm::rc::LinkState::kHold: on = ((now_us >> 16) & 1U) != 0; break;      // ~7.6 Hz
+    case wingswarm::rc::LinkState::kFailsafe: on = ((now_us >> 19) & 1U) != 0; break;  // ~1 Hz
+  }
+  if (!g_settings_ok) on = ((now_us >> 17) & 1U) != 0;  // bad relay_config.h: steady fast blink
+  if (on) {
+    PORTB |= _BV(PORTB5);
+  } else {
+    PORTB &= static_cast<uint8_t>(~_BV(PORTB5));
+  }
+}
+
+}  // namespace
+
+void relay_setup() {
+  cli();
+  g_settings_ok = wingswarm::rc::relay_settings_valid(make_settings());
+  DDRB |= _BV(DDB5);
+  start_ppm();
+  start_uart();
+  if (relay_config::kUseWatchdog) wdt_enable(WDTO_250MS);
+  sei();
+}
+
+void relay_loop() {
+  const uint32_t now = micros32();
+  uint8_t byte;
+  while (rx_pop(&byte)) {
+    if (g_settings_ok) g_relay.receive(byte, now);
+  }
+  g_relay.update(now);
+  // Taken by the compare ISR at the next frame start, never in the middle of a frame.
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { g_schedule.set_channels(g_relay.channels()); }
+  while ((UCSR0A & _BV(UDRE0)) != 0 && g_relay.take_tx_byte(&byte)) UDR0 = byte;
+  show_state(now);
+  if (relay_config::kUseWatchdog) wdt_reset();
+}
+
+#ifndef ARDUINO
+// Built with plain avr-gcc (no Arduino core): the same entry points.
+int main() {
+  relay_setup();
+  for (;;) relay_loop();
+}
+#endif
