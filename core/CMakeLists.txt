@@ -37,3 +37,5 @@ wingswarm_add_gtest(NAME core_trajectory_obstacle_map_test LABEL unit
   SOURCES tests/trajectory_obstacle_map_test.cpp LIBS wingswarm::core)
 wingswarm_add_gtest(NAME core_trajectory_optimizer_test LABEL unit
   SOURCES tests/trajectory_optimizer_test.cpp LIBS wingswarm::core)
+wingswarm_add_benchmark(NAME core_trajectory_optimizer_bench
+  SOURCES bench/trajectory_optimizer_bench.cpp LIBS wingswarm::core)

@@ -764,6 +764,17 @@ class TrajectoryNlp : public Ipopt::TNLP {
       hess_rows_.push_back(kv.first.first);
       hess_cols_.push_back(kv.first.second);
     }
+    // Flat lookup tables for the hot path: lower-triangle index of every interval's (a, b) pair.
+    interval_index_.assign(static_cast<std::size_t>(s_.intervals) * kNv * kNv, -1);
+    for (int k = 0; k < s_.intervals; ++k) {
+      for (int a = 0; a < kNv; ++a) {
+        for (int b = 0; b <= a; ++b) {
+          int r = interval_var(k, a), c = interval_var(k, b);
+          if (r < c) std::swap(r, c);
+          interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b] = index.at({r, c});
+        }
+      }
+    }
     hess_index_ = std::move(index);
   }
 
@@ -772,19 +783,22 @@ class TrajectoryNlp : public Ipopt::TNLP {
     return hess_index_.at({r, c});
   }
 
+  int interval_entry(int k, int a, int b) const {
+    return interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b];
+  }
+
   void scatter_interval(int k, const IntervalMatrix& hi, Ipopt::Number* values) const {
     for (int a = 0; a < kNv; ++a) {
-      const int r = interval_var(k, a);
-      for (int b = 0; b <= a; ++b) {
-        const int c = interval_var(k, b);
-        values[hess_index(r, c)] += hi(a, b);
-      }
+      for (int b = 0; b <= a; ++b) values[interval_entry(k, a, b)] += hi(a, b);
     }
   }
 
+  // Knot k's own 20 x 20 block: it is the leading block of interval k (the trailing one of N-1).
   void scatter_knot(int k, const ZMatrix& hk, Ipopt::Number* values) const {
+    const int interval = std::min(k, s_.intervals - 1);
+    const int offset = k == s_.intervals ? kNz : 0;
     for (int a = 0; a < kNz; ++a) {
-      for (int b = 0; b <= a; ++b) values[hess_index(kNz * k + a, kNz * k + b)] += hk(a, b);
+      for (int b = 0; b <= a; ++b) values[interval_entry(interval, offset + a, offset + b)] += hk(a, b);
     }
   }
 
@@ -803,6 +817,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::map<AgentId, double> peer_speed_;
   std::vector<int> hess_rows_, hess_cols_;
   std::map<std::pair<int, int>, int> hess_index_;
+  std::vector<int> interval_index_;
 
   bool values_ready_ = false, jacobians_ready_ = false;
   Eigen::VectorXd cached_x_;

@@ -1,0 +1,156 @@
+// Solve time of the trajectory optimizer in a receding-horizon sequence: one plane on a 3 m level
+// turn at 4 m/s, replanning every T = 0.2 s toward the point one horizon ahead, among peers that
+// circle the same turn the other way at other heights (so their plans conflict with the plane's
+// unconstrained plan again and again). Cold: every solve from the straight-line guess with a fresh
+// Ipopt state; warm: from the previous plan shifted by T and its multipliers. Each benchmark run
+// flies `steps` replans and reports the median and 99th percentile of the solve wall time, the
+// median iteration count and how many solves were not usable.
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/trajectory_optimizer.hpp"
+#include "wingswarm/core/trim.hpp"
+
+namespace {
+
+using namespace wingswarm::core;  // NOLINT(google-build-using-namespace): benchmark file
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+constexpr double kRadius = 3.0, kSpeed = 4.0, kT = 0.2;
+
+// Peer i circles clockwise, 0.6 m + 0.15 m * (i/2) above or below the plane's height, phases
+// spread around the circle: closer than the inflated separation (0.94 m at h = 0.1 s), so every
+// meeting is a conflict to resolve, yet each can be resolved by climbing or diving.
+SharedPlan peer_plan(int i, int peers, double t0) {
+  SharedPlan plan;
+  plan.agent_id = static_cast<AgentId>(10 + i);
+  plan.start = t0;
+  plan.stamp = t0;
+  const double dz = (i % 2 == 0 ? 1.0 : -1.0) * (0.6 + 0.15 * (i / 2));
+  const double phase = 2.0 * M_PI * (i + 0.5) / peers;
+  const double rate = -kSpeed / kRadius;
+  for (int k = 0; k <= 12; ++k) {
+    const double t = t0 + 0.1 * k, a = phase + rate * t;
+    PlanKnot knot;
+    knot.t = 0.1 * k;
+    knot.p_W << kRadius * std::sin(a), -kRadius * std::cos(a), 2.0 + dz;
+    knot.v_W << kRadius * rate * std::cos(a), kRadius * rate * std::sin(a), 0.0;
+    plan.knots.push_back(knot);
+  }
+  return plan;
+}
+
+void BM_RecedingHorizonSolve(benchmark::State& state) {
+  const int intervals = static_cast<int>(state.range(0));
+  const int peers = static_cast<int>(state.range(1));
+  const bool warm = state.range(2) != 0;
+  const int pairing = static_cast<int>(state.range(3));
+  const int steps = 50;
+  static const FlightModel model(load_aircraft(default_aircraft_file()));
+  static const TrimResult trim = trim_level_flight(model, kSpeed);
+  PlannerSettings settings = PlannerSettings::defaults(model.parameters());
+  settings.intervals = intervals;
+  if (pairing == 1) {
+    settings.pairing = CollisionPairing::kWindow;  // the paper's every-pair form
+  } else if (pairing == 2) {
+    settings.pairing = CollisionPairing::kWindow;
+    settings.pairing_window = 0.15;
+  }
+  double min_separation = 1e9;
+  std::vector<double> times;
+  std::vector<int> iterations;
+  int unusable = 0;
+  for (auto _ : state) {
+    times.clear();
+    iterations.clear();
+    unusable = 0;
+    TrajectoryOptimizer optimizer(model, settings, now);
+    HermiteTrajectory previous, guess;
+    StateVector start = trim.x;
+    start.segment<3>(ix::kPx) << 0.0, -kRadius, 2.0;
+    for (int i = 0; i <= steps; ++i) {
+      const double t0 = kT * i;
+      TrajectoryObstacleMap map(1);
+      for (int j = 0; j < peers; ++j) map.update(peer_plan(j, peers, t0));
+      PlanningProblem p;
+      p.t0 = t0;
+      p.x_start = start;
+      const double angle = (t0 + 1.0) * kSpeed / kRadius;
+      p.x_goal = trim.x;
+      p.x_goal.segment<3>(ix::kPx) << kRadius * std::sin(angle), -kRadius * std::cos(angle), 2.0;
+      p.x_goal(ix::kYaw) = angle;
+      p.x_ref = trim.x;
+      p.u_ref = trim.u;
+      p.h_guess = 1.0 / intervals;
+      p.obstacles = &map;
+      const bool use_warm = warm && !previous.empty();
+      if (use_warm) {
+        guess = previous.shifted(kT);
+        p.initial_guess = &guess;
+        p.warm_start_multipliers = true;
+        p.multiplier_shift = kT;
+      }
+      PlanResult r;
+      if (use_warm) {
+        r = optimizer.solve(p);
+      } else {
+        TrajectoryOptimizer fresh(model, settings, now);
+        r = fresh.solve(p);
+      }
+      if (i > 0) {  // the first solve of a warm sequence is cold
+        times.push_back(r.solve_time);
+        iterations.push_back(r.iterations);
+      }
+      if (r.usable()) {
+        // Safety: the true distance to every peer's plan over the first interval T (the part that
+        // is flown before the next plan), sampled every 1 ms.
+        for (double t = t0; t <= t0 + kT; t += 1e-3) {
+          min_separation = std::min(min_separation, map.clearance(r.plan.state(t).segment<3>(ix::kPx), t));
+        }
+        previous = r.plan;
+        start = previous.state(t0 + kT);
+      } else {
+        ++unusable;
+        // Keep flying the previous plan (as the controller would) or, without one, the trim.
+        if (!previous.empty()) {
+          start = previous.state(t0 + kT);
+          previous = previous.shifted(kT);
+        }
+      }
+    }
+  }
+  std::sort(times.begin(), times.end());
+  std::sort(iterations.begin(), iterations.end());
+  const auto pct = [&](double q) {
+    return times[std::min(times.size() - 1, static_cast<std::size_t>(q * static_cast<double>(times.size())))];
+  };
+  state.counters["median_ms"] = 1e3 * pct(0.5);
+  state.counters["p99_ms"] = 1e3 * pct(0.99);
+  state.counters["max_ms"] = 1e3 * times.back();
+  state.counters["median_iters"] = iterations[iterations.size() / 2];
+  state.counters["unusable"] = unusable;
+  state.counters["solves"] = static_cast<double>(times.size());
+  if (peers > 0) state.counters["min_sep_m"] = min_separation;
+}
+
+// Arguments: intervals N, peers, warm (0/1), pairing (0 interpolated, 1 every pair, 2 window
+// 0.15 s).
+BENCHMARK(BM_RecedingHorizonSolve)
+    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1}, {0}})
+    ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}})
+    ->ArgsProduct({{10}, {3}, {1}, {1, 2}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
