@@ -288,5 +288,49 @@ TEST_F(RcPtyLink, WhenTheGatewayFallsSilentTheRelayHoldsThenFailsOnItsOwn) {
   EXPECT_EQ(relay_->outputs(), kFailsafe);
 }
 
+TEST(RcSerialPort, RawModePassesEveryByteValueUnchangedBothWays) {
+  int master = -1;
+  int slave = -1;
+  ASSERT_EQ(::openpty(&master, &slave, nullptr, nullptr, nullptr), 0);
+  {
+    SerialPort port(slave, 250000, "pty");
+    std::vector<std::uint8_t> all(256);
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::uint8_t>(i);  // CR, LF, ^C, ^S, ...
+    ASSERT_EQ(port.write(all.data(), all.size()), all.size());
+    std::vector<std::uint8_t> got;
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    while (got.size() < all.size() && Clock::now() < deadline) {
+      pollfd p{master, POLLIN, 0};
+      if (::poll(&p, 1, 100) > 0) {
+        std::uint8_t b[512];
+        const ssize_t n = ::read(master, b, sizeof(b));
+        if (n > 0) got.insert(got.end(), b, b + n);
+      }
+    }
+    EXPECT_EQ(got, all);
+    ASSERT_EQ(::write(master, all.data(), all.size()), static_cast<ssize_t>(all.size()));
+    got.clear();
+    while (got.size() < all.size() && Clock::now() < deadline) {
+      if (port.wait_readable(100)) {
+        std::uint8_t b[512];
+        const std::size_t n = port.read(b, sizeof(b));
+        got.insert(got.end(), b, b + n);
+      }
+    }
+    EXPECT_EQ(got, all);
+  }
+  ::close(master);
+}
+
+TEST(RcSerialPort, SomethingThatIsNotATerminalIsAClearError) {
+  try {
+    SerialPort port("/dev/null", 250000);
+    FAIL() << "opened /dev/null as a serial port";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/null"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(SerialPort("/nonexistent/ttyUSB9", 250000), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace wingswarm::rc
