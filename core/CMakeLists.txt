@@ -3,14 +3,19 @@
 
 add_library(wingswarm_core STATIC
   src/aircraft.cpp
+  src/airframe_contact.cpp
   src/flight_model.cpp
   src/frames.cpp
+  src/geofence.cpp
   src/integrator.cpp
+  src/receding_horizon_controller.cpp
+  src/scenario.cpp
   src/swarm_types.cpp
   src/trajectory.cpp
   src/trajectory_obstacle_map.cpp
   src/trajectory_optimizer.cpp
   src/trim.cpp
+  src/tvlqr.cpp
   src/yaml_config.cpp)
 add_library(wingswarm::core ALIAS wingswarm_core)
 target_include_directories(wingswarm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -39,3 +44,15 @@ wingswarm_add_gtest(NAME core_trajectory_optimizer_test LABEL unit
   SOURCES tests/trajectory_optimizer_test.cpp LIBS wingswarm::core)
 wingswarm_add_benchmark(NAME core_trajectory_optimizer_bench
   SOURCES bench/trajectory_optimizer_bench.cpp LIBS wingswarm::core)
+
+# Tracking and the receding-horizon loop (issue 4).
+wingswarm_add_gtest(NAME core_tvlqr_test LABEL unit
+  SOURCES tests/tvlqr_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_scenario_test LABEL unit
+  SOURCES tests/scenario_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_geofence_test LABEL unit
+  SOURCES tests/geofence_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_airframe_contact_test LABEL unit
+  SOURCES tests/airframe_contact_test.cpp LIBS wingswarm::core)
+wingswarm_add_gtest(NAME core_receding_horizon_controller_test LABEL unit
+  SOURCES tests/receding_horizon_controller_test.cpp LIBS wingswarm::core)

@@ -1,0 +1,146 @@
+#pragma once
+// The paper's receding-horizon NMPC (section "Nonlinear Model Predictive Control") around the
+// TVLQR tracker, for one plane. Pure algorithm: time is an argument, the solver is the caller's.
+//
+// Every interval of length T the controller
+//   1. at the interval start t_i switches to the plan solved for t_i (if it arrived and is usable),
+//   2. simulates its own closed-loop policy forward over [t_i, t_i + T] from the current estimate
+//      to get x_hat_0, and poses the next problem from x_hat_0 with t0 = t_i + T
+//      (planning_problem()), which the caller solves while the interval is flown and hands back
+//      with accept() before t_i + T.
+// Between switches it tracks the current plan with TVLQR at the control period. Deflections and
+// thrust are the controller's own integrated states (the plane does not measure them): each cycle
+// integrates the commanded surface rates and the first-order thrust model, and the command sent
+// is the deflection to be reached at the end of the cycle.
+// Failures: a missing, late or unusable result keeps the current plan, tracked until its end;
+// after that a fallback (LQR about level trim at cruise speed: wings level, altitude driven into
+// the safe band, throttle for airspeed) flies until a solve succeeds again. Commands are always
+// finite and inside the actuator limits.
+// Activation: passive (holding the launch trim's deflections and throttle) until the estimated
+// position crosses the half-space n . p >= offset, as the hand-launched planes of the paper did.
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+
+#include "wingswarm/core/flight_model.hpp"
+#include "wingswarm/core/scenario.hpp"
+#include "wingswarm/core/swarm_types.hpp"
+#include "wingswarm/core/trajectory_obstacle_map.hpp"
+#include "wingswarm/core/trajectory_optimizer.hpp"
+#include "wingswarm/core/tvlqr.hpp"
+
+namespace wingswarm::core {
+
+struct RecedingHorizonSettings {
+  double replan_interval = 0.2;     ///< T [s]
+  double control_period = 0.02;     ///< tracking period (50 Hz) [s]
+  double prediction_step = 0.01;    ///< RK4 step of the x_hat_0 prediction [s]
+  double tube_radius = 0.35;        ///< rho, published with each plan [m]
+  double cruise_speed = 4.0;        ///< trim speed of goals and fallback [m/s]
+  double horizon = 1.0;             ///< goal look-ahead and initial guess of N h [s]
+  TvlqrWeights weights = TvlqrWeights::reference();
+  /// Activation half-space n . p_W >= offset (n need not be unit; -inf offset: active at once).
+  Eigen::Vector3d activation_normal = Eigen::Vector3d::UnitX();
+  double activation_offset = -std::numeric_limits<double>::infinity();  ///< [m]
+  double safe_z_min = 1.5;          ///< safe altitude band of the fallback [m]
+  double safe_z_max = 3.0;          ///< [m]
+  double fallback_altitude_error_limit = 0.5;  ///< altitude error the fallback acts on, clamped [m]
+  /// Throws std::invalid_argument naming the field if inconsistent.
+  void validate() const;
+};
+
+/// Counters of one controller's life.
+struct ControllerStats {
+  std::uint64_t cycles = 0;
+  std::uint64_t requests = 0;           ///< problems posed
+  std::uint64_t accepted = 0;           ///< usable plans switched to
+  std::uint64_t failed = 0;             ///< unusable results
+  std::uint64_t late = 0;               ///< results missing at the switch time
+  std::uint64_t fallback_cycles = 0;    ///< cycles flown on the fallback law
+  std::uint64_t saturated_cycles = 0;   ///< cycles with any input clipped to its limits
+  std::uint64_t non_finite_inputs = 0;  ///< policy outputs replaced because not finite
+  double activation_time = -1.0;        ///< [s], < 0 while passive
+};
+
+/// What one control cycle produced.
+struct ControlOutput {
+  ActuatorCommand command;                   ///< deflections at the end of the cycle, throttle
+  InputVector u = InputVector::Zero();       ///< applied (saturated) input: surface rates, throttle
+  StateVector x_estimate = StateVector::Zero();  ///< measured rigid body + own actuator states
+  bool tracking = false;                     ///< a plan is being tracked (p_desired is valid)
+  Eigen::Vector3d p_desired = Eigen::Vector3d::Zero();  ///< plan position now [m]
+  bool planning_due = false;                 ///< a new problem is posed: planning_problem()
+  bool switched = false;                     ///< a new plan took over this cycle
+};
+
+class RecedingHorizonController {
+ public:
+  /// @throws std::invalid_argument for inconsistent settings or if trim at cruise speed fails.
+  RecedingHorizonController(const FlightModel& model, AgentId id, RecedingHorizonSettings settings,
+                            std::unique_ptr<ReferencePattern> reference);
+
+  /// One control cycle at swarm time t [s] from the latest measurement (must be valid).
+  /// Call every control_period. Never throws; the command is finite and within limits.
+  ControlOutput update(double t, const MeasuredState& measured);
+
+  /// The problem posed by the last cycle that returned planning_due (null if none is pending).
+  /// Its pointers (obstacles, initial guess) stay valid until the next update().
+  const PlanningProblem* planning_problem() const;
+
+  /// Hands back the result for the pending problem. Returns the plan to share with peers when
+  /// the result is usable (it takes over at the problem's t0).
+  std::optional<SharedPlan> accept(const PlanResult& result, double now);
+
+  /// A peer's plan, as received. Returns what the obstacle map did with it.
+  PlanRejection receive(const SharedPlan& plan);
+
+  CommandMode mode() const { return mode_; }
+  const ControllerStats& stats() const { return stats_; }
+  const TvlqrPolicy& policy() const { return policy_; }
+  const TrajectoryObstacleMap& obstacles() const { return obstacles_; }
+  const StateVector& actuators() const { return actuators_; }
+  const StateVector& trim_state() const { return trim_x_; }
+  const InputVector& trim_input() const { return trim_u_; }
+  const GainMatrix& fallback_gain() const { return fallback_k_; }
+  AgentId id() const { return id_; }
+  const RecedingHorizonSettings& settings() const { return settings_; }
+
+ private:
+  enum class Law { kPassive, kTrack, kFallback };
+  InputVector law_input(Law law, double t, const StateVector& x) const;
+  InputVector saturate(const InputVector& u, const StateVector& actuators, bool* clipped) const;
+  void integrate_actuators(const InputVector& u, StateVector* actuators) const;
+  StateVector predict(Law law, double t, const StateVector& x, double duration) const;
+  void pose_problem(Law law, double t, const StateVector& x);
+  Law current_law(double t) const;
+
+  const FlightModel& model_;
+  AgentId id_;
+  RecedingHorizonSettings settings_;
+  std::unique_ptr<ReferencePattern> reference_;
+  TrajectoryObstacleMap obstacles_;
+  StateVector trim_x_;
+  InputVector trim_u_;
+  GainMatrix fallback_k_;
+  StateVector actuators_;  // deflections and thrust the controller believes (other entries unused)
+
+  CommandMode mode_ = CommandMode::kPassive;
+  bool active_ = false;
+  double next_switch_ = 0.0;  // [s]
+  TvlqrPolicy policy_;
+  ControllerStats stats_;
+
+  // The pending request and its answer.
+  bool pending_ = false;
+  PlanningProblem problem_;
+  HermiteTrajectory guess_;
+  std::optional<HermiteTrajectory> answer_;
+  bool last_solve_usable_ = false;
+  std::uint32_t sequence_ = 0;
+};
+
+}  // namespace wingswarm::core

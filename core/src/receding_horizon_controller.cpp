@@ -1,0 +1,279 @@
+#include "wingswarm/core/receding_horizon_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "wingswarm/core/integrator.hpp"
+#include "wingswarm/core/trim.hpp"
+
+namespace wingswarm::core {
+namespace {
+
+constexpr double kTimeEps = 1e-9;  // [s] slack when comparing cycle times to switch times
+
+}  // namespace
+
+void RecedingHorizonSettings::validate() const {
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("receding-horizon settings: " + what);
+  };
+  if (!(control_period > 0.0)) fail("control_period must be > 0");
+  if (!(replan_interval >= control_period)) fail("replan_interval must be >= control_period");
+  const double ratio = replan_interval / control_period;
+  if (std::abs(ratio - std::round(ratio)) > 1e-6) {
+    fail("replan_interval must be a whole number of control periods");
+  }
+  if (!(prediction_step > 0.0) || prediction_step > control_period) {
+    fail("prediction_step must be in (0, control_period]");
+  }
+  if (!(tube_radius >= 0.0)) fail("tube_radius must be >= 0");
+  if (!(cruise_speed > 0.0)) fail("cruise_speed must be > 0");
+  if (!(horizon > 0.0)) fail("horizon must be > 0");
+  if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
+  if (!(fallback_altitude_error_limit > 0.0)) fail("fallback_altitude_error_limit must be > 0");
+  if (!activation_normal.allFinite()) fail("activation_normal must be finite");
+  weights.validate();
+}
+
+RecedingHorizonController::RecedingHorizonController(const FlightModel& model, AgentId id,
+                                                     RecedingHorizonSettings settings,
+                                                     std::unique_ptr<ReferencePattern> reference)
+    : model_(model),
+      id_(id),
+      settings_(std::move(settings)),
+      reference_(std::move(reference)),
+      obstacles_(id) {
+  settings_.validate();
+  if (!reference_) throw std::invalid_argument("receding-horizon controller: no reference");
+  const TrimResult trim = trim_level_flight(model_, settings_.cruise_speed);
+  if (!trim.converged) {
+    throw std::invalid_argument("receding-horizon controller: no level trim at cruise_speed: " +
+                                trim.message);
+  }
+  trim_x_ = trim.x;
+  trim_u_ = trim.u;
+  actuators_ = trim_x_;
+
+  // Fallback: infinite-horizon LQR about level trim (Riccati iterated to its fixed point). x, y
+  // and yaw get no weight: the fallback holds neither a track nor a heading, and as uncontrolled
+  // integrators with weight they would make S grow without bound.
+  StateVector xdot;
+  StateMatrix ac, ad;
+  InputMatrix bc, bd;
+  model_.linearize(trim_x_, trim_u_, &xdot, &ac, &bc);
+  discretize_zoh(ac, bc, settings_.control_period, &ad, &bd);
+  StateVector q = settings_.weights.q;
+  q(ix::kPx) = q(ix::kPy) = q(ix::kYaw) = 0.0;
+  const StateMatrix qm = q.asDiagonal().toDenseMatrix();
+  const Eigen::Matrix<double, kNu, kNu> rm = settings_.weights.r.asDiagonal().toDenseMatrix();
+  StateMatrix s = qm;
+  for (int it = 0; it < 20000; ++it) {
+    const RiccatiSolution step = solve_discrete_riccati({ad}, {bd}, qm, rm, s);
+    const double change = (step.s[0] - s).norm() / std::max(1.0, s.norm());
+    s = step.s[0];
+    fallback_k_ = step.k[0];
+    if (change < 1e-12) break;
+  }
+  if (!fallback_k_.allFinite()) {
+    throw std::invalid_argument("receding-horizon controller: fallback LQR did not converge");
+  }
+}
+
+RecedingHorizonController::Law RecedingHorizonController::current_law(double t) const {
+  if (!active_) return Law::kPassive;
+  if (!policy_.empty() && t <= policy_.end_time() + kTimeEps) return Law::kTrack;
+  return Law::kFallback;
+}
+
+InputVector RecedingHorizonController::law_input(Law law, double t, const StateVector& x) const {
+  switch (law) {
+    case Law::kPassive: {
+      InputVector u = InputVector::Zero();  // hold the deflections
+      u(iu::kThrottle) = trim_u_(iu::kThrottle);
+      return u;
+    }
+    case Law::kTrack:
+      return policy_.control(t, x);
+    case Law::kFallback: {
+      StateVector xr = trim_x_;
+      xr(ix::kPx) = x(ix::kPx);
+      xr(ix::kPy) = x(ix::kPy);
+      xr(ix::kYaw) = x(ix::kYaw);
+      const double z = x(ix::kPz);
+      const double z_target = std::clamp(z, settings_.safe_z_min, settings_.safe_z_max);
+      const double lim = settings_.fallback_altitude_error_limit;
+      xr(ix::kPz) = z + std::clamp(z_target - z, -lim, lim);
+      return trim_u_ - fallback_k_ * tracking_error(x, xr);
+    }
+  }
+  return trim_u_;
+}
+
+InputVector RecedingHorizonController::saturate(const InputVector& u, const StateVector& x,
+                                                bool* clipped) const {
+  const AircraftParameters& p = model_.parameters();
+  const double dt = settings_.control_period;
+  const double rl = p.surface_rate_limit, dl = p.deflection_limit;
+  InputVector out = u;
+  for (int i = 0; i < 3; ++i) {
+    const double delta = x(ix::kAileron + i);
+    // The rate must also keep the deflection inside its limit at the end of the cycle.
+    const double lo = std::clamp((-dl - delta) / dt, -rl, rl);
+    const double hi = std::clamp((dl - delta) / dt, -rl, rl);
+    out(i) = std::clamp(u(i), std::min(lo, hi), std::max(lo, hi));
+  }
+  out(iu::kThrottle) = std::clamp(u(iu::kThrottle), 0.0, 1.0);
+  *clipped = (out - u).cwiseAbs().maxCoeff() > 1e-12;
+  return out;
+}
+
+void RecedingHorizonController::integrate_actuators(const InputVector& u,
+                                                    StateVector* actuators) const {
+  const double dt = settings_.control_period;
+  for (int i = 0; i < 3; ++i) (*actuators)(ix::kAileron + i) += u(i) * dt;
+  // d(delta_t)/dt = a delta_t + b u_t, exact over the cycle with u_t held.
+  const double a = model_.parameters().thrust_a, b = model_.parameters().thrust_b;
+  const double e = std::exp(a * dt);
+  (*actuators)(ix::kThrust) = e * (*actuators)(ix::kThrust) + b / a * (e - 1.0) * u(iu::kThrottle);
+}
+
+StateVector RecedingHorizonController::predict(Law law, double t, const StateVector& x,
+                                               double duration) const {
+  StateVector xs = x;
+  const int cycles = static_cast<int>(std::lround(duration / settings_.control_period));
+  for (int j = 0; j < cycles; ++j) {
+    const double tau = t + settings_.control_period * j;
+    const Law l = law == Law::kPassive ? law : current_law(tau);
+    InputVector u = law_input(l, tau, xs);
+    if (!u.allFinite()) u = trim_u_;
+    bool clipped = false;
+    u = saturate(u, xs, &clipped);
+    xs = rk4_integrate(model_, xs, u, settings_.control_period, settings_.prediction_step);
+    if (!xs.allFinite()) return x;  // keep the problem finite; the solve will start from x
+  }
+  return xs;
+}
+
+void RecedingHorizonController::pose_problem(Law law, double t, const StateVector& x) {
+  const double big_t = settings_.replan_interval;
+  const double t0 = t + big_t;
+  const StateVector x_hat = predict(law, t, x, big_t);
+  problem_ = PlanningProblem{};
+  problem_.t0 = t0;
+  problem_.x_start = x_hat;
+  problem_.x_goal = reference_->goal(t0, x_hat);
+  problem_.x_ref = problem_.x_goal;
+  problem_.u_ref = trim_u_;
+  problem_.h_guess = settings_.horizon / 10.0;  // N = 10 knots intervals, the reference's
+  obstacles_.prune(t);
+  problem_.obstacles = &obstacles_;
+  if (!policy_.empty() && policy_.end_time() > t0 + kTimeEps) {
+    const double shift = t0 - policy_.start_time();
+    guess_ = policy_.plan().shifted(shift);
+    problem_.initial_guess = &guess_;
+    problem_.warm_start_multipliers = last_solve_usable_ && std::abs(shift - big_t) < 1e-6;
+    problem_.multiplier_shift = shift;
+  }
+  pending_ = true;
+  ++stats_.requests;
+}
+
+ControlOutput RecedingHorizonController::update(double t, const MeasuredState& measured) {
+  ++stats_.cycles;
+  ControlOutput out;
+  StateVector x = to_state_vector(measured, actuators_);
+  if (!measured.valid() || !x.allFinite()) {
+    // No usable measurement: dead-reckon from the last estimate is not available here, so hold
+    // the plan's own state (the feedback term vanishes) or the trim at the last position.
+    x = policy_.empty() ? trim_x_ : policy_.plan().state(t);
+    x.segment<4>(ix::kAileron) = actuators_.segment<4>(ix::kAileron);
+  }
+  out.x_estimate = x;
+
+  if (!active_ && settings_.activation_normal.dot(x.segment<3>(ix::kPx)) >=
+                      settings_.activation_offset) {
+    active_ = true;
+    stats_.activation_time = t;
+    next_switch_ = t;
+  }
+  if (active_ && t >= next_switch_ - kTimeEps) {
+    if (pending_) {  // no answer arrived for this switch time
+      ++stats_.late;
+      pending_ = false;
+      last_solve_usable_ = false;
+    }
+    if (answer_) {
+      try {
+        policy_ = TvlqrPolicy::design(model_, *answer_, settings_.weights,
+                                      settings_.control_period);
+        ++stats_.accepted;
+        out.switched = true;
+      } catch (const std::exception&) {
+        ++stats_.failed;
+        last_solve_usable_ = false;
+      }
+      answer_.reset();
+    }
+    pose_problem(current_law(t), t, x);
+    out.planning_due = true;
+    while (next_switch_ <= t + kTimeEps) next_switch_ += settings_.replan_interval;
+  }
+
+  const Law law = current_law(t);
+  InputVector u = law_input(law, t, x);
+  if (!u.allFinite()) {
+    ++stats_.non_finite_inputs;
+    u = law_input(Law::kFallback, t, x);
+    if (!u.allFinite()) u = trim_u_;
+  }
+  bool clipped = false;
+  u = saturate(u, actuators_, &clipped);
+  if (clipped) ++stats_.saturated_cycles;
+  mode_ = law == Law::kPassive  ? CommandMode::kPassive
+          : law == Law::kTrack ? CommandMode::kTracking
+                               : CommandMode::kFallback;
+  if (law == Law::kFallback && stats_.accepted > 0) ++stats_.fallback_cycles;
+  if (law == Law::kTrack) {
+    out.tracking = true;
+    out.p_desired = policy_.plan().state(t).segment<3>(ix::kPx);
+  }
+  integrate_actuators(u, &actuators_);
+
+  out.u = u;
+  out.command.agent_id = id_;
+  out.command.stamp = t;
+  out.command.aileron = actuators_(ix::kAileron);
+  out.command.elevator = actuators_(ix::kElevator);
+  out.command.rudder = actuators_(ix::kRudder);
+  out.command.throttle = u(iu::kThrottle);
+  out.command.armed = active_;
+  out.command.mode = mode_;
+  return out;
+}
+
+const PlanningProblem* RecedingHorizonController::planning_problem() const {
+  return pending_ ? &problem_ : nullptr;
+}
+
+std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& result, double now) {
+  if (!pending_) return std::nullopt;  // late: the switch time has passed (counted there)
+  pending_ = false;
+  if (!result.usable() || result.plan.empty() ||
+      std::abs(result.plan.start_time() - problem_.t0) > 1e-6) {
+    ++stats_.failed;
+    last_solve_usable_ = false;
+    return std::nullopt;
+  }
+  answer_ = result.plan;
+  last_solve_usable_ = true;
+  return result.plan.to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
+}
+
+PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {
+  return obstacles_.update(plan);
+}
+
+}  // namespace wingswarm::core

@@ -1,0 +1,154 @@
+#include "wingswarm/core/receding_horizon_controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "test_support.hpp"
+#include "wingswarm/core/integrator.hpp"
+
+namespace wingswarm::core {
+namespace {
+
+struct Loop {
+  FlightModel model{testing::edge540()};
+  RecedingHorizonSettings settings;
+  StateVector truth;
+  std::unique_ptr<RecedingHorizonController> controller;
+  std::unique_ptr<TrajectoryOptimizer> optimizer;
+
+  explicit Loop(double altitude = 2.0) {
+    GoalShape shape;
+    RecedingHorizonController probe(model, 1, settings,
+                                    std::make_unique<BoxPattern>(BoxPatternSettings{}, shape));
+    shape.trim = probe.trim_state();
+    BoxPatternSettings box;
+    box.altitude = altitude;
+    controller = std::make_unique<RecedingHorizonController>(
+        model, 1, settings, std::make_unique<BoxPattern>(box, shape));
+    optimizer = std::make_unique<TrajectoryOptimizer>(model,
+                                                      PlannerSettings::defaults(model.parameters()));
+    truth = controller->trim_state();
+    truth.segment<3>(ix::kPx) << -2.0, -2.0, altitude;  // on the bottom edge, heading +x
+  }
+
+  // Flies `duration` with perfect measurements; `solve` false makes every solve fail.
+  // Returns the largest position error against the tracked plan.
+  double fly(double t_begin, double duration, bool solve, bool* limits_ok) {
+    double worst = 0.0;
+    const AircraftParameters& p = model.parameters();
+    const int cycles = static_cast<int>(std::lround(duration / settings.control_period));
+    for (int i = 0; i < cycles; ++i) {
+      const double t = t_begin + settings.control_period * i;
+      const ControlOutput out = controller->update(t, from_state_vector(1, t, truth));
+      if (out.planning_due) {
+        PlanResult r;
+        if (solve) r = optimizer->solve(*controller->planning_problem());
+        controller->accept(r, t);
+      }
+      if (out.tracking) worst = std::max(worst, (truth.head<3>() - out.p_desired).norm());
+      *limits_ok = *limits_ok && out.u.allFinite() &&
+                   std::abs(out.command.aileron) <= p.deflection_limit + 1e-12 &&
+                   std::abs(out.command.elevator) <= p.deflection_limit + 1e-12 &&
+                   std::abs(out.command.rudder) <= p.deflection_limit + 1e-12 &&
+                   out.command.throttle >= 0.0 && out.command.throttle <= 1.0 &&
+                   out.u.head<3>().cwiseAbs().maxCoeff() <= p.surface_rate_limit + 1e-12;
+      truth = rk4_integrate(model, truth, out.u, settings.control_period, 5e-3);
+    }
+    return worst;
+  }
+};
+
+TEST(RecedingHorizonController, TracksSuccessivePlansOfTheBoxWithSmallErrors) {
+  Loop loop;
+  bool ok = true;
+  const double worst = loop.fly(0.0, 3.0, true, &ok);
+  const ControllerStats& s = loop.controller->stats();
+  std::printf("  3 s of box: %llu plans accepted of %llu, worst tracking error %.3f m\n",
+              static_cast<unsigned long long>(s.accepted),
+              static_cast<unsigned long long>(s.requests), worst);
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  EXPECT_GE(s.accepted, 13u);  // 15 intervals, the first flown before any plan
+  EXPECT_EQ(s.failed, 0u);
+  EXPECT_LT(worst, 0.1);
+  EXPECT_TRUE(loop.truth.allFinite());
+}
+
+TEST(RecedingHorizonController, FailedSolvesKeepThePreviousPlanThenFallBackAndClimbIntoTheBand) {
+  // GIVEN a plane tracking plans at 1.2 m, below the safe band [1.5, 3.0]
+  Loop loop(1.2);
+  bool ok = true;
+  loop.fly(0.0, 1.0, true, &ok);
+  ASSERT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  const double plan_end = loop.controller->policy().end_time();
+  // WHEN every later solve fails
+  loop.fly(1.0, 0.4, false, &ok);
+  // THEN it keeps tracking the remaining plan while it lasts...
+  EXPECT_EQ(loop.controller->mode(),
+            1.4 <= plan_end ? CommandMode::kTracking : CommandMode::kFallback);
+  loop.fly(1.4, 1.6, false, &ok);
+  // ...then flies the fallback: finite, within limits, wings level, climbing toward the band
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kFallback);
+  EXPECT_TRUE(ok);
+  EXPECT_GE(loop.controller->stats().failed, 9u);  // one per interval from t = 1.0 to 3.0
+  EXPECT_GT(loop.controller->stats().fallback_cycles, 0u);
+  EXPECT_LT(std::abs(loop.truth(ix::kRoll)), 0.1);
+  const double speed = loop.truth.segment<3>(ix::kVx).norm();
+  std::printf("  after 1.6 s of failed solves: z %.3f m, roll %.3f rad, airspeed %.2f m/s\n",
+              loop.truth(ix::kPz), loop.truth(ix::kRoll), speed);
+  EXPECT_GT(loop.truth(ix::kPz), 1.3);
+  EXPECT_NEAR(speed, 4.0, 0.6);
+  // AND a later successful solve brings it back to tracking
+  loop.fly(3.0, 0.6, true, &ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kTracking);
+}
+
+TEST(RecedingHorizonController, PassiveUntilThePositionThresholdIsCrossed) {
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.activation_normal = Eigen::Vector3d::UnitX();
+  s.activation_offset = -1.5;  // activates once x >= -1.5 (starts at -2, 4 m/s: after ~0.12 s)
+  GoalShape shape;
+  shape.trim = loop.controller->trim_state();
+  loop.controller = std::make_unique<RecedingHorizonController>(
+      loop.model, 1, s, std::make_unique<BoxPattern>(BoxPatternSettings{}, shape));
+  bool ok = true;
+  loop.fly(0.0, 0.06, true, &ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kPassive);
+  EXPECT_EQ(loop.controller->stats().requests, 0u);
+  loop.fly(0.06, 0.6, true, &ok);
+  EXPECT_NE(loop.controller->mode(), CommandMode::kPassive);
+  EXPECT_NEAR(loop.controller->stats().activation_time, 0.14, 0.03);
+  EXPECT_GT(loop.controller->stats().requests, 0u);
+}
+
+TEST(RecedingHorizonController, LateResultsAreCountedAndIgnored) {
+  Loop loop;
+  bool ok = true;
+  // First cycle poses a problem; the answer never comes before the next switch.
+  const ControlOutput first = loop.controller->update(0.0, from_state_vector(1, 0.0, loop.truth));
+  ASSERT_TRUE(first.planning_due);
+  const PlanResult r = loop.optimizer->solve(*loop.controller->planning_problem());
+  for (int i = 1; i <= 10; ++i) {
+    loop.controller->update(0.02 * i, from_state_vector(1, 0.02 * i, loop.truth));
+  }
+  EXPECT_EQ(loop.controller->stats().late, 1u);
+  // The answer for t0 = 0.2 no longer matches the problem now pending (t0 = 0.4).
+  EXPECT_FALSE(loop.controller->accept(r, 0.2).has_value());
+  EXPECT_EQ(loop.controller->stats().accepted, 0u);
+  EXPECT_TRUE(ok);
+}
+
+TEST(RecedingHorizonController, InvalidSettingsThrow) {
+  RecedingHorizonSettings s;
+  s.replan_interval = 0.21;
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+  s = {};
+  s.safe_z_min = 3.5;
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wingswarm::core
