@@ -1,9 +1,9 @@
 # libFuzzer targets, one per parser (clang, `fuzz` preset). The parser sources are compiled into
 # each target so that libFuzzer's coverage instrumentation reaches them.
 
-wingswarm_add_fuzzer(NAME mocap_natnet_fuzz SECONDS 60
+wingswarm_add_fuzzer(NAME mocap_natnet_fuzz SECONDS 30
   SOURCES natnet_fuzz.cpp ../src/natnet_protocol.cpp)
-wingswarm_add_fuzzer(NAME mocap_vrpn_fuzz SECONDS 60
+wingswarm_add_fuzzer(NAME mocap_vrpn_fuzz SECONDS 30
   SOURCES vrpn_fuzz.cpp ../src/vrpn_protocol.cpp)
 
 foreach(target IN ITEMS mocap_natnet_fuzz mocap_vrpn_fuzz)

@@ -230,12 +230,13 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
     std::lock_guard<std::mutex> lock(mutex_);
     clients = clients_;
   }
+  // Recorded before it is sent, so that a test never sees a sample of an unrecorded frame.
+  record({k, tau, start_system_ + tau, now, tracked});
   if (options_.multicast) {
     data_->send_to(bytes, Endpoint{options_.multicast_group, options_.data_port});
   } else {
     for (const auto& to : clients) command_->send_to(bytes, to);
   }
-  record({k, tau, start_system_ + tau, now, tracked});
   if (options_.send_junk && k % 10 == 5) {
     // A truncated frame, a frame whose header lies about its length, a frame with a lying
     // rigid-body count, and noise: the gateway must drop all of them.
@@ -352,7 +353,7 @@ bool VrpnTestServer::serve(int fd) {
     }
     Bytes all;
     for (const auto& m : messages) append(all, m);
-    const auto now = std::chrono::steady_clock::now();
+    record({sequence, tau, frame_time, std::chrono::steady_clock::now(), tracked});
     bool ok = true;
     switch (k % 4) {
       case 0:  // each message in its own write
@@ -369,7 +370,6 @@ bool VrpnTestServer::serve(int fd) {
         break;
     }
     if (!ok) return false;
-    record({sequence, tau, frame_time, now, tracked});
   }
   return true;
 }

@@ -227,9 +227,12 @@ TEST(NatNetGateway, ServerRestartIsInvalidWithin20msAndRecoversAfterReconnect) {
   };
   ASSERT_TRUE(recorder.wait_for(
       [&](const auto& s) {
-        return std::count_if(s.begin(), s.end(), [&](const Received& r) {
-                 return invalid(r) && r.at > last_sent;
-               }) >= 2;
+        const core::AgentId agents[] = {kAlpha, kBravo};
+        return std::all_of(std::begin(agents), std::end(agents), [&](core::AgentId a) {
+          return std::any_of(s.begin(), s.end(), [&](const Received& r) {
+            return r.state.agent_id == a && invalid(r) && r.at > last_sent;
+          });
+        });
       },
       5.0));
   // THEN both planes are invalid within 20 ms of the last frame
