@@ -2,7 +2,7 @@
 // turn at 4 m/s, replanning every T = 0.2 s toward the point one horizon ahead, among peers that
 // circle the same turn the other way at other heights (so their plans conflict with the plane's
 // unconstrained plan again and again). Cold: every solve from the straight-line guess with a fresh
-// Ipopt state; warm: from the previous plan shifted by T and its multipliers. Each benchmark run
+// Ipopt state; warm: from the previous plan (and, optionally, its multipliers shifted by T). Each benchmark run
 // flies `steps` replans and reports the median and 99th percentile of the solve wall time, the
 // median iteration count and how many solves were not usable.
 
@@ -52,7 +52,8 @@ SharedPlan peer_plan(int i, int peers, double t0) {
 void BM_RecedingHorizonSolve(benchmark::State& state) {
   const int intervals = static_cast<int>(state.range(0));
   const int peers = static_cast<int>(state.range(1));
-  const bool warm = state.range(2) != 0;
+  const bool warm = state.range(2) != 0;          // 1: plan + multipliers, 2: plan only
+  const bool multipliers = state.range(2) == 1;
   const int pairing = static_cast<int>(state.range(3));
   const int steps = 50;
   static const FlightModel model(load_aircraft(default_aircraft_file()));
@@ -74,7 +75,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     iterations.clear();
     unusable = 0;
     TrajectoryOptimizer optimizer(model, settings, now);
-    HermiteTrajectory previous, guess;
+    HermiteTrajectory previous;
     StateVector start = trim.x;
     start.segment<3>(ix::kPx) << 0.0, -kRadius, 2.0;
     for (int i = 0; i <= steps; ++i) {
@@ -94,9 +95,8 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
       p.obstacles = &map;
       const bool use_warm = warm && !previous.empty();
       if (use_warm) {
-        guess = previous.shifted(kT);
-        p.initial_guess = &guess;
-        p.warm_start_multipliers = true;
+        p.initial_guess = &previous;
+        p.warm_start_multipliers = multipliers;
         p.multiplier_shift = kT;
       }
       PlanResult r;
@@ -142,10 +142,10 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
   if (peers > 0) state.counters["min_sep_m"] = min_separation;
 }
 
-// Arguments: intervals N, peers, warm (0/1), pairing (0 interpolated, 1 every pair, 2 window
-// 0.15 s).
+// Arguments: intervals N, peers, start (0 cold, 1 warm: previous plan and multipliers, 2 warm:
+// previous plan only), pairing (0 interpolated, 1 every pair, 2 window 0.15 s).
 BENCHMARK(BM_RecedingHorizonSolve)
-    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1}, {0}})
+    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1, 2}, {0}})
     ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}})
     ->ArgsProduct({{10}, {3}, {1}, {1, 2}})
     ->Iterations(1)

@@ -78,10 +78,14 @@ HermiteTrajectory HermiteTrajectory::shifted(double dt) const {
       xdot[k] = state_rate(t);
       u[k] = input(t);
     } else {
-      // Beyond the plan: continue at the last knot's rate (first order), inputs held.
-      x[k] = x_.back() + (t - end) * xdot_.back();
-      xdot[k] = xdot_.back();
+      // Beyond the plan: continue at the last knot's rate (first order) with the surfaces held
+      // (their rates zeroed, so they do not run past their limits) and the throttle held.
+      StateVector rate = xdot_.back();
+      rate.segment<3>(ix::kAileron).setZero();
+      x[k] = x_.back() + (t - end) * rate;
+      xdot[k] = rate;
       u[k] = u_.back();
+      u[k].head<3>().setZero();
     }
   }
   return HermiteTrajectory(t0_ + dt, h_, std::move(x), std::move(u), std::move(xdot));

@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "wingswarm/core/frames.hpp"
+#include "wingswarm/core/integrator.hpp"
 #include "wingswarm/core/yaml_config.hpp"
 
 namespace wingswarm::core {
@@ -31,6 +32,7 @@ struct CollisionRow {
   int knot = 0;             // own knot k
   AgentId peer = 0;
   int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // kHalfSpace: unit normal, from the guess
 };
 
 }  // namespace
@@ -92,6 +94,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   PlannerSettings s = PlannerSettings::defaults(aircraft);
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
                     "x_min", "x_max", "u_min", "u_max", "separation", "pairing", "pairing_window",
+                    "collision_form",
                     "own_speed_bound", "acceleration_bound", "broad_phase_slack",
                     "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
                     "constraint_tolerance", "acceptable_tolerance", "acceptable_objective_change",
@@ -126,6 +129,18 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
     }
   }
   s.pairing_window = root.number_in_or("pairing_window", 1e-3, 1e9, s.pairing_window);
+  if (root.has("collision_form")) {
+    const std::string f = root.string("collision_form");
+    if (f == "auto") {
+      s.collision_form = CollisionForm::kAuto;
+    } else if (f == "half_space") {
+      s.collision_form = CollisionForm::kHalfSpace;
+    } else if (f == "sphere") {
+      s.collision_form = CollisionForm::kSphere;
+    } else {
+      root["collision_form"].fail("collision_form must be auto, half_space or sphere");
+    }
+  }
   s.own_speed_bound = root.number_in_or("own_speed_bound", 0.0, 100.0, s.own_speed_bound);
   s.acceleration_bound = root.number_in_or("acceleration_bound", 0.0, 1000.0, s.acceleration_bound);
   s.broad_phase_slack = root.number_in_or("broad_phase_slack", 0.0, 100.0, s.broad_phase_slack);
@@ -173,6 +188,15 @@ class TrajectoryNlp : public Ipopt::TNLP {
   }
 
   int peers_considered() const { return static_cast<int>(peers_.size()); }
+  /// The final multipliers of the trajectory-obstacle rows, by (own knot, peer).
+  std::map<std::pair<int, AgentId>, double> collision_multipliers() const {
+    std::map<std::pair<int, AgentId>, double> out;
+    if (!interpolated() || lambda_.size() == 0) return out;
+    for (std::size_t r = 0; r < rows_.size(); ++r) {
+      out[{rows_[r].knot, rows_[r].peer}] = lambda_(kNx * s_.intervals + static_cast<Eigen::Index>(r));
+    }
+    return out;
+  }
   int collision_rows() const { return static_cast<int>(rows_.size()); }
   const Eigen::VectorXd& solution() const { return solution_; }
   const Eigen::VectorXd& lambda() const { return lambda_; }
@@ -262,6 +286,16 @@ class TrajectoryNlp : public Ipopt::TNLP {
         for (int k = 0; k < s_.intervals; ++k) {
           const int src = std::min(k + shift, s_.intervals - 1);
           for (int i = 0; i < kNx; ++i) lambda[kNx * k + i] = warm_->lambda_defects(kNx * src + i);
+        }
+        // Trajectory-obstacle rows: the multiplier of the same peer `shift` knots later.
+        if (interpolated()) {
+          for (std::size_t r = 0; r < rows_.size(); ++r) {
+            const int src = std::min(rows_[r].knot + shift, s_.intervals);
+            if (auto it = warm_->lambda_collision.find({src, rows_[r].peer});
+                it != warm_->lambda_collision.end()) {
+              lambda[kNx * s_.intervals + static_cast<int>(r)] = it->second;
+            }
+          }
         }
       }
     }
@@ -520,12 +554,28 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (p_.initial_guess != nullptr && !p_.initial_guess->empty()) {
       const HermiteTrajectory& g = *p_.initial_guess;
       h = std::clamp(g.time_step(), s_.h_min, s_.h_max);
+      // Sample the guess at this problem's knot times; beyond its end, fly the model on from its
+      // last knot with its last input held, so that the tail's defects start near zero.
+      // (surfaces held where they are, not moving at their last rate, which would drive them past
+      // their limits; throttle held).
+      StateVector tail = g.knot_states().back();
+      double tail_time = g.end_time();
+      InputVector tail_input = g.knot_inputs().back();
+      tail_input.head<3>().setZero();
       for (int k = 0; k < n_knots_; ++k) {
-        const double t = g.start_time() + h * k;
-        StateVector xk = g.state(t);
-        if (t > g.end_time()) xk += (t - g.end_time()) * g.knot_rates().back();
+        const double t = p_.t0 + h * k;
+        StateVector xk;
+        if (t <= tail_time) {
+          xk = g.state(t);
+        } else {
+          tail = rk4_integrate(model_, tail, tail_input, t - tail_time, 0.01);
+          tail_time = t;
+          xk = tail;
+        }
+        if (!xk.allFinite()) xk = (1.0 - static_cast<double>(k) / s_.intervals) * p_.x_start +
+                                  (static_cast<double>(k) / s_.intervals) * goal_;
         guess_.segment<kNx>(kNz * k) = xk;
-        guess_.segment<kNu>(kNz * k + kNx) = g.input(t);
+        guess_.segment<kNu>(kNz * k + kNx) = t <= g.end_time() ? g.input(t) : tail_input;
       }
     } else {
       for (int k = 0; k < n_knots_; ++k) {
@@ -575,20 +625,57 @@ class TrajectoryNlp : public Ipopt::TNLP {
       if (!near) continue;
       peers_.push_back(peer);
       if (interpolated()) {
-        for (int k = 0; k <= s_.intervals; ++k) rows_.push_back({k, peer, -1});
+        for (int k = 0; k <= s_.intervals; ++k) add_row({k, peer, -1, {}}, h);
       } else {
         const SharedPlan& plan = *map.plan(peer);
         for (int k = 0; k <= s_.intervals; ++k) {
           const double tk = p_.t0 + h * k;
           for (std::size_t l = 0; l < plan.knots.size(); ++l) {
             const double tl = plan.start + plan.knots[l].t;
-            if (std::abs(tl - tk) <= s_.pairing_window) rows_.push_back({k, peer, static_cast<int>(l)});
+            if (std::abs(tl - tk) <= s_.pairing_window) add_row({k, peer, static_cast<int>(l), {}}, h);
           }
         }
       }
       peer_speed_[peer] = map.max_speed(peer);
     }
     (void)horizon;
+  }
+
+  // Adds a row; for the half-space form its normal points from the peer to the guess's knot (if
+  // they coincide: straight up when the guess is not below the peer, else straight down).
+  void add_row(CollisionRow row, double h_guess) {
+    const Eigen::Vector3d p = guess_.segment<3>(kNz * row.knot + ix::kPx);
+    const Eigen::Vector3d q = peer_at(row, h_guess).p_W;
+    const Eigen::Vector3d delta = p - q;
+    if (delta.norm() > 1e-6) {
+      row.normal = delta.normalized();
+    } else {
+      row.normal = Eigen::Vector3d(0.0, 0.0, delta.z() >= 0.0 ? 1.0 : -1.0);
+    }
+    rows_.push_back(row);
+  }
+
+  bool half_space() const {
+    if (s_.collision_form == CollisionForm::kAuto) {
+      return p_.initial_guess != nullptr && !p_.initial_guess->empty();
+    }
+    return s_.collision_form == CollisionForm::kHalfSpace;
+  }
+
+  // Required distance D and its first two derivatives in h: the inflated separation for
+  // interpolated rows, the plain separation for window rows.
+  void required_distance(const CollisionRow& row, double h, double* d, double* dd, double* ddd) const {
+    if (!interpolated()) {
+      *d = s_.separation;
+      *dd = 0.0;
+      *ddd = 0.0;
+      return;
+    }
+    double e, de, dde;
+    inflated_separation(row.peer, h, &e, &de, &dde);
+    *d = std::sqrt(e);
+    *dd = de / (2.0 * *d);
+    *ddd = dde / (2.0 * *d) - de * de / (4.0 * e * *d);
   }
 
   static std::unique_ptr<fcl::CollisionObjectd> segment_object(const Eigen::Vector3d& a,
@@ -628,6 +715,11 @@ class TrajectoryNlp : public Ipopt::TNLP {
     const double h = x[h_index_];
     const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
     const PeerSample q = peer_at(row, h);
+    if (half_space()) {
+      double d, dd, ddd;
+      required_distance(row, h, &d, &dd, &ddd);
+      return row.normal.dot(p - q.p_W) - d;
+    }
     if (interpolated()) {
       double d2, dd2, ddd2;
       inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
@@ -641,6 +733,13 @@ class TrajectoryNlp : public Ipopt::TNLP {
     const double h = x[h_index_];
     const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
     const PeerSample q = peer_at(row, h);
+    if (half_space()) {
+      double d, dd, ddd;
+      required_distance(row, h, &d, &dd, &ddd);
+      *dp = row.normal;
+      *dh = (interpolated() ? -row.knot * row.normal.dot(q.v_W) : 0.0) - dd;
+      return;
+    }
     const Eigen::Vector3d delta = p - q.p_W;
     *dp = 2.0 * delta;
     *dh = 0.0;
@@ -654,6 +753,16 @@ class TrajectoryNlp : public Ipopt::TNLP {
   void collision_hessian(const CollisionRow& row, const Ipopt::Number* x, double mu,
                          Ipopt::Number* values) const {
     const int base = kNz * row.knot + ix::kPx;
+    if (half_space()) {
+      if (!interpolated()) return;  // linear in p, no h
+      const double h = x[h_index_];
+      const PeerSample q = peer_at(row, h);
+      double d, dd, ddd;
+      required_distance(row, h, &d, &dd, &ddd);
+      const double k = row.knot;
+      values[hess_index(h_index_, h_index_)] += mu * (-k * k * row.normal.dot(q.a_W) - ddd);
+      return;
+    }
     for (int c = 0; c < 3; ++c) values[hess_index(base + c, base + c)] += 2.0 * mu;
     if (!interpolated()) return;
     const double h = x[h_index_];
@@ -983,6 +1092,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
       last_.z_lower = nlp->z_lower();
       last_.z_upper = nlp->z_upper();
       last_.lambda_defects = nlp->lambda().head(kNx * settings_.intervals);
+      last_.lambda_collision = nlp->collision_multipliers();
       last_.intervals = settings_.intervals;
       last_.h = result.plan.time_step();
       last_.valid = true;

@@ -70,11 +70,21 @@ double min_separation(const HermiteTrajectory& plan, const TrajectoryObstacleMap
   return best;
 }
 
-TEST(TrajectoryOptimizer, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDerivatives) {
+class DerivativeCheck : public ::testing::TestWithParam<std::pair<CollisionForm, CollisionPairing>> {};
+
+std::string derivative_check_name(
+    const ::testing::TestParamInfo<std::pair<CollisionForm, CollisionPairing>>& param) {
+  const std::string form = param.param.first == CollisionForm::kHalfSpace ? "HalfSpace" : "Sphere";
+  return form + (param.param.second == CollisionPairing::kInterpolated ? "Interpolated" : "Window");
+}
+
+TEST_P(DerivativeCheck, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDerivatives) {
   Fixture f;
   TrajectoryObstacleMap map(1);
   map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}));
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.collision_form = GetParam().first;
+  s.pairing = GetParam().second;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
@@ -121,6 +131,13 @@ TEST(TrajectoryOptimizer, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDeri
   EXPECT_NE(log.find("Starting derivative checker for second derivatives"), std::string::npos);
   EXPECT_NE(log.find("No errors detected by derivative checker"), std::string::npos) << log.substr(0, 4000);
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    CollisionForms, DerivativeCheck,
+    ::testing::Values(std::make_pair(CollisionForm::kHalfSpace, CollisionPairing::kInterpolated),
+                      std::make_pair(CollisionForm::kSphere, CollisionPairing::kInterpolated),
+                      std::make_pair(CollisionForm::kHalfSpace, CollisionPairing::kWindow)),
+    derivative_check_name);
 
 TEST(TrajectoryOptimizer, SolvedPlanHasTinyDefectsAndMatchesFineIntegrationOfItsControls) {
   Fixture f;
@@ -245,7 +262,7 @@ TEST(TrajectoryOptimizer, NonFiniteProblemFailsCleanly) {
 // horizon ahead, each plan starting where the previous one is at the switch time.
 int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
   TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()));
-  HermiteTrajectory previous, guess;
+  HermiteTrajectory previous;
   StateVector start = f.trim.x;
   start.segment<3>(ix::kPx) << 0.0, -3.0, 2.0;
   int total = 0;
@@ -261,8 +278,7 @@ int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
     p.x_ref = f.trim.x;
     p.u_ref = f.trim.u;
     if (warm && i > 0) {
-      guess = previous.shifted(0.2);
-      p.initial_guess = &guess;
+      p.initial_guess = &previous;
       p.warm_start_multipliers = true;
       p.multiplier_shift = 0.2;
     }

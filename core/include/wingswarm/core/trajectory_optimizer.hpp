@@ -40,6 +40,22 @@ namespace wingswarm::core {
 
 enum class CollisionPairing { kInterpolated, kWindow };
 
+/// The shape of one trajectory-obstacle row.
+enum class CollisionForm {
+  /// The paper's ||p_k - q|| >= D, written ||p_k - q||^2 - D^2 >= 0. Exact but concave: with it
+  /// active, Ipopt keeps regularising an indefinite Hessian and converges slowly.
+  kSphere,
+  /// n_k' (p_k - q) >= D with n_k the unit direction from the peer to the own knot in the initial
+  /// guess (the previous plan, when warm): a separating plane, inside the sphere's exterior, so it
+  /// is conservative and never weaker; linear in p_k, so it adds no negative curvature; and it
+  /// keeps each encounter on the side the previous plan chose (no dithering between replans).
+  kHalfSpace,
+  /// Half-space when the problem has an initial guess (the previous plan, which already keeps its
+  /// separation, so its normals are good), sphere when it is solved cold from a straight line
+  /// (whose normals through a conflict would be arbitrary).
+  kAuto,
+};
+
 /// Everything the transcription and the solver need, with units. Defaults: shared/reference.
 struct PlannerSettings {
   int intervals = 10;          ///< N (knots x_0..x_N)
@@ -54,6 +70,7 @@ struct PlannerSettings {
   InputVector u_min, u_max;    ///< input bounds
   double separation = 0.7;     ///< d between plan centres [m]
   CollisionPairing pairing = CollisionPairing::kInterpolated;
+  CollisionForm collision_form = CollisionForm::kAuto;
   double pairing_window = std::numeric_limits<double>::infinity();  ///< kWindow only [s]
   double own_speed_bound = 8.0;      ///< for the between-knot margin [m/s]
   double acceleration_bound = 15.0;  ///< relative acceleration bound for the margin [m/s^2]
@@ -91,7 +108,8 @@ struct PlanningProblem {
   InputVector u_ref = InputVector::Zero();          ///< running-cost reference input
   double h_guess = 0.1;                             ///< initial guess of h [s]
   const TrajectoryObstacleMap* obstacles = nullptr; ///< peers' plans, may be null
-  /// Initial guess (for example the previous plan shifted by T); null: straight-line guess.
+  /// Initial guess, usually the previous plan: sampled at t0 + k h (h from the guess) and, past
+  /// its end, continued by flying the model with its last input held. Null: a straight line.
   const HermiteTrajectory* initial_guess = nullptr;
   /// Also reuse the last solve's multipliers (Ipopt warm start), shifted by this many seconds.
   bool warm_start_multipliers = false;
@@ -108,7 +126,8 @@ struct PlanResult {
   int iterations = 0;
   double solve_time = 0.0;        ///< [s] (injected clock if any, else Ipopt's CPU time)
   double max_defect = 0.0;        ///< largest |defect| at the returned point
-  double min_clearance_margin = std::numeric_limits<double>::infinity();  ///< smallest c (>= 0 ok) [m^2]
+  /// Smallest trajectory-obstacle row value (>= 0: met) [m] for half-space rows, [m^2] for spheres.
+  double min_clearance_margin = std::numeric_limits<double>::infinity();
   int collision_constraints = 0;
   int peers_considered = 0;       ///< peers kept by the broad phase
   int peers_total = 0;
@@ -143,6 +162,8 @@ class TrajectoryOptimizer {
   /// Multipliers of the last solve, for warm starts.
   struct Multipliers {
     Eigen::VectorXd z_lower, z_upper, lambda_defects;
+    /// Trajectory-obstacle multipliers by (own knot, peer), interpolated pairing only.
+    std::map<std::pair<int, AgentId>, double> lambda_collision;
     int intervals = 0;
     double h = 0.0;
     bool valid = false;
