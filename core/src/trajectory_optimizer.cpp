@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <random>
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -34,6 +35,42 @@ struct CollisionRow {
   int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // kHalfSpace: unit normal, from the guess
 };
+
+// Structural nonzeros of the model's Jacobian [A B] and of the Hessian of w'f, found by
+// evaluating them at a few seeded random points (a structural zero of this code is exactly 0.0 at
+// every point; a true nonzero is not 0.0 at random points).
+struct ModelPattern {
+  Eigen::Matrix<int, kNx, kNz> jac = Eigen::Matrix<int, kNx, kNz>::Zero();
+  Eigen::Matrix<int, kNz, kNz> hess = Eigen::Matrix<int, kNz, kNz>::Zero();
+};
+
+ModelPattern model_pattern(const FlightModel& model) {
+  ModelPattern p;
+  std::mt19937_64 rng(20261212);
+  std::uniform_real_distribution<double> d(-1.0, 1.0);
+  for (int trial = 0; trial < 4; ++trial) {
+    StateVector x, w;
+    InputVector u;
+    for (int i = 0; i < kNx; ++i) {
+      x(i) = d(rng);
+      w(i) = d(rng);
+    }
+    x(ix::kVx) += 4.0;
+    x(ix::kThrust) = 0.5 + 0.4 * d(rng);
+    for (int i = 0; i < kNu; ++i) u(i) = d(rng);
+    StateVector xdot;
+    StateMatrix a;
+    InputMatrix b;
+    model.linearize(x, u, &xdot, &a, &b);
+    Eigen::Matrix<double, kNx, kNz> j;
+    j << a, b;
+    ZMatrix h;
+    model.weighted_hessian(x, u, w, &h);
+    p.jac = p.jac.cwiseMax((j.array() != 0.0).cast<int>().matrix());
+    p.hess = p.hess.cwiseMax((h.array() != 0.0).cast<int>().matrix());
+  }
+  return p;
+}
 
 }  // namespace
 
@@ -166,9 +203,11 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
 
 class TrajectoryNlp : public Ipopt::TNLP {
  public:
-  TrajectoryNlp(const FlightModel& model, const PlannerSettings& s, const PlanningProblem& p,
-                const TrajectoryOptimizer::Multipliers* warm, Clock clock, double start_time)
-      : model_(model), s_(s), p_(p), warm_(warm), clock_(std::move(clock)), start_time_(start_time) {
+  TrajectoryNlp(const FlightModel& model, const ModelPattern& pattern, const PlannerSettings& s,
+                const PlanningProblem& p, const TrajectoryOptimizer::Multipliers* warm, Clock clock,
+                double start_time)
+      : model_(model), pattern_(pattern), s_(s), p_(p), warm_(warm), clock_(std::move(clock)),
+        start_time_(start_time) {
     n_knots_ = s_.intervals + 1;
     n_ = kNz * n_knots_ + 1;
     h_index_ = kNz * n_knots_;
@@ -176,6 +215,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     goal_(ix::kYaw) = unwrap_angle(goal_(ix::kYaw), p_.x_start(ix::kYaw));
     build_guess();
     build_collision_rows();
+    build_interval_patterns();
     build_hessian_structure();
     knot_f_.resize(static_cast<std::size_t>(n_knots_));
     knot_a_.resize(static_cast<std::size_t>(n_knots_));
@@ -213,7 +253,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
                     IndexStyleEnum& style) override {
     n = n_;
     m = kNx * s_.intervals + static_cast<int>(rows_.size());
-    nnz_jac = kNx * kNv * s_.intervals + jac_collision_nnz();
+    nnz_jac = static_cast<int>(jac_entries_.size()) * s_.intervals + jac_collision_nnz();
     nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
     style = TNLP::C_STYLE;
     return true;
@@ -356,12 +396,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (values == nullptr) {
       int e = 0;
       for (int k = 0; k < s_.intervals; ++k) {
-        for (int i = 0; i < kNx; ++i) {
-          for (int c = 0; c < kNv; ++c) {
-            irow[e] = kNx * k + i;
-            jcol[e] = interval_var(k, c);
-            ++e;
-          }
+        for (const auto& [i, c] : jac_entries_) {
+          irow[e] = kNx * k + i;
+          jcol[e] = interval_var(k, c);
+          ++e;
         }
       }
       for (std::size_t r = 0; r < rows_.size(); ++r) {
@@ -386,9 +424,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     for (int k = 0; k < s_.intervals; ++k) {
       Eigen::Matrix<double, kNx, kNv> d;
       defect_jacobian(k, h, &d);
-      for (int i = 0; i < kNx; ++i) {
-        for (int c = 0; c < kNv; ++c) values[e++] = d(i, c);
-      }
+      for (const auto& [i, c] : jac_entries_) values[e++] = d(i, c);
     }
     for (const CollisionRow& row : rows_) {
       Eigen::Vector3d dp;
@@ -855,12 +891,52 @@ class TrajectoryNlp : public Ipopt::TNLP {
     return true;
   }
 
-  // Hessian structure: the lower triangle of every interval's dense (z_k, z_{k+1}, h) block.
+  // Structural patterns of one interval's defect Jacobian (16 x 41) and Lagrangian Hessian
+  // (41 x 41), propagated from the model's patterns through the chain rule of x_c.
+  void build_interval_patterns() {
+    using IntM = Eigen::Matrix<int, kNz, kNv>;
+    IntM mp = IntM::Zero();  // dz_c / d(z_k, z_{k+1}, h)
+    for (int i = 0; i < kNx; ++i) {
+      mp(i, i) = 1;
+      mp(i, kNz + i) = 1;
+      mp(i, kNv - 1) = 1;
+    }
+    mp.block<kNx, kNz>(0, 0) = mp.block<kNx, kNz>(0, 0).cwiseMax(pattern_.jac);
+    mp.block<kNx, kNz>(0, kNz) = mp.block<kNx, kNz>(0, kNz).cwiseMax(pattern_.jac);
+    for (int i = 0; i < kNu; ++i) {
+      mp(kNx + i, kNx + i) = 1;
+      mp(kNx + i, kNz + kNx + i) = 1;
+    }
+    Eigen::Matrix<int, kNx, kNv> jp = (pattern_.jac * mp).cwiseMin(1);
+    for (int i = 0; i < kNx; ++i) {
+      jp(i, i) = 1;
+      jp(i, kNz + i) = 1;
+      jp(i, kNv - 1) = 1;
+    }
+    jp.block<kNx, kNz>(0, 0) = jp.block<kNx, kNz>(0, 0).cwiseMax(pattern_.jac);
+    jp.block<kNx, kNz>(0, kNz) = jp.block<kNx, kNz>(0, kNz).cwiseMax(pattern_.jac);
+    jac_entries_.clear();
+    for (int i = 0; i < kNx; ++i) {
+      for (int c = 0; c < kNv; ++c) {
+        if (jp(i, c) != 0) jac_entries_.emplace_back(i, c);
+      }
+    }
+    Eigen::Matrix<int, kNv, kNv> hp = (mp.transpose() * pattern_.hess * mp).cwiseMin(1);
+    hp.block<kNz, kNz>(0, 0) = hp.block<kNz, kNz>(0, 0).cwiseMax(pattern_.hess);
+    hp.block<kNz, kNz>(kNz, kNz) = hp.block<kNz, kNz>(kNz, kNz).cwiseMax(pattern_.hess);
+    hp.diagonal().setOnes();   // cost and trajectory-obstacle rows
+    hp.row(kNv - 1).setOnes(); // h couples with everything
+    hp.col(kNv - 1).setOnes();
+    hess_pattern_ = hp;
+  }
+
+  // Hessian structure: the structural lower triangle of every interval's (z_k, z_{k+1}, h) block.
   void build_hessian_structure() {
     std::map<std::pair<int, int>, int> index;
     for (int k = 0; k < s_.intervals; ++k) {
       for (int a = 0; a < kNv; ++a) {
         for (int b = 0; b <= a; ++b) {
+          if (hess_pattern_(a, b) == 0) continue;
           int r = interval_var(k, a), c = interval_var(k, b);
           if (r < c) std::swap(r, c);
           index.emplace(std::make_pair(r, c), 0);
@@ -880,7 +956,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
         for (int b = 0; b <= a; ++b) {
           int r = interval_var(k, a), c = interval_var(k, b);
           if (r < c) std::swap(r, c);
-          interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b] = index.at({r, c});
+          if (auto it = index.find({r, c}); it != index.end()) {
+            interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b] = it->second;
+          }
         }
       }
     }
@@ -898,7 +976,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   void scatter_interval(int k, const IntervalMatrix& hi, Ipopt::Number* values) const {
     for (int a = 0; a < kNv; ++a) {
-      for (int b = 0; b <= a; ++b) values[interval_entry(k, a, b)] += hi(a, b);
+      for (int b = 0; b <= a; ++b) {
+        const int e = interval_entry(k, a, b);
+        if (e >= 0) values[e] += hi(a, b);
+      }
     }
   }
 
@@ -907,11 +988,15 @@ class TrajectoryNlp : public Ipopt::TNLP {
     const int interval = std::min(k, s_.intervals - 1);
     const int offset = k == s_.intervals ? kNz : 0;
     for (int a = 0; a < kNz; ++a) {
-      for (int b = 0; b <= a; ++b) values[interval_entry(interval, offset + a, offset + b)] += hk(a, b);
+      for (int b = 0; b <= a; ++b) {
+        const int e = interval_entry(interval, offset + a, offset + b);
+        if (e >= 0) values[e] += hk(a, b);
+      }
     }
   }
 
   const FlightModel& model_;
+  const ModelPattern& pattern_;
   const PlannerSettings& s_;
   const PlanningProblem& p_;
   const TrajectoryOptimizer::Multipliers* warm_;
@@ -927,6 +1012,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::vector<int> hess_rows_, hess_cols_;
   std::map<std::pair<int, int>, int> hess_index_;
   std::vector<int> interval_index_;
+  std::vector<std::pair<int, int>> jac_entries_;  // (defect row, interval column) of one interval
+  Eigen::Matrix<int, kNv, kNv> hess_pattern_;
 
   bool values_ready_ = false, jacobians_ready_ = false;
   Eigen::VectorXd cached_x_;
@@ -948,6 +1035,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
 struct TrajectoryOptimizer::Impl {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  ModelPattern pattern;
 };
 
 TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettings settings,
@@ -955,6 +1043,7 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
     : model_(model), settings_(std::move(settings)), clock_(std::move(clock)),
       impl_(std::make_unique<Impl>()) {
   settings_.validate();
+  impl_->pattern = model_pattern(model_);
   impl_->app = IpoptApplicationFactory();
   Ipopt::OptionsList& o = *impl_->app->Options();
   o.SetIntegerValue("print_level", 0);
@@ -1043,7 +1132,8 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   }
 
   Ipopt::SmartPtr<TrajectoryNlp> nlp =
-      new TrajectoryNlp(model_, settings_, problem, warm ? &last_ : nullptr, clock_, t_start);
+      new TrajectoryNlp(model_, impl_->pattern, settings_, problem, warm ? &last_ : nullptr, clock_,
+                        t_start);
   result.collision_constraints = nlp->collision_rows();
   result.peers_considered = nlp->peers_considered();
   result.peers_total = nlp->peers_total();
