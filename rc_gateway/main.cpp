@@ -1,9 +1,9 @@
 // rc_gateway: forwards one plane's commands from DDS to the Arduino PPM relay over a serial port
 // (MSP v2 MSP_SET_RAW_RC at 50 Hz), enforces the failsafe policy, publishes link health.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <csignal>
 #include <exception>
 #include <thread>
@@ -20,10 +20,14 @@ extern "C" void on_signal(int /*signal*/) { g_stop.store(true); }
 
 const char* state_name(wingswarm::rc::LinkState s) {
   switch (s) {
-    case wingswarm::rc::LinkState::kDisarmed: return "disarmed";
-    case wingswarm::rc::LinkState::kArmed: return "armed";
-    case wingswarm::rc::LinkState::kHold: return "hold";
-    case wingswarm::rc::LinkState::kFailsafe: return "FAILSAFE";
+    case wingswarm::rc::LinkState::kDisarmed:
+      return "disarmed";
+    case wingswarm::rc::LinkState::kArmed:
+      return "armed";
+    case wingswarm::rc::LinkState::kHold:
+      return "hold";
+    case wingswarm::rc::LinkState::kFailsafe:
+      return "FAILSAFE";
   }
   return "?";
 }
@@ -40,7 +44,8 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--port", port, "serial port, overrides serial.port");
-  app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")->check(CLI::NonNegativeNumber);
+  app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--baud", baud, "serial rate [baud], overrides serial.baud");
   CLI11_PARSE(app, argc, argv);
 
@@ -61,7 +66,8 @@ int main(int argc, char** argv) {
     rc::SerialPort serial(settings.serial_port, settings.baud);
     wingswarm::dds::Participant participant(
         {settings.domain_id, "rc_gateway_" + std::to_string(settings.agent_id), "",
-         settings.udp_only ? wingswarm::dds::Transport::kUdpOnly : wingswarm::dds::Transport::kDefault});
+         settings.udp_only ? wingswarm::dds::Transport::kUdpOnly
+                           : wingswarm::dds::Transport::kDefault});
 
     std::unique_ptr<rc::DdsLink> link;
     rc::LinkState last_state = rc::LinkState::kDisarmed;
@@ -74,8 +80,9 @@ int main(int argc, char** argv) {
         last_state = h.state;
       }
     });
-    link = std::make_unique<rc::DdsLink>(participant, settings.agent_id,
-                                         [&](const wingswarm::core::ActuatorCommand& c) { runner.submit(c); });
+    link = std::make_unique<rc::DdsLink>(
+        participant, settings.agent_id,
+        [&](const wingswarm::core::ActuatorCommand& c) { runner.submit(c); });
 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
@@ -95,12 +102,13 @@ int main(int argc, char** argv) {
         next_report += std::chrono::seconds(10);
         const auto h = runner.health();
         const auto c = runner.counters();
-        spdlog::info("{}: sent {} acked {} rtt {:.1f} ms; commands {} (other agents {}, malformed {}, "
-                     "dropped {}); serial garbage {} B, overruns {}",
-                     state_name(h.state), h.frames_sent, h.frames_acknowledged, h.round_trip_time_s * 1e3,
-                     link->commands_received(), link->commands_other_agents(), link->commands_malformed(),
-                     c.commands_duplicate + c.commands_invalid + c.commands_too_old,
-                     runner.decoder_stats().garbage_bytes, runner.overruns());
+        spdlog::info(
+            "{}: sent {} acked {} rtt {:.1f} ms; commands {} (other agents {}, malformed {}, "
+            "dropped {}); serial garbage {} B, overruns {}",
+            state_name(h.state), h.frames_sent, h.frames_acknowledged, h.round_trip_time_s * 1e3,
+            link->commands_received(), link->commands_other_agents(), link->commands_malformed(),
+            c.commands_duplicate + c.commands_invalid + c.commands_too_old,
+            runner.decoder_stats().garbage_bytes, runner.overruns());
       }
     }
     loop.request_stop();

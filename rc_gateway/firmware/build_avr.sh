@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Builds the PPM relay with plain avr-gcc (Debian: apt-get install gcc-avr avr-libc binutils-avr)
 # and optionally flashes it with avrdude. Not part of CI.
-#   firmware/build_avr.sh                  # -> build/ppm_relay.hex
+#   firmware/build_avr.sh                  # -> build/ppm_relay/ppm_relay.hex (repository root)
 #   firmware/build_avr.sh /dev/ttyUSB0     # ... and upload through the Pro Mini's bootloader
 set -euo pipefail
 here="$(cd "$(dirname "$0")/ppm_relay" && pwd)"
-out="${BUILD_DIR:-$here/../build}"
+out="${BUILD_DIR:-$here/../../../build/ppm_relay}"  # the repository's ignored build/
 mkdir -p "$out"
 avr-g++ -mmcu=atmega328p -DF_CPU=8000000UL -Os -std=gnu++11 -Wall -Wextra -Wshadow \
   -fno-exceptions -fno-rtti -ffunction-sections -fdata-sections -Wl,--gc-sections \

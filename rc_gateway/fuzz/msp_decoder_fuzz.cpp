@@ -44,8 +44,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(decoder.buffered() <= wingswarm::rc::kMspMaxFrameSize);
     while (decoder.poll(&frame)) {
       check(frame.size <= wingswarm::rc::kMspMaxPayload);
-      const std::size_t n = wingswarm::rc::msp_encode(frame.direction, frame.flag, frame.command,
-                                                      frame.payload, frame.size, reencoded, sizeof(reencoded));
+      const std::size_t n =
+          wingswarm::rc::msp_encode(frame.direction, frame.flag, frame.command, frame.payload,
+                                    frame.size, reencoded, sizeof(reencoded));
       check(n == wingswarm::rc::kMspOverhead + frame.size);
     }
   }
@@ -61,7 +62,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     t += 50;
     check(relay.count() == count);
     for (std::uint8_t k = 0; k < count; ++k) {
-      check(relay.channels()[k] >= settings.safe_min[k] && relay.channels()[k] <= settings.safe_max[k]);
+      check(relay.channels()[k] >= settings.safe_min[k] &&
+            relay.channels()[k] <= settings.safe_max[k]);
     }
     const auto& st = relay.stats();
     check(st.acks_sent + st.acks_dropped == st.frames_applied);

@@ -46,12 +46,17 @@ double interpolate(const std::vector<CalibrationPoint>& points, double value) {
 
 double command_value(ChannelFunction f, const core::ActuatorCommand& c) {
   switch (f) {
-    case ChannelFunction::kThrottle: return c.throttle;
-    case ChannelFunction::kAileron: return c.aileron;
-    case ChannelFunction::kElevator: return c.elevator;
-    case ChannelFunction::kRudder: return c.rudder;
+    case ChannelFunction::kThrottle:
+      return c.throttle;
+    case ChannelFunction::kAileron:
+      return c.aileron;
+    case ChannelFunction::kElevator:
+      return c.elevator;
+    case ChannelFunction::kRudder:
+      return c.rudder;
     case ChannelFunction::kArm:
-    case ChannelFunction::kConstant: return 0.0;
+    case ChannelFunction::kConstant:
+      return 0.0;
   }
   return 0.0;
 }
@@ -63,8 +68,9 @@ void validate(const Calibration& cal) {
   }
   for (const auto& [function, name] : kFunctionNames) {
     if (function == ChannelFunction::kConstant) continue;
-    const auto n = std::count_if(cal.channels.begin(), cal.channels.end(),
-                                 [f = function](const ChannelCalibration& c) { return c.function == f; });
+    const auto n =
+        std::count_if(cal.channels.begin(), cal.channels.end(),
+                      [f = function](const ChannelCalibration& c) { return c.function == f; });
     if (n != 1) {
       throw std::invalid_argument(std::string("calibration: the ") + name + " function appears " +
                                   std::to_string(n) + " times, expected exactly once");
@@ -74,10 +80,10 @@ void validate(const Calibration& cal) {
     const auto& c = cal.channels[i];
     if (c.safe_min_us < kWireMinPulse || c.safe_max_us > kWireMaxPulse ||
         c.safe_min_us >= c.safe_max_us) {
-      reject(i, c.function, "safe range [" + std::to_string(c.safe_min_us) + ", " +
-                                std::to_string(c.safe_max_us) + "] us must lie inside [" +
-                                std::to_string(kWireMinPulse) + ", " +
-                                std::to_string(kWireMaxPulse) + "] with min < max");
+      reject(i, c.function,
+             "safe range [" + std::to_string(c.safe_min_us) + ", " + std::to_string(c.safe_max_us) +
+                 "] us must lie inside [" + std::to_string(kWireMinPulse) + ", " +
+                 std::to_string(kWireMaxPulse) + "] with min < max");
     }
     if (c.function == ChannelFunction::kArm) {
       if (c.safe_min_us > kDisarmedPulse || c.safe_max_us < kArmedPulse) {
@@ -87,7 +93,8 @@ void validate(const Calibration& cal) {
     }
     if (c.function == ChannelFunction::kConstant) {
       if (c.constant_us < c.safe_min_us || c.constant_us > c.safe_max_us) {
-        reject(i, c.function, "pulse " + std::to_string(c.constant_us) + " us is outside the safe range");
+        reject(i, c.function,
+               "pulse " + std::to_string(c.constant_us) + " us is outside the safe range");
       }
       continue;
     }
@@ -96,7 +103,8 @@ void validate(const Calibration& cal) {
     }
     for (std::size_t k = 0; k < c.points.size(); ++k) {
       const auto& p = c.points[k];
-      if (!std::isfinite(p.value) || !std::isfinite(p.pulse_us)) reject(i, c.function, "a point is not finite");
+      if (!std::isfinite(p.value) || !std::isfinite(p.pulse_us))
+        reject(i, c.function, "a point is not finite");
       if (p.pulse_us < c.safe_min_us || p.pulse_us > c.safe_max_us) {
         std::ostringstream os;
         os << "point " << k << " pulse " << p.pulse_us << " us is outside the safe range ["
@@ -230,7 +238,8 @@ ChannelMap::ChannelMap(Calibration calibration) : calibration_(std::move(calibra
   for (std::size_t i = 0; i < calibration_.channels.size(); ++i) {
     const auto& c = calibration_.channels[i];
     if (c.function == ChannelFunction::kArm) arm_channel_ = static_cast<std::uint8_t>(i);
-    failsafe_[i] = c.function == ChannelFunction::kArm ? kDisarmedPulse : pulse(i, c.failsafe_value);
+    failsafe_[i] =
+        c.function == ChannelFunction::kArm ? kDisarmedPulse : pulse(i, c.failsafe_value);
   }
 }
 
@@ -238,11 +247,18 @@ std::uint16_t ChannelMap::pulse(std::size_t channel, double value) const {
   const auto& c = calibration_.channels.at(channel);
   double us = 0.0;
   switch (c.function) {
-    case ChannelFunction::kArm: us = value > 0.5 ? kArmedPulse : kDisarmedPulse; break;
-    case ChannelFunction::kConstant: us = c.constant_us; break;
-    default: us = std::isfinite(value) ? interpolate(c.points, value) : interpolate(c.points, c.failsafe_value);
+    case ChannelFunction::kArm:
+      us = value > 0.5 ? kArmedPulse : kDisarmedPulse;
+      break;
+    case ChannelFunction::kConstant:
+      us = c.constant_us;
+      break;
+    default:
+      us = std::isfinite(value) ? interpolate(c.points, value)
+                                : interpolate(c.points, c.failsafe_value);
   }
-  us = std::clamp(std::round(us), static_cast<double>(c.safe_min_us), static_cast<double>(c.safe_max_us));
+  us = std::clamp(std::round(us), static_cast<double>(c.safe_min_us),
+                  static_cast<double>(c.safe_max_us));
   return static_cast<std::uint16_t>(us);
 }
 
@@ -254,7 +270,8 @@ std::optional<Pulses> ChannelMap::map(const core::ActuatorCommand& command) cons
   Pulses out{};
   for (std::size_t i = 0; i < calibration_.channels.size(); ++i) {
     const auto f = calibration_.channels[i].function;
-    out[i] = pulse(i, f == ChannelFunction::kArm ? (command.armed ? 1.0 : 0.0) : command_value(f, command));
+    out[i] = pulse(
+        i, f == ChannelFunction::kArm ? (command.armed ? 1.0 : 0.0) : command_value(f, command));
   }
   return out;
 }

@@ -22,7 +22,8 @@ msg::RcLinkHealth to_msg(const LinkHealth& h, double stamp_s) {
   m.last_ack_age(h.last_ack_age_s);
   m.link_state(static_cast<std::uint8_t>(h.state));
   std::array<std::uint16_t, 8> channels{};
-  for (std::size_t i = 0; i < channels.size() && i < h.channels.size(); ++i) channels[i] = h.channels[i];
+  for (std::size_t i = 0; i < channels.size() && i < h.channels.size(); ++i)
+    channels[i] = h.channels[i];
   m.channels(channels);
   return m;
 }

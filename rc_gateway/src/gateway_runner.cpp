@@ -7,7 +7,10 @@ namespace wingswarm::rc {
 
 GatewayRunner::GatewayRunner(RcGateway& gateway, SerialPort& port, HealthCallback on_health,
                              FrameCallback on_frame)
-    : gateway_(gateway), port_(port), on_health_(std::move(on_health)), on_frame_(std::move(on_frame)) {}
+    : gateway_(gateway),
+      port_(port),
+      on_health_(std::move(on_health)),
+      on_frame_(std::move(on_frame)) {}
 
 std::uint64_t GatewayRunner::now_us() {
   return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
@@ -16,7 +19,8 @@ std::uint64_t GatewayRunner::now_us() {
 }
 
 CommandResult GatewayRunner::submit(const core::ActuatorCommand& command) {
-  const double wall = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   std::lock_guard<std::mutex> lock(mutex_);
   return gateway_.on_command(command, now_us(), wall);
 }

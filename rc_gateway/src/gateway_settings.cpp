@@ -36,7 +36,8 @@ GatewaySettings parse_gateway_settings(const core::ConfigNode& root) {
     const auto serial = root["serial"];
     serial.expect_only({"port", "baud"});
     s.serial_port = serial.string_or("port", s.serial_port);
-    s.baud = static_cast<std::uint32_t>(serial.integer_in_or("baud", 1200, 1000000, static_cast<int>(s.baud)));
+    s.baud = static_cast<std::uint32_t>(
+        serial.integer_in_or("baud", 1200, 1000000, static_cast<int>(s.baud)));
     if (!baud_reachable(kRelayCpuHz, s.baud)) {
       std::ostringstream os;
       os << "the relay's 8 MHz UART cannot make this rate (error "
@@ -81,13 +82,14 @@ std::string describe(const GatewaySettings& s) {
   std::ostringstream os;
   os << "agent_id " << s.agent_id << ", DDS domain " << s.domain_id
      << (s.udp_only ? " (UDPv4 only)" : "") << "\n"
-     << "serial " << s.serial_port << " at " << s.baud << " baud, " << s.rate_hz << " Hz frames, health at "
-     << s.health_rate_hz << " Hz\n"
+     << "serial " << s.serial_port << " at " << s.baud << " baud, " << s.rate_hz
+     << " Hz frames, health at " << s.health_rate_hz << " Hz\n"
      << "failsafe: hold after " << s.hold_after_s * 1e3 << " ms, failsafe after "
      << s.failsafe_after_s * 1e3 << " ms, re-arm after " << s.arm_frames
      << " fresh frames; ack timeout " << s.ack_timeout_s * 1e3 << " ms, ack-loss failsafe "
      << (s.ack_loss_failsafe ? "on" : "off") << "\n"
-     << "calibration " << (s.calibration_file.empty() ? "(built-in default)" : s.calibration_file) << ":";
+     << "calibration " << (s.calibration_file.empty() ? "(built-in default)" : s.calibration_file)
+     << ":";
   for (std::size_t i = 0; i < s.calibration.channels.size(); ++i) {
     const auto& c = s.calibration.channels[i];
     os << "\n  ch" << i + 1 << " " << to_string(c.function) << " [" << c.safe_min_us << ", "

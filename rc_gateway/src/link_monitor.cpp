@@ -12,7 +12,8 @@ void LinkMonitor::expire(std::uint64_t now_us) {
   // Times are monotonic; a send time "after" now_us would only come from a caller's mix-up and
   // is kept rather than counted lost.
   while (!waiting_.empty() &&
-         ((now_us > waiting_.front() && now_us - waiting_.front() > timeout_us_) || waiting_.size() > kMaxWaiting)) {
+         ((now_us > waiting_.front() && now_us - waiting_.front() > timeout_us_) ||
+          waiting_.size() > kMaxWaiting)) {
     waiting_.pop_front();
     ++lost_;
   }

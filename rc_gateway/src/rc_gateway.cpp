@@ -16,7 +16,8 @@ bool armed_state(LinkState s) { return s == LinkState::kArmed || s == LinkState:
 FailsafePolicy checked_policy(const GatewaySettings& s) {
   const auto p = s.policy();
   if (!policy_valid(p)) {
-    throw std::invalid_argument("rc_gateway: failsafe timings must satisfy 0 < hold_after < failsafe_after");
+    throw std::invalid_argument(
+        "rc_gateway: failsafe timings must satisfy 0 < hold_after < failsafe_after");
   }
   return p;
 }
@@ -71,7 +72,8 @@ OutgoingFrame RcGateway::tick(std::uint64_t now_us) {
   failsafe_.update(clock32(now_us));
   LinkState state = failsafe_.state();
   if (armed_state(state) && !armed_state(previous_state_)) link_reference_us_ = now_us;
-  if (const auto ack = monitor_.last_ack_us(); ack && *ack > link_reference_us_) link_reference_us_ = *ack;
+  if (const auto ack = monitor_.last_ack_us(); ack && *ack > link_reference_us_)
+    link_reference_us_ = *ack;
   const std::uint64_t silent_us = now_us > link_reference_us_ ? now_us - link_reference_us_ : 0;
   if (settings_.ack_loss_failsafe && armed_state(state) &&
       silent_us >= static_cast<std::uint64_t>(settings_.failsafe_after_s * 1e6)) {
@@ -87,7 +89,8 @@ OutgoingFrame RcGateway::tick(std::uint64_t now_us) {
   frame.state = state;
   const std::uint16_t* out = failsafe_.output();
   for (std::size_t i = 0; i < map_.count(); ++i) frame.pulses[i] = out[i];
-  frame.size = encode_set_raw_rc(frame.pulses.data(), map_.count(), frame.bytes.data(), frame.bytes.size());
+  frame.size =
+      encode_set_raw_rc(frame.pulses.data(), map_.count(), frame.bytes.data(), frame.bytes.size());
   monitor_.on_sent(now_us);
   last_sent_ = frame.pulses;
   return frame;
@@ -116,7 +119,8 @@ LinkHealth RcGateway::health(std::uint64_t now_us) const {
   h.agent_id = settings_.agent_id;
   h.frames_sent = monitor_.frames_sent();
   h.frames_acknowledged = monitor_.frames_acknowledged();
-  if (const auto rtt = monitor_.round_trip_us()) h.round_trip_time_s = 1e-6 * static_cast<double>(*rtt);
+  if (const auto rtt = monitor_.round_trip_us())
+    h.round_trip_time_s = 1e-6 * static_cast<double>(*rtt);
   if (const auto ack = monitor_.last_ack_us()) {
     h.last_ack_age_s = now_us > *ack ? 1e-6 * static_cast<double>(now_us - *ack) : 0.0;
   }

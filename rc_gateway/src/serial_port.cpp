@@ -33,10 +33,12 @@ SerialPort::SerialPort(const std::string& path, std::uint32_t baud) : name_(path
   }
 }
 
-SerialPort::SerialPort(int fd, std::uint32_t baud, std::string name) : fd_(fd), name_(std::move(name)) {
+SerialPort::SerialPort(int fd, std::uint32_t baud, std::string name)
+    : fd_(fd), name_(std::move(name)) {
   if (fd_ < 0) throw std::runtime_error("serial port " + name_ + ": invalid descriptor");
   const int flags = ::fcntl(fd_, F_GETFL);
-  if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) != 0) fail(name_, "cannot make non-blocking");
+  if (flags < 0 || ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK) != 0)
+    fail(name_, "cannot make non-blocking");
   configure(baud);
 }
 
@@ -58,7 +60,8 @@ void SerialPort::configure(std::uint32_t baud) {
   tio.c_ospeed = baud;
   tio.c_cc[VMIN] = 0;
   tio.c_cc[VTIME] = 0;
-  if (::ioctl(fd_, TCSETS2, &tio) != 0) fail(name_, "cannot set raw mode at " + std::to_string(baud) + " baud");
+  if (::ioctl(fd_, TCSETS2, &tio) != 0)
+    fail(name_, "cannot set raw mode at " + std::to_string(baud) + " baud");
   struct termios2 check {};
   if (::ioctl(fd_, TCGETS2, &check) != 0) fail(name_, "cannot read back the settings");
   if ((check.c_cflag & CBAUD) == BOTHER && check.c_ospeed != baud) {

@@ -1,13 +1,13 @@
 // Calibrated channel mapping: linear through measured points, channel order, clamping to the
 // measured throws and to safe pulse ranges, failsafe pulses, and rejected calibrations.
 
+#include "wingswarm/rc/channel_map.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include "wingswarm/rc/channel_map.hpp"
 
 namespace wingswarm::rc {
 namespace {
@@ -41,7 +41,8 @@ Calibration example() {
   return cal;
 }
 
-core::ActuatorCommand command(double throttle, double aileron, double elevator, double rudder, bool armed) {
+core::ActuatorCommand command(double throttle, double aileron, double elevator, double rudder,
+                              bool armed) {
   core::ActuatorCommand c;
   c.throttle = throttle;
   c.aileron = aileron;
@@ -59,12 +60,12 @@ TEST(RcChannelMap, KnownCommandsGiveTheCalibratedPulsesInWireOrder) {
   const auto p = map.map(command(0.5, 0.275, 0.0, 0.35, true));
   ASSERT_TRUE(p);
   EXPECT_EQ((*p)[0], kArmedPulse);
-  EXPECT_EQ((*p)[1], 1700);                        // rudder: 1100 + (0.35 + 0.7) / 1.4 * 800
-  EXPECT_EQ((*p)[2], 1500);                        // throttle 0.5 between 1100 and 1900
-  EXPECT_EQ((*p)[3], 1748);                        // aileron 0.275 rad: 1505 + 0.5 * 485 = 1747.5
-  EXPECT_EQ((*p)[4], 1480);                        // reversed elevator at 0 rad
-  EXPECT_EQ((*p)[5], 1234);                        // constant channel
-  EXPECT_EQ((*p)[6], 0);                           // unused
+  EXPECT_EQ((*p)[1], 1700);  // rudder: 1100 + (0.35 + 0.7) / 1.4 * 800
+  EXPECT_EQ((*p)[2], 1500);  // throttle 0.5 between 1100 and 1900
+  EXPECT_EQ((*p)[3], 1748);  // aileron 0.275 rad: 1505 + 0.5 * 485 = 1747.5
+  EXPECT_EQ((*p)[4], 1480);  // reversed elevator at 0 rad
+  EXPECT_EQ((*p)[5], 1234);  // constant channel
+  EXPECT_EQ((*p)[6], 0);     // unused
   EXPECT_EQ(map.map(command(0.0, 0.0, 0.0, 0.0, false))->at(0), kDisarmedPulse);
 }
 
@@ -199,12 +200,15 @@ TEST(RcChannelMap, BadCalibrationFilesNameTheFileKeyAndValue) {
     return std::string("accepted");
   };
   EXPECT_NE(message("channels:\n  - function: flaps\n").find("flaps"), std::string::npos);
-  const auto pulse = message("channels:\n  - function: throttle\n    points: [{value: 0, pulse: 2500}, {value: 1, pulse: 1900}]\n");
+  const auto pulse = message(
+      "channels:\n  - function: throttle\n    points: [{value: 0, pulse: 2500}, {value: 1, pulse: "
+      "1900}]\n");
   EXPECT_NE(pulse.find("cal.yaml"), std::string::npos) << pulse;
   EXPECT_NE(pulse.find("pulse"), std::string::npos) << pulse;
   EXPECT_NE(pulse.find("2500"), std::string::npos) << pulse;
   EXPECT_NE(message("channels:\n  - function: arm\n    trim: 3\n").find("trim"), std::string::npos);
-  EXPECT_NE(message("channels:\n  - function: arm\n").find("throttle function appears 0 times"), std::string::npos);
+  EXPECT_NE(message("channels:\n  - function: arm\n").find("throttle function appears 0 times"),
+            std::string::npos);
 }
 
 TEST(RcChannelMap, DefaultLayoutIsThrottleAileronElevatorRudderArm) {

@@ -1,10 +1,11 @@
 // The gateway's DDS side across two processes: only its own plane's commands come through
 // (others are counted), and its link-health samples reach another participant.
 
+#include "wingswarm/rc/dds_link.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
 #include <wingswarm/msg/CommandPubSubTypes.h>
 #include <wingswarm/msg/RcLinkHealthPubSubTypes.h>
 
@@ -16,7 +17,13 @@
 
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
-#include "wingswarm/rc/dds_link.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+// Fast DDS 2.9 (Debian's libfastrtps) frees its RTPSReader with a mismatched delete size when a
+// data reader is deleted; the project's own idl_pubsub_test trips on it the same way. Only that
+// check is switched off, only in this DDS test binary: everything else ASan checks still runs.
+extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
+#endif
 
 namespace wingswarm::rc {
 namespace {
@@ -31,13 +38,14 @@ int test_domain() { return 150 + static_cast<int>(getpid() % 80); }
   int code = 4;
   try {
     dds::Participant participant({domain, "rc_dds_link_test_agents", "", dds::Transport::kDefault});
-    dds::Writer<msg::CommandPubSubType> writer(participant, dds::topics::kCommand, dds::profiles::kCommand);
+    dds::Writer<msg::CommandPubSubType> writer(participant, dds::topics::kCommand,
+                                               dds::profiles::kCommand);
     std::atomic<bool> seen{false};
     dds::Reader<msg::RcLinkHealthPubSubType> reader(
         participant, dds::topics::kRcLinkHealth, dds::profiles::kRcLinkHealth,
         [&](const msg::RcLinkHealth& h, const eprosima::fastdds::dds::SampleInfo&) {
-          if (h.agent_id() == 7 && h.frames_sent() == kMarker && h.link_state() == msg::RcLinkState::kHold &&
-              h.channels()[1] == 1750) {
+          if (h.agent_id() == 7 && h.frames_sent() == kMarker &&
+              h.link_state() == msg::RcLinkState::kHold && h.channels()[1] == 1750) {
             seen.store(true);
           }
         });
@@ -75,7 +83,8 @@ TEST(RcDdsLink, ForwardsOnlyItsPlanesCommandsAndPublishesLinkHealth) {
   std::vector<core::ActuatorCommand> got;
   int status = -1;
   {
-    dds::Participant participant({domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault});
+    dds::Participant participant(
+        {domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault});
     DdsLink link(participant, 7, [&](const core::ActuatorCommand& c) {
       std::lock_guard<std::mutex> lock(mutex);
       got.push_back(c);

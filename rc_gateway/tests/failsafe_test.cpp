@@ -1,12 +1,12 @@
 // The shared failsafe state machine (gateway and relay) on an injected clock: arming sequence,
 // hold after 100 ms, failsafe after 300 ms, recovery only through an explicit re-arm.
 
+#include "rc_shared/failsafe.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <vector>
-
-#include "rc_shared/failsafe.hpp"
 
 namespace wingswarm::rc {
 namespace {
@@ -81,7 +81,7 @@ TEST_F(RcFailsafeTest, HoldsExactlyAt100msAndFailsafeExactlyAt300msWithoutInput)
   const std::uint32_t last = arm(machine_, 1000);
   for (std::uint32_t dt = 0; dt <= 400000; dt += 1) {
     machine_.update(last + dt);
-    const LinkState expected = dt < 100000 ? LinkState::kArmed
+    const LinkState expected = dt < 100000   ? LinkState::kArmed
                                : dt < 300000 ? LinkState::kHold
                                              : LinkState::kFailsafe;
     ASSERT_EQ(machine_.state(), expected) << "dt " << dt << " us";

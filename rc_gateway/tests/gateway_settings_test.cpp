@@ -1,11 +1,11 @@
 // The gateway's YAML: the example files load, bad values are rejected naming file, key, value.
 
+#include "wingswarm/rc/gateway_settings.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <string>
-
-#include "wingswarm/rc/gateway_settings.hpp"
 
 namespace wingswarm::rc {
 namespace {
@@ -57,15 +57,19 @@ TEST(RcGatewaySettings, BaudRatesThe8MHzRelayCannotMakeAreRejected) {
 
 TEST(RcGatewaySettings, InconsistentOrUnknownSettingsAreRejected) {
   EXPECT_NE(error_of("serial: {port: /dev/null}\n").find("agent_id"), std::string::npos);
-  EXPECT_NE(error_of("agent_id: 1\nfailsafe: {hold_after: 0.3, failsafe_after: 0.2}\n").find("failsafe.failsafe_after"),
+  EXPECT_NE(error_of("agent_id: 1\nfailsafe: {hold_after: 0.3, failsafe_after: 0.2}\n")
+                .find("failsafe.failsafe_after"),
             std::string::npos);
   EXPECT_NE(error_of("agent_id: 1\nrate: 5\n").find("rate"), std::string::npos);
-  EXPECT_NE(error_of("agent_id: 1\nrate: 20\nfailsafe: {hold_after: 0.04, failsafe_after: 0.3}\n").find("hold_after"),
+  EXPECT_NE(error_of("agent_id: 1\nrate: 20\nfailsafe: {hold_after: 0.04, failsafe_after: 0.3}\n")
+                .find("hold_after"),
             std::string::npos);
   EXPECT_NE(error_of("agent_id: 1\nbaud: 250000\n").find("unknown key 'baud'"), std::string::npos);
-  EXPECT_NE(error_of("agent_id: 1\ndds: {transport: tcp}\n").find("dds.transport"), std::string::npos);
-  EXPECT_NE(error_of("agent_id: 1\ncalibration: /nonexistent/cal.yaml\n").find("/nonexistent/cal.yaml"),
+  EXPECT_NE(error_of("agent_id: 1\ndds: {transport: tcp}\n").find("dds.transport"),
             std::string::npos);
+  EXPECT_NE(
+      error_of("agent_id: 1\ncalibration: /nonexistent/cal.yaml\n").find("/nonexistent/cal.yaml"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -54,7 +54,10 @@ TEST(RcMspCorruption, RandomGarbageBetweenFramesHidesNoFrameAndInventsNone) {
     for (std::uint32_t k = 0; k < n; ++k) {
       // Garbage rich in frame starts, so that candidates really begin inside it.
       const auto r = uniform(rng, 0, 9);
-      stream.push_back(r == 0 ? '$' : r == 1 ? 'X' : r == 2 ? '<' : static_cast<std::uint8_t>(rng()));
+      stream.push_back(r == 0   ? '$'
+                       : r == 1 ? 'X'
+                       : r == 2 ? '<'
+                                : static_cast<std::uint8_t>(rng()));
     }
     sent.push_back(random_pulses(rng, kRules.channel_count, kRules.arm_channel));
     append(stream, rc_frame_bytes(sent.back()));
@@ -129,7 +132,8 @@ TEST(RcMspCorruption, TruncatedFramesAreDroppedAndFollowingFramesDecode) {
   for (const auto& s : sent) recovered += std::count(got.begin(), got.end(), s) > 0 ? 1U : 0U;
   EXPECT_GE(recovered + genuine_truncated, sent.size());
   EXPECT_LE(genuine_truncated, truncated.size() / 100 + 1);
-  EXPECT_GE(decoder.stats().crc_errors + decoder.stats().bad_headers + decoder.stats().rejected, truncated.size() / 2);
+  EXPECT_GE(decoder.stats().crc_errors + decoder.stats().bad_headers + decoder.stats().rejected,
+            truncated.size() / 2);
 }
 
 TEST(RcMspCorruption, WrongLengthFieldsAreRejectedEvenWithAValidCrc) {

@@ -1,13 +1,14 @@
 // MSP v2 framing: CRC-8/DVB-S2, the worked example of protocols.md byte for byte, encoder
 // limits, and the decoder on clean input.
 
+#include "rc_shared/msp.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
 #include <vector>
 
 #include "rc_shared/crc8_dvb_s2.hpp"
-#include "rc_shared/msp.hpp"
 #include "rc_shared/rc_frame.hpp"
 #include "test_streams.hpp"
 
@@ -52,15 +53,16 @@ TEST(RcMspEncode, AcknowledgementIsAnEmptyReplyWithItsCrc) {
   std::uint8_t out[kMspOverhead];
   ASSERT_EQ(encode_set_raw_rc_ack(out, sizeof(out)), kMspOverhead);
   const std::uint8_t body[] = {0x00, 0xc8, 0x00, 0x00, 0x00};
-  const std::vector<std::uint8_t> expected = {0x24, 0x58, 0x3e, 0x00, 0xc8, 0x00, 0x00, 0x00,
-                                              crc8_dvb_s2(body, sizeof(body))};
+  const std::vector<std::uint8_t> expected = {
+      0x24, 0x58, 0x3e, 0x00, 0xc8, 0x00, 0x00, 0x00, crc8_dvb_s2(body, sizeof(body))};
   EXPECT_EQ(std::vector<std::uint8_t>(out, out + kMspOverhead), expected);
 }
 
 TEST(RcMspEncode, RefusesOversizePayloadsAndShortBuffers) {
   std::uint8_t payload[kMspMaxPayload + 1] = {};
   std::uint8_t out[kMspMaxFrameSize + 1];
-  EXPECT_EQ(msp_encode(MspDirection::kRequest, 0, 1, payload, kMspMaxPayload + 1, out, sizeof(out)), 0U);
+  EXPECT_EQ(msp_encode(MspDirection::kRequest, 0, 1, payload, kMspMaxPayload + 1, out, sizeof(out)),
+            0U);
   EXPECT_EQ(msp_encode(MspDirection::kRequest, 0, 1, payload, 4, out, 12), 0U);
   EXPECT_EQ(msp_encode(MspDirection::kRequest, 0, 1, payload, 4, out, 13), 13U);
   EXPECT_EQ(msp_encode(MspDirection::kRequest, 0, 1, nullptr, 4, out, sizeof(out)), 0U);
@@ -107,13 +109,16 @@ TEST(RcMspDecoder, SizeAboveTheLimitIsDroppedAtTheHeaderAndTheNextFrameDecodes) 
   big.insert(big.end(), good.begin(), good.end());
   const auto frames = decode_all(decoder, big);
   ASSERT_EQ(frames.size(), 1U);
-  EXPECT_EQ(testing::pulses_of(frames[0]), (std::vector<std::uint16_t>{1100, 1200, 1300, 1400, 1000}));
+  EXPECT_EQ(testing::pulses_of(frames[0]),
+            (std::vector<std::uint16_t>{1100, 1200, 1300, 1400, 1000}));
   EXPECT_EQ(decoder.stats().oversize, 1U);
 }
 
 TEST(RcMspDecoder, FilterRejectionRescansTheRejectedBytes) {
   // A CRC-valid reply that the filter refuses hides nothing; the request after it is found.
-  MspDecoder decoder(kMspMaxPayload, [](const MspFrame& f, void*) { return f.direction == MspDirection::kRequest; });
+  MspDecoder decoder(kMspMaxPayload, [](const MspFrame& f, void*) {
+    return f.direction == MspDirection::kRequest;
+  });
   std::vector<std::uint8_t> bytes(kMspOverhead);
   encode_set_raw_rc_ack(bytes.data(), bytes.size());
   const auto good = testing::rc_frame_bytes({1500, 1500, 1000, 1500});

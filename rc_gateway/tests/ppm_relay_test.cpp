@@ -1,12 +1,13 @@
 // The relay firmware's logic (exactly what runs on the Pro Mini): acknowledgements, clamping,
 // rejection of bad frames, and its own failsafe timings on an injected clock.
 
+#include "rc_shared/ppm_relay.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
 #include <vector>
 
-#include "rc_shared/ppm_relay.hpp"
 #include "test_streams.hpp"
 
 namespace wingswarm::rc {
@@ -27,7 +28,9 @@ RelaySettings settings() {
   return s;
 }
 
-std::vector<std::uint16_t> channels(const PpmRelay& r) { return {r.channels(), r.channels() + r.count()}; }
+std::vector<std::uint16_t> channels(const PpmRelay& r) {
+  return {r.channels(), r.channels() + r.count()};
+}
 
 void send(PpmRelay& relay, const std::vector<std::uint16_t>& pulses, std::uint32_t t) {
   for (auto b : testing::rc_frame_bytes(pulses)) relay.receive(b, t);
@@ -142,7 +145,8 @@ TEST(RcPpmRelay, GarbageNeverMovesTheOutputs) {
   PpmRelay relay(settings());
   const std::uint32_t t = arm(relay, kFlying, 0);
   for (int i = 0; i < 100000; ++i) {
-    relay.receive(static_cast<std::uint8_t>(rng()), t + static_cast<std::uint32_t>(i) / 100);  // 1 ms of bytes
+    relay.receive(static_cast<std::uint8_t>(rng()),
+                  t + static_cast<std::uint32_t>(i) / 100);  // 1 ms of bytes
     ASSERT_TRUE(relay.state() == LinkState::kArmed || relay.state() == LinkState::kHold);
     ASSERT_EQ(channels(relay), kFlying);
   }

@@ -1,12 +1,13 @@
 // The PPM waveform the relay plays through Timer1's output compare: 22.5 ms frames, 300 us
 // separators, slots equal to the pulse widths, new channels only at a frame start.
 
+#include "rc_shared/ppm_schedule.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
 #include <vector>
 
-#include "rc_shared/ppm_schedule.hpp"
 #include "test_streams.hpp"
 
 namespace wingswarm::rc {
@@ -49,7 +50,8 @@ TEST(RcPpmSchedule, EveryFrameLasts22500usWithSlotsEqualToThePulses) {
     std::vector<std::uint16_t> pulses(count, 1500);
     PpmSchedule s(pulses.data(), count);
     for (int frame = 0; frame < 50; ++frame) {
-      for (auto& p : pulses) p = static_cast<std::uint16_t>(testing::uniform(rng, kPpmMinSlotUs, kPpmMaxSlotUs));
+      for (auto& p : pulses)
+        p = static_cast<std::uint16_t>(testing::uniform(rng, kPpmMinSlotUs, kPpmMaxSlotUs));
       s.set_channels(pulses.data());
       const Frame f = play_frame(s);
       ASSERT_EQ(f.period, kPpmFrameUs) << "count " << int{count};
@@ -92,7 +94,8 @@ TEST(RcPpmSchedule, OutOfRangePulsesAreClampedNeverBreakingTheFrame) {
   PpmSchedule s(wild.data(), 5);
   const Frame f = play_frame(s);
   EXPECT_EQ(f.period, kPpmFrameUs);
-  EXPECT_EQ(f.slots, (std::vector<std::uint16_t>{kPpmMinSlotUs, kPpmMaxSlotUs, kPpmMinSlotUs, kPpmMaxSlotUs, 1500}));
+  EXPECT_EQ(f.slots, (std::vector<std::uint16_t>{kPpmMinSlotUs, kPpmMaxSlotUs, kPpmMinSlotUs,
+                                                 kPpmMaxSlotUs, 1500}));
 }
 
 TEST(RcPpmSchedule, ChannelCountIsClampedToOneToEight) {

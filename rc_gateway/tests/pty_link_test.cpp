@@ -55,7 +55,8 @@ class PtyRelay {
     LinkState state;
   };
 
-  explicit PtyRelay(int master) : master_(master), relay_(relay_settings()), observer_(10, &relay_filter) {
+  explicit PtyRelay(int master)
+      : master_(master), relay_(relay_settings()), observer_(10, &relay_filter) {
     thread_ = std::jthread([this](std::stop_token stop) { loop(stop); });
   }
   ~PtyRelay() {
@@ -90,7 +91,8 @@ class PtyRelay {
     while (!stop.stop_requested()) {
       pollfd p{master_, POLLIN, 0};
       const int r = ::poll(&p, 1, 1);  // 1 ms: the sketch's loop also runs update() continuously
-      const ssize_t n = r > 0 && (p.revents & POLLIN) != 0 ? ::read(master_, buffer, sizeof(buffer)) : 0;
+      const ssize_t n =
+          r > 0 && (p.revents & POLLIN) != 0 ? ::read(master_, buffer, sizeof(buffer)) : 0;
       std::vector<std::uint8_t> reply;
       {
         std::lock_guard<std::mutex> lock(mutex_);
@@ -103,13 +105,15 @@ class PtyRelay {
           while (observer_.poll(&f)) {
             Seen s{t, {}};
             for (std::size_t k = 0; k + 1 < f.size; k += 2) {
-              s.pulses.push_back(static_cast<std::uint16_t>(f.payload[k] | (f.payload[k + 1] << 8)));
+              s.pulses.push_back(
+                  static_cast<std::uint16_t>(f.payload[k] | (f.payload[k + 1] << 8)));
             }
             seen_.push_back(s);
           }
         }
         relay_.update(t32);
-        if (changes_.empty() || changes_.back().state != relay_.state()) changes_.push_back({t, relay_.state()});
+        if (changes_.empty() || changes_.back().state != relay_.state())
+          changes_.push_back({t, relay_.state()});
         std::uint8_t b;
         while (relay_.take_tx_byte(&b)) reply.push_back(b);
       }
@@ -248,7 +252,8 @@ TEST_F(RcPtyLink, WhenCommandsStopTheGatewayHoldsThenSendsFailsafe) {
   std::size_t held = 0;
   for (const auto& s : seen) {
     if (s.t_us <= last_command) continue;
-    if (s.pulses[4] == kDisarmedPulse && first_failsafe == 0) first_failsafe = s.t_us - last_command;
+    if (s.pulses[4] == kDisarmedPulse && first_failsafe == 0)
+      first_failsafe = s.t_us - last_command;
     if (first_failsafe == 0) {
       EXPECT_EQ(s.pulses, kExpected) << "armed and hold frames repeat the last command";
       ++held;
@@ -278,7 +283,8 @@ TEST_F(RcPtyLink, WhenTheGatewayFallsSilentTheRelayHoldsThenFailsOnItsOwn) {
   for (const auto& c : relay_->changes()) {
     if (c.t_us < last_frame) continue;
     if (c.state == LinkState::kHold && hold_after == 0) hold_after = c.t_us - last_frame;
-    if (c.state == LinkState::kFailsafe && failsafe_after == 0) failsafe_after = c.t_us - last_frame;
+    if (c.state == LinkState::kFailsafe && failsafe_after == 0)
+      failsafe_after = c.t_us - last_frame;
   }
   // The relay loop runs update() every millisecond or so: a few ms of slack.
   EXPECT_GE(hold_after, 100000U);
@@ -295,7 +301,8 @@ TEST(RcSerialPort, RawModePassesEveryByteValueUnchangedBothWays) {
   {
     SerialPort port(slave, 250000, "pty");
     std::vector<std::uint8_t> all(256);
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::uint8_t>(i);  // CR, LF, ^C, ^S, ...
+    for (std::size_t i = 0; i < all.size(); ++i)
+      all[i] = static_cast<std::uint8_t>(i);  // CR, LF, ^C, ^S, ...
     ASSERT_EQ(port.write(all.data(), all.size()), all.size());
     std::vector<std::uint8_t> got;
     const auto deadline = Clock::now() + std::chrono::seconds(5);

@@ -2,6 +2,8 @@
 // failsafe timings within one frame period, re-arm, dropped commands, acknowledgements and
 // link health.
 
+#include "wingswarm/rc/rc_gateway.hpp"
+
 #include <gtest/gtest.h>
 
 #include <limits>
@@ -10,7 +12,6 @@
 
 #include "rc_shared/rc_frame.hpp"
 #include "test_streams.hpp"
-#include "wingswarm/rc/rc_gateway.hpp"
 
 namespace wingswarm::rc {
 namespace {
@@ -210,13 +211,13 @@ TEST(RcGateway, AcknowledgementsGiveRoundTripTimeAndAge) {
 
 TEST(RcGateway, LostAcknowledgementsDoNotSkewLaterRoundTrips) {
   RcGateway g(settings());
-  g.tick(0);                 // never acknowledged
+  g.tick(0);  // never acknowledged
   g.tick(20000);
   g.tick(200000);
-  ack(g, 202000);            // the first two are older than the 100 ms timeout: lost
+  ack(g, 202000);  // the first two are older than the 100 ms timeout: lost
   EXPECT_NEAR(g.health(202000).round_trip_time_s, 0.002, 1e-9);
   EXPECT_EQ(g.monitor().frames_lost(), 2U);
-  ack(g, 203000);            // nothing waiting
+  ack(g, 203000);  // nothing waiting
   EXPECT_EQ(g.monitor().unmatched_acks(), 1U);
 }
 

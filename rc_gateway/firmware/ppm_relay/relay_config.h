@@ -8,7 +8,8 @@
 
 namespace relay_config {
 
-const uint32_t kBaud = 250000;    ///< serial rate; must be exact on 8 MHz (250000, 100000, 76800, 38400)
+const uint32_t kBaud =
+    250000;  ///< serial rate; must be exact on 8 MHz (250000, 100000, 76800, 38400)
 const uint8_t kChannelCount = 5;  ///< channels per MSP frame and per PPM frame (1..8)
 const uint8_t kArmChannel = 4;    ///< index of the arm channel (0-based)
 

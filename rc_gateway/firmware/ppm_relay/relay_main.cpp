@@ -3,13 +3,14 @@
 // Plain C++11 without the Arduino core, so that the sketch needs no .ino preprocessing and the
 // same file builds with avr-gcc alone.
 
+#include "relay_main.h"
+
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/wdt.h>
 #include <util/atomic.h>
 
 #include "relay_config.h"
-#include "relay_main.h"
 #include "src/rc_shared/ppm_relay.hpp"
 #include "src/rc_shared/ppm_schedule.hpp"
 #include "src/rc_shared/uart_baud.hpp"
@@ -20,8 +21,10 @@
 
 static_assert(wingswarm::rc::baud_reachable(F_CPU, relay_config::kBaud),
               "the 8 MHz UART cannot make relay_config::kBaud within 2 %");
-static_assert(relay_config::kChannelCount >= 1 && relay_config::kChannelCount <= 8, "1 to 8 channels");
-static_assert(relay_config::kArmChannel < relay_config::kChannelCount, "arm channel outside the frame");
+static_assert(relay_config::kChannelCount >= 1 && relay_config::kChannelCount <= 8,
+              "1 to 8 channels");
+static_assert(relay_config::kArmChannel < relay_config::kChannelCount,
+              "arm channel outside the frame");
 
 namespace {
 
@@ -87,19 +90,19 @@ ISR(TIMER1_COMPA_vect) {
 namespace {
 
 void start_ppm() {
-  DDRB |= _BV(DDB1);                                          // OC1A = D9
-  if (relay_config::kInvertedCopyOnOc1b) DDRB |= _BV(DDB2);   // OC1B = D10
+  DDRB |= _BV(DDB1);                                         // OC1A = D9
+  if (relay_config::kInvertedCopyOnOc1b) DDRB |= _BV(DDB2);  // OC1B = D10
   TIMSK1 = 0;
-  TCCR1B = 0;              // stop Timer1 (the Arduino core set it up for analogWrite)
+  TCCR1B = 0;  // stop Timer1 (the Arduino core set it up for analogWrite)
   TCCR1A = com_bits_for(false);
   TCCR1C = _BV(FOC1A) | _BV(FOC1B);  // force the idle level now
   TCNT1 = 0;
-  OCR1A = 1000;            // first separator 1 ms after start
+  OCR1A = 1000;  // first separator 1 ms after start
   OCR1B = OCR1A;
   TCCR1A = com_bits_for(true);
   TIFR1 = _BV(OCF1A) | _BV(TOV1);
   TIMSK1 = _BV(OCIE1A) | _BV(TOIE1);
-  TCCR1B = _BV(CS11);      // normal mode, prescaler 8: 1 us per tick at 8 MHz
+  TCCR1B = _BV(CS11);  // normal mode, prescaler 8: 1 us per tick at 8 MHz
 }
 
 // ---- USART0 -------------------------------------------------------------------------------
@@ -150,10 +153,18 @@ void start_uart() {
 void show_state(uint32_t now_us) {
   bool on = false;
   switch (g_relay.state()) {
-    case wingswarm::rc::LinkState::kDisarmed: on = false; break;
-    case wingswarm::rc::LinkState::kArmed: on = true; break;
-    case wingswarm::rc::LinkState::kHold: on = ((now_us >> 16) & 1U) != 0; break;      // ~7.6 Hz
-    case wingswarm::rc::LinkState::kFailsafe: on = ((now_us >> 19) & 1U) != 0; break;  // ~1 Hz
+    case wingswarm::rc::LinkState::kDisarmed:
+      on = false;
+      break;
+    case wingswarm::rc::LinkState::kArmed:
+      on = true;
+      break;
+    case wingswarm::rc::LinkState::kHold:
+      on = ((now_us >> 16) & 1U) != 0;
+      break;  // ~7.6 Hz
+    case wingswarm::rc::LinkState::kFailsafe:
+      on = ((now_us >> 19) & 1U) != 0;
+      break;  // ~1 Hz
   }
   if (!g_settings_ok) on = ((now_us >> 17) & 1U) != 0;  // bad relay_config.h: steady fast blink
   if (on) {

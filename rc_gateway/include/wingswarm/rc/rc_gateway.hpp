@@ -50,9 +50,9 @@ struct GatewayCounters {
   std::uint64_t commands_duplicate = 0;
   std::uint64_t commands_too_old = 0;
   std::uint64_t commands_invalid = 0;
-  std::uint64_t error_replies = 0;     ///< '!' frames from the relay
-  std::uint64_t unexpected_frames = 0; ///< valid frames that are not acknowledgements
-  std::uint64_t ack_loss_trips = 0;    ///< failsafe entered because acknowledgements stopped
+  std::uint64_t error_replies = 0;      ///< '!' frames from the relay
+  std::uint64_t unexpected_frames = 0;  ///< valid frames that are not acknowledgements
+  std::uint64_t ack_loss_trips = 0;     ///< failsafe entered because acknowledgements stopped
 };
 
 class RcGateway {

@@ -72,7 +72,8 @@ bool MspDecoder::poll(MspFrame* out) {
       drop(skip);
     }
     if (length_ == 0) return false;
-    if ((length_ >= 2 && buffer_[1] != kVersion2) || (length_ >= 3 && !known_direction(buffer_[2]))) {
+    if ((length_ >= 2 && buffer_[1] != kVersion2) ||
+        (length_ >= 3 && !known_direction(buffer_[2]))) {
       ++stats_.bad_headers;
       drop(1);
       continue;

@@ -17,10 +17,10 @@ enum class MspDirection : uint8_t {
   kError = '!',    ///< device to host: the request failed
 };
 
-const uint16_t kMspSetRawRc = 200;    ///< payload: n x u16 LE channel pulse widths [us]
-const uint16_t kMspMaxPayload = 64;   ///< largest payload either side ever accepts [bytes]
-const size_t kMspHeaderSize = 8;      ///< '$' 'X' dir flag cmd(2) size(2)
-const size_t kMspOverhead = 9;        ///< header + CRC [bytes]
+const uint16_t kMspSetRawRc = 200;   ///< payload: n x u16 LE channel pulse widths [us]
+const uint16_t kMspMaxPayload = 64;  ///< largest payload either side ever accepts [bytes]
+const size_t kMspHeaderSize = 8;     ///< '$' 'X' dir flag cmd(2) size(2)
+const size_t kMspOverhead = 9;       ///< header + CRC [bytes]
 const size_t kMspMaxFrameSize = kMspOverhead + kMspMaxPayload;
 
 /// One decoded frame (the payload is copied: the frame stays valid after the decoder moves on).

@@ -13,11 +13,11 @@
 namespace wingswarm {
 namespace rc {
 
-const uint16_t kPpmFrameUs = 22500;     ///< frame period [us]
-const uint16_t kPpmSeparatorUs = 300;   ///< separator pulse [us]
-const uint16_t kPpmMinSlotUs = 800;     ///< slots are clamped to [800, 2200] [us]
+const uint16_t kPpmFrameUs = 22500;    ///< frame period [us]
+const uint16_t kPpmSeparatorUs = 300;  ///< separator pulse [us]
+const uint16_t kPpmMinSlotUs = 800;    ///< slots are clamped to [800, 2200] [us]
 const uint16_t kPpmMaxSlotUs = 2200;
-const uint16_t kPpmMinSyncUs = 3000;    ///< the sync gap is at least this long [us]
+const uint16_t kPpmMinSyncUs = 3000;  ///< the sync gap is at least this long [us]
 
 /// One segment of the waveform: the output holds one level for `duration_us`.
 struct PpmSegment {

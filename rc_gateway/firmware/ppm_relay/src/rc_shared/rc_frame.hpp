@@ -11,11 +11,11 @@
 namespace wingswarm {
 namespace rc {
 
-const uint8_t kMaxChannels = 8;        ///< PPM fits 6 to 8 channels in a 22.5 ms frame
-const uint16_t kWireMinPulse = 800;    ///< a pulse below this on the wire marks a bad frame [us]
-const uint16_t kWireMaxPulse = 2200;   ///< a pulse above this on the wire marks a bad frame [us]
-const uint16_t kArmedPulse = 2000;     ///< what the gateway sends on the arm channel when armed
-const uint16_t kDisarmedPulse = 1000;  ///< ... and when not armed [us]
+const uint8_t kMaxChannels = 8;          ///< PPM fits 6 to 8 channels in a 22.5 ms frame
+const uint16_t kWireMinPulse = 800;      ///< a pulse below this on the wire marks a bad frame [us]
+const uint16_t kWireMaxPulse = 2200;     ///< a pulse above this on the wire marks a bad frame [us]
+const uint16_t kArmedPulse = 2000;       ///< what the gateway sends on the arm channel when armed
+const uint16_t kDisarmedPulse = 1000;    ///< ... and when not armed [us]
 const uint16_t kArmOnThreshold = 1750;   ///< arm channel >= this: arm requested [us]
 const uint16_t kArmOffThreshold = 1250;  ///< arm channel <= this: disarmed; between: bad frame
 

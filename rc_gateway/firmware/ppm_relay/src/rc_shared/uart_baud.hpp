@@ -8,7 +8,7 @@
 namespace wingswarm {
 namespace rc {
 
-const uint32_t kRelayCpuHz = 8000000UL;  ///< 8 MHz Pro Mini (3.3 V) [Hz]
+const uint32_t kRelayCpuHz = 8000000UL;     ///< 8 MHz Pro Mini (3.3 V) [Hz]
 const uint32_t kMaxBaudErrorPermille = 20;  ///< 2 %: beyond this bytes garble
 
 /// UBRR register value for `baud` in U2X mode, rounded to the nearest divisor.
@@ -28,7 +28,8 @@ constexpr uint32_t baud_error_permille(uint32_t cpu_hz, uint32_t baud) {
 }
 /// True if the UART reaches `baud` within kMaxBaudErrorPermille.
 constexpr bool baud_reachable(uint32_t cpu_hz, uint32_t baud) {
-  return baud > 0 && 8UL * baud <= cpu_hz && baud_error_permille(cpu_hz, baud) <= kMaxBaudErrorPermille;
+  return baud > 0 && 8UL * baud <= cpu_hz &&
+         baud_error_permille(cpu_hz, baud) <= kMaxBaudErrorPermille;
 }
 
 }  // namespace rc
