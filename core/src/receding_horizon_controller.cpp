@@ -6,6 +6,7 @@
 #include <string>
 #include <utility>
 
+#include "wingswarm/core/frames.hpp"
 #include "wingswarm/core/integrator.hpp"
 #include "wingswarm/core/trim.hpp"
 
@@ -35,6 +36,11 @@ void RecedingHorizonSettings::validate() const {
   if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
   if (!(fallback_altitude_error_limit > 0.0)) fail("fallback_altitude_error_limit must be > 0");
   if (!activation_normal.allFinite()) fail("activation_normal must be finite");
+  if (!(goal_clearance >= 0.0) || !(goal_clearance_window >= 0.0) ||
+      !(goal_lateral_step >= 0.0) || !(goal_vertical_step >= 0.0)) {
+    fail("goal_clearance, goal_clearance_window and the goal steps must be >= 0");
+  }
+  if ((goal_min.array() > goal_max.array()).any()) fail("goal_min must not exceed goal_max");
   weights.validate();
 }
 
@@ -164,11 +170,11 @@ void RecedingHorizonController::pose_problem(Law law, double t, const StateVecto
   problem_ = PlanningProblem{};
   problem_.t0 = t0;
   problem_.x_start = x_hat;
-  problem_.x_goal = reference_->goal(t0, x_hat);
+  obstacles_.prune(t);
+  problem_.x_goal = deconflict(reference_->goal(t0, x_hat), t0 + settings_.horizon);
   problem_.x_ref = problem_.x_goal;
   problem_.u_ref = trim_u_;
   problem_.h_guess = settings_.horizon / 10.0;  // N = 10 knots intervals, the reference's
-  obstacles_.prune(t);
   problem_.obstacles = &obstacles_;
   if (!policy_.empty() && policy_.end_time() > t0 + kTimeEps) {
     const double shift = t0 - policy_.start_time();
@@ -181,6 +187,44 @@ void RecedingHorizonController::pose_problem(Law law, double t, const StateVecto
   ++stats_.requests;
 }
 
+StateVector RecedingHorizonController::deconflict(const StateVector& goal, double t_end) {
+  const Eigen::Vector3d p0 = goal.segment<3>(ix::kPx);
+  auto clamp = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(p.cwiseMax(settings_.goal_min).cwiseMin(settings_.goal_max));
+  };
+  // Worst clearance to any peer's plan over the window around the plan's expected end.
+  auto clearance = [&](const Eigen::Vector3d& p) {
+    double c = std::numeric_limits<double>::infinity();
+    const double w = settings_.goal_clearance_window;
+    for (int j = -2; j <= 2; ++j) c = std::min(c, obstacles_.clearance(p, t_end + 0.5 * w * j));
+    return c;
+  };
+  StateVector out = goal;
+  out.segment<3>(ix::kPx) = clamp(p0);
+  if (settings_.goal_clearance <= 0.0 || obstacles_.peers().empty()) return out;
+  double best = clearance(out.segment<3>(ix::kPx));
+  if (best >= settings_.goal_clearance) return out;
+  const double yaw = goal(ix::kYaw);
+  const Eigen::Vector3d left(-std::sin(yaw), std::cos(yaw), 0.0);
+  const double a = settings_.goal_lateral_step, v = settings_.goal_vertical_step;
+  const Eigen::Vector3d offsets[] = {a * left,         -a * left,          2 * a * left,
+                                     -2 * a * left,    v * Eigen::Vector3d::UnitZ(),
+                                     -v * Eigen::Vector3d::UnitZ(), 3 * a * left, -3 * a * left};
+  Eigen::Vector3d chosen = out.segment<3>(ix::kPx);
+  for (const Eigen::Vector3d& d : offsets) {
+    const Eigen::Vector3d p = clamp(p0 + d);
+    const double c = clearance(p);
+    if (c > best + 1e-9) {
+      best = c;
+      chosen = p;
+    }
+    if (c >= settings_.goal_clearance) break;
+  }
+  if ((chosen - out.segment<3>(ix::kPx)).norm() > 0.0) ++stats_.goals_moved;
+  out.segment<3>(ix::kPx) = chosen;
+  return out;
+}
+
 ControlOutput RecedingHorizonController::update(double t, const MeasuredState& measured) {
   ++stats_.cycles;
   ControlOutput out;
@@ -190,6 +234,12 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     // the plan's own state (the feedback term vanishes) or the trim at the last position.
     x = policy_.empty() ? trim_x_ : policy_.plan().state(t);
     x.segment<4>(ix::kAileron) = actuators_.segment<4>(ix::kAileron);
+  }
+  // Mocap yaw lives in (-pi, pi]; plans carry a continuous yaw. Unwrap next to the plan so that
+  // the predicted start, the warm start and the goal agree on the turn count.
+  if (!policy_.empty()) {
+    const double plan_yaw = policy_.plan().state(t)(ix::kYaw);
+    x(ix::kYaw) = unwrap_angle(x(ix::kYaw), plan_yaw);
   }
   out.x_estimate = x;
 

@@ -139,6 +139,15 @@ StateVector BoxPattern::goal(double /*t0*/, const StateVector& x_start) {
   return goal_state(shape_, q, yaw, kappa);
 }
 
+double BoxPattern::edge_middle(int edge) const {
+  const double rc = settings_.corner_radius;
+  const double lx = settings_.length_x, ly = settings_.length_y;
+  const double corner = 0.5 * kPi * rc;
+  const double mids[4] = {0.0, 0.5 * lx - rc + corner + 0.5 * (ly - 2 * rc), 0.5 * perimeter_,
+                          perimeter_ - (0.5 * lx - rc + corner + 0.5 * (ly - 2 * rc))};
+  return mids[((edge % 4) + 4) % 4];
+}
+
 void BoxPattern::launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const {
   double kappa = 0.0;
   at(fraction * perimeter_, p_W, yaw, &kappa);

@@ -60,6 +60,18 @@ TEST(BoxPattern, PathStaysOnTheRectangleAndClosesOnItself) {
   }
 }
 
+TEST(BoxPattern, EdgeMiddlesAreTheMiddlesOfTheFourSidesInFlightOrder) {
+  BoxPattern box({}, shape());
+  const Eigen::Vector2d expected[4] = {{0.0, -2.0}, {3.25, 0.0}, {0.0, 2.0}, {-3.25, 0.0}};
+  for (int e = 0; e < 4; ++e) {
+    Eigen::Vector3d p;
+    double yaw = 0, kappa = 0;
+    box.at(box.edge_middle(e), &p, &yaw, &kappa);
+    EXPECT_LT((p.head<2>() - expected[e]).norm(), 1e-9) << "edge " << e;
+    EXPECT_EQ(kappa, 0.0);
+  }
+}
+
 TEST(BoxPattern, GoalIsOneLookaheadAheadAlongThePathAndProgressNeverGoesBack) {
   BoxPattern box({}, shape());
   // On the bottom edge at x = -1 heading +x: goal 4 m further along the path.

@@ -49,6 +49,17 @@ struct RecedingHorizonSettings {
   double safe_z_min = 1.5;          ///< safe altitude band of the fallback [m]
   double safe_z_max = 3.0;          ///< [m]
   double fallback_altitude_error_limit = 0.5;  ///< altitude error the fallback acts on, clamped [m]
+  /// Goal deconfliction: when a peer's plan passes within goal_clearance of the goal around the
+  /// plan's end (t0 + horizon +- goal_clearance_window), the goal moves sideways or vertically to
+  /// the first candidate offset that clears it (or the one that clears most). A goal inside a
+  /// peer's separation bound makes the terminal box and the collision rows contradict each other.
+  double goal_clearance = 1.0;          ///< [m]; 0 disables
+  double goal_clearance_window = 0.4;   ///< [s]
+  double goal_lateral_step = 0.5;       ///< sideways candidate offsets, multiples of this [m]
+  double goal_vertical_step = 0.3;      ///< vertical candidate offsets [m]
+  /// Goals are kept inside this box (W frame), e.g. the geofence less a margin [m].
+  Eigen::Vector3d goal_min = Eigen::Vector3d::Constant(-1e3);
+  Eigen::Vector3d goal_max = Eigen::Vector3d::Constant(1e3);
   /// Throws std::invalid_argument naming the field if inconsistent.
   void validate() const;
 };
@@ -63,6 +74,7 @@ struct ControllerStats {
   std::uint64_t fallback_cycles = 0;    ///< cycles flown on the fallback law
   std::uint64_t saturated_cycles = 0;   ///< cycles with any input clipped to its limits
   std::uint64_t non_finite_inputs = 0;  ///< policy outputs replaced because not finite
+  std::uint64_t goals_moved = 0;        ///< goals moved off a peer's plan
   double activation_time = -1.0;        ///< [s], < 0 while passive
 };
 
@@ -116,6 +128,7 @@ class RecedingHorizonController {
   void integrate_actuators(const InputVector& u, StateVector* actuators) const;
   StateVector predict(Law law, double t, const StateVector& x, double duration) const;
   void pose_problem(Law law, double t, const StateVector& x);
+  StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;
 
   const FlightModel& model_;

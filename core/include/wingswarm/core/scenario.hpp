@@ -65,6 +65,8 @@ class BoxPattern final : public ReferencePattern {
   /// Point, heading and curvature at arc length s [m] (wrapped to the perimeter).
   void at(double s, Eigen::Vector3d* p_W, double* yaw, double* curvature) const;
   double perimeter() const { return perimeter_; }
+  /// Arc length of the middle of edge `edge` (0 the first edge flown, then in flight order).
+  double edge_middle(int edge) const;
   /// Arc length of the path point closest to p_W, searched within [from - 1, from + window] m,
   /// or over the whole path when from < 0.
   double project(const Eigen::Vector3d& p_W, double from, double window) const;
