@@ -1,6 +1,20 @@
-# sim_world: the physical world for N planes. Until the swarm controller lands, its tool flies the
-# trimmed demonstration flights of one plane.
+# sim_world: the physical world for N planes. wingswarm-sim flies a swarm in one process in
+# virtual time (box and search scenarios) or the trimmed demonstration flights of one plane.
 
-add_executable(wingswarm-sim main.cpp src/demo_flight.cpp)
-target_include_directories(wingswarm-sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wingswarm-sim PRIVATE wingswarm::core CLI11::CLI11 wingswarm::warnings)
+add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/run_folder.cpp
+  src/demo_flight.cpp)
+add_library(wingswarm::sim_world ALIAS wingswarm_sim_world)
+target_include_directories(wingswarm_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core PRIVATE wingswarm::warnings)
+
+add_executable(wingswarm-sim main.cpp)
+target_link_libraries(wingswarm-sim PRIVATE wingswarm::sim_world CLI11::CLI11 wingswarm::warnings)
+
+# Short flights run in CI (label scenario); the paper's 120 s runs over seeds 1-5 are behind
+# scenario-long, which CI does not run.
+wingswarm_add_gtest(NAME sim_world_swarm_simulator_test LABEL unit TIMEOUT 600
+  SOURCES tests/swarm_simulator_test.cpp LIBS wingswarm::sim_world)
+wingswarm_add_gtest(NAME sim_world_scenario_test LABEL scenario TIMEOUT 900
+  SOURCES tests/scenario_test.cpp LIBS wingswarm::sim_world)
+wingswarm_add_gtest(NAME sim_world_scenario_long_test LABEL scenario-long TIMEOUT 7200
+  SOURCES tests/scenario_long_test.cpp LIBS wingswarm::sim_world)

@@ -1,5 +1,7 @@
-// wingswarm-sim: flies planes in simulation. Today: the trimmed demonstration flights of one
-// plane (level flight, a level turn, a throttle-cut glide), with a printed summary.
+// wingswarm-sim: flies planes in simulation.
+//   --scenario box | search: a swarm in one process, in virtual time (receding-horizon NMPC with
+//     TVLQR tracking per plane), printing a summary and writing a run folder (docs/run-folder.md).
+//   --scenario trim-demo: the trimmed open-loop demonstration flights of one plane.
 
 #include <CLI/CLI.hpp>
 
@@ -8,51 +10,99 @@
 #include <fstream>
 
 #include "demo_flight.hpp"
+#include "swarm_simulator.hpp"
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/core/trim.hpp"
+
+namespace {
+
+int run_trim_demo(const std::string& scenario, const std::string& aircraft,
+                  const wingswarm::sim::DemoSettings& settings, const std::string& out_dir) {
+  const wingswarm::core::FlightModel model(wingswarm::core::load_aircraft(aircraft));
+  std::printf("wingswarm-sim %s: %s (%s)\n", scenario.c_str(), model.parameters().name.c_str(),
+              aircraft.c_str());
+  std::printf("\nlevel-flight trim table\n  %6s %10s %10s %10s\n", "V m/s", "AoA deg",
+              "elev deg", "throttle");
+  for (double v = 3.0; v <= 7.0 + 1e-9; v += 1.0) {
+    const auto t = wingswarm::core::trim_level_flight(model, v);
+    std::printf("  %6.1f %10.2f %10.2f %10.3f%s\n", v, t.wing_angle_of_attack * 57.29578,
+                t.x(wingswarm::core::ix::kElevator) * 57.29578,
+                t.u(wingswarm::core::iu::kThrottle), t.converged ? "" : "  (no trim)");
+  }
+  const auto segments = wingswarm::sim::fly_demo(model, settings, out_dir);
+  std::printf("\nopen-loop flights from trim at %.1f m/s\n", settings.airspeed);
+  std::printf("  %-6s %8s %10s %10s %12s %12s %9s\n", "flight", "time s", "V0 m/s", "V1 m/s",
+              "alt chg m", "path dev m", "throttle");
+  for (const auto& s : segments) {
+    std::printf("  %-6s %8.2f %10.2f %10.2f %12.3f %12.3f %9.3f\n", s.name.c_str(), s.duration,
+                s.airspeed_start, s.airspeed_end, s.altitude_change, s.max_path_error,
+                s.throttle);
+  }
+  if (!out_dir.empty()) {
+    std::ofstream cfg(out_dir + "/config.yaml");
+    cfg << "scenario: " << scenario << "\naircraft: " << aircraft
+        << "\nairspeed: " << settings.airspeed << "\nturn_radius: " << settings.turn_radius
+        << "\nstep: " << settings.step << "\n";
+    std::printf("\nrun folder: %s\n", out_dir.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"wingswarm-sim: fly planes in simulation"};
   std::string scenario = "trim-demo";
   std::string aircraft = wingswarm::core::default_aircraft_file();
   std::string out_dir;
-  wingswarm::sim::DemoSettings settings;
-  app.add_option("--scenario", scenario, "what to fly")->check(CLI::IsMember({"trim-demo"}));
+  wingswarm::sim::DemoSettings demo;
+  wingswarm::sim::SimConfig sim;
+  app.add_option("--scenario", scenario, "what to fly: box, search (swarm) or trim-demo")
+      ->check(CLI::IsMember({"trim-demo", "box", "search"}));
   app.add_option("--aircraft", aircraft, "aircraft YAML file")->check(CLI::ExistingFile);
-  app.add_option("--airspeed", settings.airspeed, "trim airspeed [m/s]")->check(CLI::Range(2.0, 12.0));
-  app.add_option("--turn-radius", settings.turn_radius, "level-turn radius [m], > 0 left")
+  app.add_option("--out", out_dir, "run folder to write");
+  // trim-demo
+  app.add_option("--airspeed", demo.airspeed, "trim-demo: trim airspeed [m/s]")
+      ->check(CLI::Range(2.0, 12.0));
+  app.add_option("--turn-radius", demo.turn_radius, "trim-demo: level-turn radius [m], > 0 left")
       ->check(CLI::Range(-50.0, 50.0));
-  app.add_option("--out", out_dir, "run folder to write (CSV per segment)");
+  // swarm
+  app.add_option("--planes", sim.scenario.planes, "number of planes")->check(CLI::Range(1, 16));
+  app.add_option("--duration", sim.scenario.duration, "virtual flight time [s]")
+      ->check(CLI::Range(0.1, 1e5));
+  app.add_option("--seed", sim.seed, "seed of every random draw");
+  app.add_option("--loss", sim.messages.loss, "probability a peer misses a plan")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--delay", sim.messages.delay, "plan transport delay [s]")
+      ->check(CLI::Range(0.005, 5.0));
+  app.add_option("--model-error", sim.world.model_error,
+                 "truth parameters scaled by 1 + U(-e, e)")->check(CLI::Range(0.0, 0.49));
+  app.add_option("--position-noise", sim.world.position_noise, "mocap sigma [m]")
+      ->check(CLI::Range(0.0, 0.1));
+  app.add_option("--attitude-noise", sim.world.attitude_noise, "mocap sigma [rad]")
+      ->check(CLI::Range(0.0, 0.2));
+  app.add_option("--gust", sim.world.gust_sigma, "wind gust sigma per axis [m/s]")
+      ->check(CLI::Range(0.0, 5.0));
+  app.add_option("--corner-radius", sim.scenario.corner_radius, "box corner radius [m]")
+      ->check(CLI::Range(0.0, 2.0));
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const wingswarm::core::FlightModel model(wingswarm::core::load_aircraft(aircraft));
-    std::printf("wingswarm-sim %s: %s (%s)\n", scenario.c_str(), model.parameters().name.c_str(),
-                aircraft.c_str());
-    std::printf("\nlevel-flight trim table\n  %6s %10s %10s %10s\n", "V m/s", "AoA deg",
-                "elev deg", "throttle");
-    for (double v = 3.0; v <= 7.0 + 1e-9; v += 1.0) {
-      const auto t = wingswarm::core::trim_level_flight(model, v);
-      std::printf("  %6.1f %10.2f %10.2f %10.3f%s\n", v, t.wing_angle_of_attack * 57.29578,
-                  t.x(wingswarm::core::ix::kElevator) * 57.29578,
-                  t.u(wingswarm::core::iu::kThrottle), t.converged ? "" : "  (no trim)");
-    }
-    const auto segments = wingswarm::sim::fly_demo(model, settings, out_dir);
-    std::printf("\nopen-loop flights from trim at %.1f m/s\n", settings.airspeed);
-    std::printf("  %-6s %8s %10s %10s %12s %12s %9s\n", "flight", "time s", "V0 m/s", "V1 m/s",
-                "alt chg m", "path dev m", "throttle");
-    for (const auto& s : segments) {
-      std::printf("  %-6s %8.2f %10.2f %10.2f %12.3f %12.3f %9.3f\n", s.name.c_str(), s.duration,
-                  s.airspeed_start, s.airspeed_end, s.altitude_change, s.max_path_error,
-                  s.throttle);
-    }
-    if (!out_dir.empty()) {
-      std::ofstream cfg(out_dir + "/config.yaml");
-      cfg << "scenario: " << scenario << "\naircraft: " << aircraft
-          << "\nairspeed: " << settings.airspeed << "\nturn_radius: " << settings.turn_radius
-          << "\nstep: " << settings.step << "\n";
-      std::printf("\nrun folder: %s\n", out_dir.c_str());
-    }
+    if (scenario == "trim-demo") return run_trim_demo(scenario, aircraft, demo, out_dir);
+    // Parsed values on top of the airframe's defaults.
+    wingswarm::sim::SimConfig config = wingswarm::sim::SimConfig::defaults(aircraft);
+    config.seed = sim.seed;
+    config.scenario = sim.scenario;
+    config.scenario.name = scenario;
+    config.world = sim.world;
+    config.messages = sim.messages;
+    config.out_dir = out_dir;
+    std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
+                config.scenario.planes, config.scenario.duration,
+                static_cast<unsigned long long>(config.seed), out_dir.empty() ? "" : ", run folder ",
+                out_dir.c_str());
+    const wingswarm::sim::SimResult result = wingswarm::sim::run_simulation(config);
+    std::printf("%s", wingswarm::sim::summary_text(config, result).c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "wingswarm-sim: %s\n", e.what());
     return 1;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -35,6 +36,10 @@ void RecedingHorizonSettings::validate() const {
   if (!(horizon > 0.0)) fail("horizon must be > 0");
   if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
   if (!(fallback_altitude_error_limit > 0.0)) fail("fallback_altitude_error_limit must be > 0");
+  if (!(fallback_heading_error_limit > 0.0)) fail("fallback_heading_error_limit must be > 0");
+  if (!return_center.allFinite() || (return_half_extent.array() < 0.0).any()) {
+    fail("return_center must be finite and return_half_extent >= 0");
+  }
   if (!activation_normal.allFinite()) fail("activation_normal must be finite");
   if (!(goal_clearance >= 0.0) || !(goal_clearance_window >= 0.0) ||
       !(goal_lateral_step >= 0.0) || !(goal_vertical_step >= 0.0)) {
@@ -63,16 +68,17 @@ RecedingHorizonController::RecedingHorizonController(const FlightModel& model, A
   trim_u_ = trim.u;
   actuators_ = trim_x_;
 
-  // Fallback: infinite-horizon LQR about level trim (Riccati iterated to its fixed point). x, y
-  // and yaw get no weight: the fallback holds neither a track nor a heading, and as uncontrolled
-  // integrators with weight they would make S grow without bound.
+  // Fallback: infinite-horizon LQR about level trim (Riccati iterated to its fixed point). x and y
+  // get no weight: the fallback holds no track, and with a moving reference they are integrators
+  // the gain cannot regulate (their weight would make S grow without bound). Yaw keeps its weight
+  // and the reference yaw is the current one (wings level) or a turn toward the return centre.
   StateVector xdot;
   StateMatrix ac, ad;
   InputMatrix bc, bd;
   model_.linearize(trim_x_, trim_u_, &xdot, &ac, &bc);
   discretize_zoh(ac, bc, settings_.control_period, &ad, &bd);
   StateVector q = settings_.weights.q;
-  q(ix::kPx) = q(ix::kPy) = q(ix::kYaw) = 0.0;
+  q(ix::kPx) = q(ix::kPy) = 0.0;
   const StateMatrix qm = q.asDiagonal().toDenseMatrix();
   const Eigen::Matrix<double, kNu, kNu> rm = settings_.weights.r.asDiagonal().toDenseMatrix();
   StateMatrix s = qm;
@@ -108,6 +114,13 @@ InputVector RecedingHorizonController::law_input(Law law, double t, const StateV
       xr(ix::kPx) = x(ix::kPx);
       xr(ix::kPy) = x(ix::kPy);
       xr(ix::kYaw) = x(ix::kYaw);
+      const Eigen::Vector2d to_center = settings_.return_center - x.segment<2>(ix::kPx);
+      if ((to_center.cwiseAbs().array() > settings_.return_half_extent.array()).any()) {
+        const double err = std::remainder(std::atan2(to_center.y(), to_center.x()) - x(ix::kYaw),
+                                          2.0 * std::numbers::pi);
+        const double lim = settings_.fallback_heading_error_limit;
+        xr(ix::kYaw) = x(ix::kYaw) + std::clamp(err, -lim, lim);
+      }
       const double z = x(ix::kPz);
       const double z_target = std::clamp(z, settings_.safe_z_min, settings_.safe_z_max);
       const double lim = settings_.fallback_altitude_error_limit;

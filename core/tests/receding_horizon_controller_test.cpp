@@ -105,6 +105,31 @@ TEST(RecedingHorizonController, FailedSolvesKeepThePreviousPlanThenFallBackAndCl
   EXPECT_EQ(loop.controller->mode(), CommandMode::kTracking);
 }
 
+TEST(RecedingHorizonController, FallbackOutsideTheReturnAreaTurnsBackTowardItsCentre) {
+  // GIVEN a plane heading +x at x = 2, outside a return area of +-1 m, and no solver
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.return_half_extent = Eigen::Vector2d(1.0, 1.0);
+  GoalShape shape;
+  shape.trim = loop.controller->trim_state();
+  loop.controller = std::make_unique<RecedingHorizonController>(
+      loop.model, 1, s, std::make_unique<BoxPattern>(BoxPatternSettings{}, shape));
+  loop.truth.segment<3>(ix::kPx) << 2.0, 0.5, 2.0;
+  bool ok = true;
+  // WHEN it flies the fallback for 3 s
+  loop.fly(0.0, 3.0, false, &ok);
+  // THEN it has turned around toward the centre, within limits
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kFallback);
+  const double yaw = loop.truth(ix::kYaw);
+  const Eigen::Vector2d heading(std::cos(yaw), std::sin(yaw));
+  const Eigen::Vector2d to_center = -loop.truth.segment<2>(ix::kPx);
+  std::printf("  after 3 s: at (%.2f, %.2f), heading . to-centre %.2f\n", loop.truth(ix::kPx),
+              loop.truth(ix::kPy), heading.dot(to_center.normalized()));
+  EXPECT_GT(heading.dot(to_center.normalized()), 0.5);
+  EXPECT_LT(loop.truth.segment<2>(ix::kPx).norm(), 9.0);  // wings level: 14 m out
+}
+
 TEST(RecedingHorizonController, PassiveUntilThePositionThresholdIsCrossed) {
   Loop loop;
   RecedingHorizonSettings s;

@@ -14,7 +14,8 @@
 // is the deflection to be reached at the end of the cycle.
 // Failures: a missing, late or unusable result keeps the current plan, tracked until its end;
 // after that a fallback (LQR about level trim at cruise speed: wings level, altitude driven into
-// the safe band, throttle for airspeed) flies until a solve succeeds again. Commands are always
+// the safe band, throttle for airspeed; near the edge of the flight volume it turns back toward
+// its centre) flies until a solve succeeds again. Commands are always
 // finite and inside the actuator limits.
 // Activation: passive (holding the launch trim's deflections and throttle) until the estimated
 // position crosses the half-space n . p >= offset, as the hand-launched planes of the paper did.
@@ -49,6 +50,13 @@ struct RecedingHorizonSettings {
   double safe_z_min = 1.5;          ///< safe altitude band of the fallback [m]
   double safe_z_max = 3.0;          ///< [m]
   double fallback_altitude_error_limit = 0.5;  ///< altitude error the fallback acts on, clamped [m]
+  /// Outside the rectangle return_center +- return_half_extent (W, x and y) the fallback does not
+  /// hold wings level but turns toward return_center (heading error clamped to
+  /// fallback_heading_error_limit): a plane that flies wings level out of the capture area never
+  /// gets a feasible plan again, since every knot must lie inside the geofence.
+  Eigen::Vector2d return_center = Eigen::Vector2d::Zero();  ///< [m]
+  Eigen::Vector2d return_half_extent = Eigen::Vector2d::Constant(1e9);  ///< [m]
+  double fallback_heading_error_limit = 1.0;  ///< [rad]
   /// Goal deconfliction: when a peer's plan passes within goal_clearance of the goal around the
   /// plan's end (t0 + horizon +- goal_clearance_window), the goal moves sideways or vertically to
   /// the first candidate offset that clears it (or the one that clears most). A goal inside a

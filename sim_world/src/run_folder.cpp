@@ -1,0 +1,56 @@
+#include "run_folder.hpp"
+
+#include <cstdio>
+#include <stdexcept>
+#include <system_error>
+
+namespace wingswarm::sim {
+
+RunFolder::RunFolder(const std::string& dir) : dir_(dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir_, ec);
+  if (ec || !std::filesystem::is_directory(dir_)) {
+    throw std::runtime_error("run folder " + dir_ + ": cannot create (" + ec.message() + ")");
+  }
+}
+
+void RunFolder::open_csv(const std::string& name, const std::vector<std::string>& columns) {
+  if (!enabled()) return;
+  const std::string path = dir_ + "/" + name + ".csv";
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("run folder: cannot write " + path);
+  for (std::size_t i = 0; i < columns.size(); ++i) f << (i ? "," : "") << columns[i];
+  f << '\n';
+  files_[name] = std::move(f);
+}
+
+void RunFolder::row(const std::string& name, const std::vector<double>& values) {
+  if (!enabled()) return;
+  std::ofstream& f = files_.at(name);
+  char buf[32];
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.9g", values[i]);
+    if (i) f << ',';
+    f << buf;
+  }
+  f << '\n';
+}
+
+void RunFolder::text_row(const std::string& name, const std::string& line) {
+  if (!enabled()) return;
+  files_.at(name) << line << '\n';
+}
+
+void RunFolder::write_file(const std::string& name, const std::string& text) const {
+  if (!enabled()) return;
+  const std::string path = dir_ + "/" + name;
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("run folder: cannot write " + path);
+  f << text;
+}
+
+void RunFolder::flush() {
+  for (auto& [name, f] : files_) f.flush();
+}
+
+}  // namespace wingswarm::sim

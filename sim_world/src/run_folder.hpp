@@ -1,0 +1,37 @@
+#pragma once
+// A run folder: CSV files written row by row and flushed regularly, so that an interrupted run
+// keeps what it had (docs/run-folder.md describes every file and column).
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace wingswarm::sim {
+
+class RunFolder {
+ public:
+  RunFolder() = default;
+  /// Creates the directory. @throws std::runtime_error naming it if it cannot be created.
+  explicit RunFolder(const std::string& dir);
+
+  bool enabled() const { return !dir_.empty(); }
+  const std::string& dir() const { return dir_; }
+
+  /// Opens name.csv with its header line. @throws std::runtime_error if it cannot be written.
+  void open_csv(const std::string& name, const std::vector<std::string>& columns);
+  /// Appends one row (numbers at full precision); ignored when disabled.
+  void row(const std::string& name, const std::vector<double>& values);
+  /// Appends one row given as text (for rows mixing text and numbers).
+  void text_row(const std::string& name, const std::string& line);
+  /// Writes a whole text file (config.yaml, summary.yaml).
+  void write_file(const std::string& name, const std::string& text) const;
+  void flush();
+
+ private:
+  std::string dir_;
+  std::map<std::string, std::ofstream> files_;
+};
+
+}  // namespace wingswarm::sim

@@ -1,0 +1,747 @@
+#include "swarm_simulator.hpp"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "run_folder.hpp"
+#include "wingswarm/core/airframe_contact.hpp"
+#include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/frames.hpp"
+#include "wingswarm/core/trim.hpp"
+
+namespace wingswarm::sim {
+namespace {
+
+using core::ix::kPx;
+using core::StateVector;
+using core::InputVector;
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// One random stream per (seed, plane, purpose), so that changing one plane or one noise source
+// leaves the others' draws alone.
+std::mt19937_64 stream(std::uint64_t seed, std::uint64_t plane, std::uint64_t purpose) {
+  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
+                    static_cast<std::uint32_t>(plane), static_cast<std::uint32_t>(purpose)};
+  return std::mt19937_64(seq);
+}
+
+enum Purpose : std::uint64_t { kModel = 1, kLaunch, kMocap, kWind, kMessages, kSearch };
+
+// Scales the truth's parameters by 1 + U(-e, e) each: mass, inertia, every plate's area, thrust.
+core::AircraftParameters perturbed(core::AircraftParameters p, double e, std::mt19937_64& rng) {
+  if (e <= 0.0) return p;
+  std::uniform_real_distribution<double> u(-e, e);
+  p.mass *= 1.0 + u(rng);
+  for (int i = 0; i < 3; ++i) p.inertia(i, i) *= 1.0 + u(rng);
+  for (core::Surface& s : p.surfaces) s.area_factor *= 1.0 + u(rng);
+  p.thrust_b *= 1.0 + u(rng);
+  return p;
+}
+
+// Truth dynamics with wind w(t) (W frame): the state's velocity is air-relative, v_a = v_B -
+// R' w, for which the flight model's f is exact; the position moves with the air, and a changing
+// wind appears as -R' w' in v_a'.
+StateVector world_rate(const core::FlightModel& model, const StateVector& x, const InputVector& u,
+                       const Eigen::Vector3d& wind, const Eigen::Vector3d& wind_rate) {
+  StateVector d = model.f(x, u);
+  d.segment<3>(kPx) += wind;
+  const Eigen::Matrix3d r_WB = core::rotation_matrix(x.segment<3>(core::ix::kRoll));
+  d.segment<3>(core::ix::kVx) -= r_WB.transpose() * wind_rate;
+  return d;
+}
+
+// Mocap-like measurement: noisy pose at the frame rate, velocities by differencing poses over one
+// frame (as the paper's pipeline did).
+struct Mocap {
+  bool has_previous = false;
+  Eigen::Vector3d p_prev = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d r_prev = Eigen::Matrix3d::Identity();
+  core::MeasuredState last;
+  std::uint64_t frames = 0;
+};
+
+struct PendingMessage {
+  core::AgentId to = 0;
+  core::SharedPlan plan;
+};
+
+struct Plane {
+  core::AgentId id = 0;
+  std::unique_ptr<core::FlightModel> truth_model;
+  StateVector x;  // truth, air-relative velocity
+  InputVector u_world = InputVector::Zero();  // servo rates and throttle held this cycle
+  Eigen::Vector3d wind = Eigen::Vector3d::Zero();
+  std::mt19937_64 mocap_rng, wind_rng;
+  Mocap mocap;
+  std::unique_ptr<core::RecedingHorizonController> controller;
+  std::unique_ptr<core::TrajectoryOptimizer> optimizer;
+  std::unique_ptr<core::GeofenceMonitor> fence;
+  PlaneSummary summary;
+  double tracking_error_sum = 0.0;
+  double solve_wall_sum = 0.0;
+  double iterations_sum = 0.0;
+  Eigen::Vector3d ground_velocity() const {
+    return core::rotation_matrix(x.segment<3>(core::ix::kRoll)) * x.segment<3>(core::ix::kVx) +
+           wind;
+  }
+};
+
+std::vector<std::string> state_columns(const std::string& prefix) {
+  return {prefix + "x", prefix + "y", prefix + "z", prefix + "roll", prefix + "pitch",
+          prefix + "yaw", prefix + "aileron", prefix + "elevator", prefix + "rudder",
+          prefix + "thrust", prefix + "vx_B", prefix + "vy_B", prefix + "vz_B", prefix + "wx_B",
+          prefix + "wy_B", prefix + "wz_B"};
+}
+
+void append(std::vector<double>* row, const StateVector& x) {
+  for (int i = 0; i < core::kNx; ++i) row->push_back(x(i));
+}
+
+}  // namespace
+
+SimConfig SimConfig::defaults(const std::string& aircraft_file) {
+  SimConfig c;
+  c.aircraft_file = aircraft_file;
+  const core::AircraftParameters p = core::load_aircraft(aircraft_file);
+  c.planner = core::PlannerSettings::defaults(p);
+  // Virtual time: the budget is the iteration limit; a CPU-time stop would make runs depend on
+  // the machine's load.
+  c.planner.cpu_time_budget = 1e4;
+  c.planner.wall_time_budget = 0.0;
+  c.geofence.constrain(&c.planner, c.geofence_inset);
+  return c;
+}
+
+void SimConfig::validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("sim config: " + what); };
+  if (scenario.name != "box" && scenario.name != "search") fail("scenario must be box or search");
+  if (scenario.planes < 1 || scenario.planes > 16) fail("planes must be in [1, 16]");
+  if (!(scenario.duration > 0.0)) fail("duration must be > 0");
+  if (!(world.physics_step > 0.0)) fail("physics_step must be > 0");
+  const auto whole = [&](double period, const char* what) {
+    const double r = period / world.physics_step;
+    if (std::abs(r - std::round(r)) > 1e-6 || std::round(r) < 1) {
+      fail(std::string(what) + " must be a whole number of physics steps");
+    }
+  };
+  whole(1.0 / world.mocap_rate, "the mocap period");
+  whole(controller.control_period, "control_period");
+  if (std::round(controller.control_period * world.mocap_rate) < 1) {
+    fail("control_period must be at least one mocap period");
+  }
+  if (!(messages.loss >= 0.0 && messages.loss <= 1.0)) fail("loss must be in [0, 1]");
+  if (!(messages.delay >= world.physics_step)) fail("delay must be at least one physics step");
+  if (world.position_noise < 0 || world.attitude_noise < 0 || world.model_error < 0 ||
+      world.model_error >= 0.5 || world.gust_sigma < 0 || !(world.gust_time_constant > 0)) {
+    fail("noise, gust and model-error settings must be >= 0 (model_error < 0.5)");
+  }
+  controller.validate();
+  planner.validate();
+  geofence.validate();
+}
+
+std::uint64_t SimResult::altitude_violations() const {
+  std::uint64_t n = 0;
+  for (const PlaneSummary& p : planes) n += p.altitude_violations;
+  return n;
+}
+std::uint64_t SimResult::geofence_violations() const {
+  std::uint64_t n = 0;
+  for (const PlaneSummary& p : planes) n += p.geofence_violations;
+  return n;
+}
+std::uint64_t SimResult::overruns() const {
+  std::uint64_t n = 0;
+  for (const PlaneSummary& p : planes) n += p.overruns;
+  return n;
+}
+double SimResult::tracking_fraction() const {
+  std::uint64_t n = 0, w = 0;
+  for (const PlaneSummary& p : planes) {
+    n += p.tracking_samples;
+    w += p.tracking_within;
+  }
+  return n == 0 ? 0.0 : static_cast<double>(w) / n;
+}
+
+std::string to_yaml(const SimConfig& c) {
+  std::ostringstream o;
+  o.precision(10);
+  auto vec = [&](const auto& v) {
+    o << "[";
+    for (int i = 0; i < v.size(); ++i) o << (i ? ", " : "") << v(i);
+    o << "]";
+  };
+  o << "aircraft_file: " << c.aircraft_file << "\nseed: " << c.seed << "\nscenario:\n  name: "
+    << c.scenario.name << "\n  planes: " << c.scenario.planes
+    << "\n  duration: " << c.scenario.duration << "  # [s]\n  altitude: " << c.scenario.altitude
+    << "  # [m]\n  altitude_step: " << c.scenario.altitude_step
+    << "  # [m]\n  corner_radius: " << c.scenario.corner_radius << "  # [m]\n";
+  const WorldSettings& w = c.world;
+  o << "world:\n  physics_step: " << w.physics_step << "  # [s]\n  mocap_rate: " << w.mocap_rate
+    << "  # [Hz]\n  position_noise: " << w.position_noise
+    << "  # [m]\n  attitude_noise: " << w.attitude_noise
+    << "  # [rad]\n  model_error: " << w.model_error << "\n  gust_sigma: " << w.gust_sigma
+    << "  # [m/s]\n  gust_time_constant: " << w.gust_time_constant
+    << "  # [s]\n  launch_position_noise: " << w.launch_position_noise
+    << "\n  launch_speed_noise: " << w.launch_speed_noise
+    << "\n  launch_attitude_noise: " << w.launch_attitude_noise
+    << "\n  launch_lead: " << w.launch_lead << "\n";
+  o << "messages:\n  loss: " << c.messages.loss << "\n  delay: " << c.messages.delay
+    << "  # [s]\n";
+  const core::RecedingHorizonSettings& r = c.controller;
+  o << "controller:\n  replan_interval: " << r.replan_interval
+    << "\n  control_period: " << r.control_period << "\n  prediction_step: " << r.prediction_step
+    << "\n  tube_radius: " << r.tube_radius << "\n  cruise_speed: " << r.cruise_speed
+    << "\n  horizon: " << r.horizon << "\n  tvlqr_q: ";
+  vec(r.weights.q);
+  o << "\n  tvlqr_r: ";
+  vec(r.weights.r);
+  o << "\n  tvlqr_q_final: ";
+  vec(r.weights.q_final);
+  o << "\n  safe_z_min: " << r.safe_z_min << "\n  safe_z_max: " << r.safe_z_max
+    << "\n  fallback_altitude_error_limit: " << r.fallback_altitude_error_limit
+    << "\n  goal_clearance: " << r.goal_clearance
+    << "\n  goal_clearance_window: " << r.goal_clearance_window
+    << "\n  goal_lateral_step: " << r.goal_lateral_step
+    << "\n  goal_vertical_step: " << r.goal_vertical_step << "\n";
+  const core::PlannerSettings& p = c.planner;
+  o << "planner:\n  intervals: " << p.intervals << "\n  h_min: " << p.h_min
+    << "\n  h_max: " << p.h_max << "\n  q: ";
+  vec(p.q);
+  o << "\n  r: ";
+  vec(p.r);
+  o << "\n  q_final: ";
+  vec(p.q_final);
+  o << "\n  initial_box: ";
+  vec(p.initial_box);
+  o << "\n  final_box: ";
+  vec(p.final_box);
+  o << "\n  x_min: ";
+  vec(p.x_min);
+  o << "\n  x_max: ";
+  vec(p.x_max);
+  o << "\n  u_min: ";
+  vec(p.u_min);
+  o << "\n  u_max: ";
+  vec(p.u_max);
+  o << "\n  separation: " << p.separation << "\n  pairing: "
+    << (p.pairing == core::CollisionPairing::kInterpolated ? "interpolated" : "window")
+    << "\n  max_iterations: " << p.max_iterations << "\n  cpu_time_budget: " << p.cpu_time_budget
+    << "\n  tolerance: " << p.tolerance << "\n  acceptable_tolerance: " << p.acceptable_tolerance
+    << "\n";
+  o << "geofence:\n  center: [" << c.geofence.center.x() << ", " << c.geofence.center.y()
+    << "]\n  size_x: " << c.geofence.size_x << "\n  size_y: " << c.geofence.size_y
+    << "\n  z_min: " << c.geofence.z_min << "\n  z_max: " << c.geofence.z_max
+    << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
+    << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
+    << "\nfallback_return_margin: " << c.fallback_return_margin
+    << "\n";
+  return o.str();
+}
+
+SimResult run_simulation(const SimConfig& config) {
+  config.validate();
+  const double wall_start = wall_seconds();
+  const core::AircraftParameters nominal_params = core::load_aircraft(config.aircraft_file);
+  const core::FlightModel nominal(nominal_params);
+  const core::AirframeBox box = core::AirframeBox::of(nominal_params);
+  const WorldSettings& ws = config.world;
+  const double dt = ws.physics_step;
+  const int mocap_every = static_cast<int>(std::lround(1.0 / (ws.mocap_rate * dt)));
+  const int control_every = static_cast<int>(std::lround(config.controller.control_period / dt));
+  const double period = config.controller.control_period;
+  const double big_t = config.controller.replan_interval;
+  const long steps = std::lround(config.scenario.duration / dt);
+  const int n = config.scenario.planes;
+
+  RunFolder run = config.out_dir.empty() ? RunFolder() : RunFolder(config.out_dir);
+  run.write_file("config.yaml", to_yaml(config));
+  std::vector<std::string> cols = {"t", "plane"};
+  for (const auto& c : state_columns("")) cols.push_back(c);
+  for (const auto& c : {"vx_W", "vy_W", "vz_W", "wind_x", "wind_y", "wind_z"}) cols.push_back(c);
+  run.open_csv("truth", cols);
+  cols = {"t", "plane", "stamp"};
+  for (const auto& c : state_columns("")) cols.push_back(c);
+  run.open_csv("estimates", cols);
+  run.open_csv("commands", {"t", "plane", "mode", "armed", "aileron", "elevator", "rudder",
+                            "throttle", "u_aileron_rate", "u_elevator_rate", "u_rudder_rate",
+                            "tracking", "x_d", "y_d", "z_d", "tracking_error"});
+  run.open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
+                         "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
+                         "min_clearance_margin", "collision_constraints", "peers_considered",
+                         "peers_total", "h", "sequence"});
+  cols = {"plane", "sequence", "t0", "k", "t"};
+  for (const auto& c : state_columns("")) cols.push_back(c);
+  for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
+    cols.push_back(c);
+  }
+  run.open_csv("plan_knots", cols);
+  run.open_csv("distances", {"t", "closest_pair_distance", "plane_a", "plane_b",
+                             "min_box_distance"});
+  run.open_csv("events", {"t", "plane", "other", "event", "value"});
+  // Event codes (docs/run-folder.md): 1 activation, 2 collision start, 3 altitude violation,
+  // 4 geofence violation, 5 fallback start, 6 solve failed, 7 overrun.
+
+  // Planes: pattern, launch, truth model with model error, controller, optimizer.
+  const core::TrimResult trim = core::trim_level_flight(nominal, config.controller.cruise_speed);
+  if (!trim.converged) throw std::invalid_argument("sim: no trim at the cruise speed");
+  core::GoalShape shape;
+  shape.trim = trim.x;
+  shape.speed = config.controller.cruise_speed;
+  shape.lookahead = config.controller.horizon;
+  shape.gravity = nominal_params.gravity;
+
+  std::vector<Plane> planes(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    Plane& pl = planes[static_cast<std::size_t>(i)];
+    pl.id = static_cast<core::AgentId>(i + 1);
+    const double altitude = config.scenario.altitude + config.scenario.altitude_step * i;
+    std::unique_ptr<core::ReferencePattern> pattern;
+    if (config.scenario.name == "box") {
+      core::BoxPatternSettings b;
+      b.altitude = altitude;
+      b.clockwise = (i % 2) == 1;
+      b.corner_radius = config.scenario.corner_radius;
+      pattern = std::make_unique<core::BoxPattern>(b, shape);
+    } else {
+      core::SearchPatternSettings s;
+      s.altitude = altitude;
+      s.seed = stream(config.seed, static_cast<std::uint64_t>(i), kSearch)();
+      pattern = std::make_unique<core::SearchPattern>(s, shape);
+    }
+    // Box: each plane thrown along the middle of a different edge of its own pattern (a throw
+    // into a corner, close to the fence, leaves no room to turn). Search: spread on a circle.
+    double fraction = static_cast<double>(i) / n;
+    if (const auto* b = dynamic_cast<const core::BoxPattern*>(pattern.get())) {
+      fraction = b->edge_middle(i) / b->perimeter();
+    }
+    Eigen::Vector3d p_launch;
+    double yaw = 0.0;
+    pattern->launch_pose(fraction, &p_launch, &yaw);
+    const Eigen::Vector3d heading(std::cos(yaw), std::sin(yaw), 0.0);
+
+    core::RecedingHorizonSettings cs = config.controller;
+    cs.return_center = config.geofence.center;
+    cs.return_half_extent =
+        Eigen::Vector2d(0.5 * config.geofence.size_x, 0.5 * config.geofence.size_y).array() -
+        config.fallback_return_margin;
+    // Goals inside the planner's position bounds (the geofence less its inset) and a little more.
+    for (int a = 0; a < 3; ++a) {
+      cs.goal_min(a) = config.planner.x_min(kPx + a) + 0.1;
+      cs.goal_max(a) = config.planner.x_max(kPx + a) - 0.1;
+    }
+    cs.activation_normal = heading;
+    cs.activation_offset = heading.dot(p_launch);
+    pl.controller = std::make_unique<core::RecedingHorizonController>(nominal, pl.id, cs,
+                                                                      std::move(pattern));
+    pl.optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
+    pl.fence = std::make_unique<core::GeofenceMonitor>(config.geofence);
+
+    std::mt19937_64 model_rng = stream(config.seed, static_cast<std::uint64_t>(i), kModel);
+    pl.truth_model = std::make_unique<core::FlightModel>(
+        perturbed(nominal_params, ws.model_error, model_rng));
+    std::mt19937_64 launch_rng = stream(config.seed, static_cast<std::uint64_t>(i), kLaunch);
+    std::normal_distribution<double> g(0.0, 1.0);
+    pl.x = trim.x;
+    pl.x.segment<3>(kPx) = p_launch - ws.launch_lead * heading;
+    for (int a = 0; a < 3; ++a) pl.x(kPx + a) += ws.launch_position_noise * g(launch_rng);
+    pl.x(core::ix::kYaw) = yaw;
+    for (int a = 0; a < 3; ++a) pl.x(core::ix::kRoll + a) += ws.launch_attitude_noise * g(launch_rng);
+    pl.x.segment<3>(core::ix::kVx) *= 1.0 + ws.launch_speed_noise * g(launch_rng) /
+                                                config.controller.cruise_speed;
+    pl.u_world = trim.u;
+    pl.mocap_rng = stream(config.seed, static_cast<std::uint64_t>(i), kMocap);
+    pl.wind_rng = stream(config.seed, static_cast<std::uint64_t>(i), kWind);
+    pl.summary.id = pl.id;
+  }
+  std::mt19937_64 message_rng = stream(config.seed, 0, kMessages);
+  std::bernoulli_distribution lost(config.messages.loss);
+  std::multimap<double, PendingMessage> in_flight;  // by delivery time, FIFO for equal times
+
+  SimResult result;
+  result.min_distance = std::numeric_limits<double>::infinity();
+  result.min_box_distance = std::numeric_limits<double>::infinity();
+  std::map<std::pair<int, int>, bool> in_contact, in_crossing;
+  double closest_sum = 0.0;
+  std::uint64_t closest_samples = 0;
+  std::vector<core::CommandMode> last_mode(static_cast<std::size_t>(n), core::CommandMode::kPassive);
+  std::vector<std::uint64_t> last_alt(static_cast<std::size_t>(n), 0), last_geo(static_cast<std::size_t>(n), 0);
+  const double gust_decay = std::exp(-dt / ws.gust_time_constant);
+  const double gust_kick = ws.gust_sigma * std::sqrt(1.0 - gust_decay * gust_decay);
+
+  for (long k = 0; k <= steps; ++k) {
+    const double t = dt * static_cast<double>(k);
+
+    // 1. Plans due for delivery.
+    while (!in_flight.empty() && in_flight.begin()->first <= t + 1e-9) {
+      const PendingMessage& m = in_flight.begin()->second;
+      Plane& to = planes[m.to - 1];
+      to.controller->receive(m.plan);
+      ++to.summary.plans_received;
+      in_flight.erase(in_flight.begin());
+    }
+
+    // 2. Mocap frames.
+    if (k % mocap_every == 0) {
+      std::normal_distribution<double> g(0.0, 1.0);
+      const double frame_dt = mocap_every * dt;
+      for (Plane& pl : planes) {
+        const Eigen::Vector3d p_true = pl.x.segment<3>(kPx);
+        const Eigen::Matrix3d r_true = core::rotation_matrix(pl.x.segment<3>(core::ix::kRoll));
+        Eigen::Vector3d p_m = p_true, noise_att;
+        for (int a = 0; a < 3; ++a) p_m(a) += ws.position_noise * g(pl.mocap_rng);
+        for (int a = 0; a < 3; ++a) noise_att(a) = ws.attitude_noise * g(pl.mocap_rng);
+        Eigen::Matrix3d r_m = r_true;
+        if (noise_att.norm() > 0.0) {
+          r_m = r_true * Eigen::AngleAxisd(noise_att.norm(), noise_att.normalized()).toRotationMatrix();
+        }
+        core::MeasuredState& m = pl.mocap.last;
+        m.agent_id = pl.id;
+        m.stamp = t;
+        m.frame_number = pl.mocap.frames++;
+        m.p_W = p_m;
+        m.euler_zyx = core::euler_from_rotation(r_m);
+        if (pl.mocap.has_previous) {
+          m.v_W = (p_m - pl.mocap.p_prev) / frame_dt;
+          const Eigen::AngleAxisd d(pl.mocap.r_prev.transpose() * r_m);
+          m.w_B = d.axis() * d.angle() / frame_dt;
+          m.quality = core::StateQuality::kValid;
+        } else {
+          m.quality = core::StateQuality::kFirstFrame;
+        }
+        pl.mocap.p_prev = p_m;
+        pl.mocap.r_prev = r_m;
+        pl.mocap.has_previous = true;
+      }
+    }
+
+    // 3. Control cycles (from the second mocap frame on).
+    const bool control_tick = k % control_every == 0 && k >= mocap_every;
+    if (control_tick) {
+      for (std::size_t i = 0; i < planes.size(); ++i) {
+        Plane& pl = planes[i];
+        const core::ControlOutput out = pl.controller->update(t, pl.mocap.last);
+        if (out.planning_due) {
+          const core::PlanningProblem* problem = pl.controller->planning_problem();
+          const double w0 = wall_seconds();
+          core::PlanResult r = pl.optimizer->solve(*problem);
+          if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
+            // A warm start near a previous plan can sit in a poor basin during an encounter; try
+            // once more from the straight-line guess, in the same interval.
+            pl.iterations_sum += r.iterations;
+            core::PlanningProblem cold = *problem;
+            cold.initial_guess = nullptr;
+            cold.warm_start_multipliers = false;
+            r = pl.optimizer->solve(cold);
+            ++pl.summary.retries;
+          }
+          const double wall = wall_seconds() - w0;
+          ++pl.summary.solves;
+          pl.solve_wall_sum += wall;
+          pl.iterations_sum += r.iterations;
+          pl.summary.solve_wall_max = std::max(pl.summary.solve_wall_max, wall);
+          const bool overrun = wall > big_t;
+          if (overrun) {
+            ++pl.summary.overruns;
+            run.row("events", {t, static_cast<double>(pl.id), 0, 7, wall});
+          }
+          if (!r.usable()) run.row("events", {t, static_cast<double>(pl.id), 0, 6,
+                                              static_cast<double>(r.status)});
+          const std::optional<core::SharedPlan> shared = pl.controller->accept(r, t);
+          const std::uint32_t seq = shared ? shared->sequence : 0;
+          run.row("plans", {t, static_cast<double>(pl.id), problem->t0,
+                            static_cast<double>(r.status), r.usable() ? 1.0 : 0.0,
+                            static_cast<double>(r.iterations), wall, r.solve_time,
+                            overrun ? 1.0 : 0.0, r.cost, r.max_defect, r.min_clearance_margin,
+                            static_cast<double>(r.collision_constraints),
+                            static_cast<double>(r.peers_considered),
+                            static_cast<double>(r.peers_total),
+                            r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq)});
+          if (shared) {
+            const auto& xs = r.plan.knot_states();
+            const auto& us = r.plan.knot_inputs();
+            for (std::size_t kk = 0; kk < xs.size(); ++kk) {
+              std::vector<double> row = {static_cast<double>(pl.id), static_cast<double>(seq),
+                                         r.plan.start_time(), static_cast<double>(kk),
+                                         r.plan.knot_time(static_cast<int>(kk))};
+              append(&row, xs[kk]);
+              for (int j = 0; j < core::kNu; ++j) row.push_back(us[kk](j));
+              run.row("plan_knots", row);
+            }
+            for (Plane& other : planes) {
+              if (other.id == pl.id) continue;
+              if (lost(message_rng)) {
+                ++other.summary.plans_lost;
+                continue;
+              }
+              in_flight.emplace(t + config.messages.delay, PendingMessage{other.id, *shared});
+            }
+          }
+        }
+        // The servos move each surface to the commanded deflection over the cycle (within the
+        // rate limit); the throttle is direct.
+        const core::AircraftParameters& tp = pl.truth_model->parameters();
+        const double cmd[3] = {out.command.aileron, out.command.elevator, out.command.rudder};
+        for (int a = 0; a < 3; ++a) {
+          pl.u_world(a) = std::clamp((cmd[a] - pl.x(core::ix::kAileron + a)) / period,
+                                     -tp.surface_rate_limit, tp.surface_rate_limit);
+        }
+        pl.u_world(core::iu::kThrottle) = std::clamp(out.command.throttle, 0.0, 1.0);
+
+        // Logs and statistics.
+        double err = std::numeric_limits<double>::quiet_NaN();
+        if (out.tracking) {
+          err = (pl.x.segment<3>(kPx) - out.p_desired).norm();
+          ++pl.summary.tracking_samples;
+          if (err < config.tracking_threshold) ++pl.summary.tracking_within;
+          pl.tracking_error_sum += err;
+          pl.summary.tracking_error_max = std::max(pl.summary.tracking_error_max, err);
+        }
+        const core::CommandMode mode = pl.controller->mode();
+        if (mode != last_mode[i]) {
+          if (last_mode[i] == core::CommandMode::kPassive) {
+            run.row("events", {t, static_cast<double>(pl.id), 0, 1, 0});
+          }
+          if (mode == core::CommandMode::kFallback) {
+            run.row("events", {t, static_cast<double>(pl.id), 0, 5, 0});
+          }
+          last_mode[i] = mode;
+        }
+        std::vector<double> row = {t, static_cast<double>(pl.id)};
+        append(&row, pl.x);
+        const Eigen::Vector3d v_W = pl.ground_velocity();
+        for (int a = 0; a < 3; ++a) row.push_back(v_W(a));
+        for (int a = 0; a < 3; ++a) row.push_back(pl.wind(a));
+        run.row("truth", row);
+        row = {t, static_cast<double>(pl.id), pl.mocap.last.stamp};
+        append(&row, out.x_estimate);
+        run.row("estimates", row);
+        run.row("commands", {t, static_cast<double>(pl.id), static_cast<double>(out.command.mode),
+                             out.command.armed ? 1.0 : 0.0, out.command.aileron,
+                             out.command.elevator, out.command.rudder, out.command.throttle,
+                             out.u(0), out.u(1), out.u(2), out.tracking ? 1.0 : 0.0,
+                             out.p_desired.x(), out.p_desired.y(), out.p_desired.z(), err});
+      }
+    }
+
+    // 4. Collisions, distances and the geofence, on the truth, every physics step.
+    double closest = std::numeric_limits<double>::infinity(), closest_box = closest;
+    int ca = 0, cb = 0;
+    for (int a = 0; a < n; ++a) {
+      for (int b = a + 1; b < n; ++b) {
+        const Plane& pa = planes[static_cast<std::size_t>(a)];
+        const Plane& pb = planes[static_cast<std::size_t>(b)];
+        const double d = (pa.x.segment<3>(kPx) - pb.x.segment<3>(kPx)).norm();
+        if (d < closest) {
+          closest = d;
+          ca = a;
+          cb = b;
+        }
+        const core::AirframePose qa{pa.x.segment<3>(kPx),
+                                    core::rotation_matrix(pa.x.segment<3>(core::ix::kRoll))};
+        const core::AirframePose qb{pb.x.segment<3>(kPx),
+                                    core::rotation_matrix(pb.x.segment<3>(core::ix::kRoll))};
+        const bool contact = core::airframes_intersect(box, qa, box, qb);
+        bool& was = in_contact[{a, b}];
+        if (contact && !was) {
+          ++result.collisions;
+          run.row("events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 2, d});
+        }
+        was = contact;
+        bool& crossing = in_crossing[{a, b}];
+        if (d < 1.0 && !crossing) ++result.pair_crossings;
+        crossing = d < 1.0 ? true : (d > 1.2 ? false : crossing);
+        if (d < 1.5) closest_box = std::min(closest_box, core::airframe_distance(box, qa, box, qb));
+      }
+    }
+    if (n > 1) {
+      result.min_distance = std::min(result.min_distance, closest);
+      result.min_box_distance = std::min(result.min_box_distance, closest_box);
+      if (control_tick) {
+        closest_sum += closest;
+        ++closest_samples;
+        run.row("distances", {t, closest, static_cast<double>(ca + 1), static_cast<double>(cb + 1),
+                              std::isfinite(closest_box) ? closest_box : -1.0});
+      }
+    }
+    for (std::size_t i = 0; i < planes.size(); ++i) {
+      Plane& pl = planes[i];
+      pl.fence->update(t, dt, pl.x.segment<3>(kPx));
+      if (pl.fence->altitude_violations() > last_alt[i]) {
+        run.row("events", {t, static_cast<double>(pl.id), 0, 3, pl.x(core::ix::kPz)});
+        last_alt[i] = pl.fence->altitude_violations();
+      }
+      if (pl.fence->horizontal_violations() > last_geo[i]) {
+        run.row("events", {t, static_cast<double>(pl.id), 0, 4, pl.fence->fence().margin(pl.x.segment<3>(kPx))});
+        last_geo[i] = pl.fence->horizontal_violations();
+      }
+    }
+    if (control_tick && std::fmod(t + 1e-9, big_t) < period) run.flush();
+    if (k == steps) break;
+
+    // 5. Integrate the truth over one step (RK4, wind linear over the step).
+    for (Plane& pl : planes) {
+      std::normal_distribution<double> g(0.0, 1.0);
+      Eigen::Vector3d wind_next = pl.wind;
+      for (int a = 0; a < 3; ++a) wind_next(a) = gust_decay * pl.wind(a) + gust_kick * g(pl.wind_rng);
+      const Eigen::Vector3d w_rate = (wind_next - pl.wind) / dt;
+      const Eigen::Vector3d w_mid = 0.5 * (pl.wind + wind_next);
+      const core::FlightModel& m = *pl.truth_model;
+      const StateVector k1 = world_rate(m, pl.x, pl.u_world, pl.wind, w_rate);
+      const StateVector k2 = world_rate(m, pl.x + 0.5 * dt * k1, pl.u_world, w_mid, w_rate);
+      const StateVector k3 = world_rate(m, pl.x + 0.5 * dt * k2, pl.u_world, w_mid, w_rate);
+      const StateVector k4 = world_rate(m, pl.x + dt * k3, pl.u_world, wind_next, w_rate);
+      pl.x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      pl.wind = wind_next;
+    }
+  }
+
+  result.duration = config.scenario.duration;
+  result.mean_closest_pair = closest_samples ? closest_sum / closest_samples : 0.0;
+  for (Plane& pl : planes) {
+    PlaneSummary s = pl.summary;
+    s.controller = pl.controller->stats();
+    s.tracking_error_mean = s.tracking_samples ? pl.tracking_error_sum / s.tracking_samples : 0.0;
+    s.solve_wall_mean = s.solves ? pl.solve_wall_sum / s.solves : 0.0;
+    s.iterations_mean = s.solves ? pl.iterations_sum / s.solves : 0.0;
+    s.altitude_violations = pl.fence->altitude_violations();
+    s.geofence_violations = pl.fence->horizontal_violations();
+    s.time_outside = pl.fence->time_outside();
+    result.planes.push_back(s);
+  }
+  run.flush();
+  result.wall_time = wall_seconds() - wall_start;
+  run.write_file("summary.yaml", summary_yaml(config, result));
+  return result;
+}
+
+}  // namespace wingswarm::sim
+
+namespace wingswarm::sim {
+
+bool paper_distances(const std::string& scenario, int planes, double* min_distance,
+                     double* mean_closest_pair) {
+  if (scenario == "box" && planes == 3) {
+    *min_distance = 0.5967;
+    *mean_closest_pair = 2.4498;
+  } else if (scenario == "search" && planes == 3) {
+    *min_distance = 0.2984;
+    *mean_closest_pair = 2.2705;
+  } else if (scenario == "box" && planes == 4) {
+    *min_distance = 0.5567;
+    *mean_closest_pair = 1.8259;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+namespace {
+std::string paper_text(double value, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, " (paper %.*f)", digits, value);
+  return buf;
+}
+}  // namespace
+
+std::string summary_text(const SimConfig& config, const SimResult& r) {
+  std::ostringstream o;
+  char line[256];
+  std::snprintf(line, sizeof line, "%s, %d plane(s), %.1f s virtual, seed %llu, loss %.2f\n",
+                config.scenario.name.c_str(), config.scenario.planes, r.duration,
+                static_cast<unsigned long long>(config.seed), config.messages.loss);
+  o << line;
+  o << "  plane  track<rho  err mean/max m  plans ok/fail/late  fallback  solve ms mean/max  "
+       "iters  overruns  alt/fence viol\n";
+  for (const PlaneSummary& p : r.planes) {
+    std::snprintf(line, sizeof line,
+                  "  %5u  %8.1f%%  %6.3f / %5.3f  %7llu/%llu/%llu  %8llu  %8.1f / %6.1f  %5.1f  "
+                  "%8llu  %6llu/%llu\n",
+                  p.id, 100.0 * p.tracking_fraction(), p.tracking_error_mean, p.tracking_error_max,
+                  static_cast<unsigned long long>(p.controller.accepted),
+                  static_cast<unsigned long long>(p.controller.failed),
+                  static_cast<unsigned long long>(p.controller.late),
+                  static_cast<unsigned long long>(p.controller.fallback_cycles),
+                  1e3 * p.solve_wall_mean, 1e3 * p.solve_wall_max, p.iterations_mean,
+                  static_cast<unsigned long long>(p.overruns),
+                  static_cast<unsigned long long>(p.altitude_violations),
+                  static_cast<unsigned long long>(p.geofence_violations));
+    o << line;
+  }
+  std::snprintf(line, sizeof line, "  tracking errors under rho = %.2f m: %.1f %% (paper: 93 %%)\n",
+                config.tracking_threshold, 100.0 * r.tracking_fraction());
+  o << line;
+  if (config.scenario.planes > 1) {
+    double pm = 0, pa = 0;
+    const bool has = paper_distances(config.scenario.name, config.scenario.planes, &pm, &pa);
+    std::snprintf(line, sizeof line,
+                  "  minimum distance %.3f m%s, average closest-pair distance %.3f m%s\n",
+                  r.min_distance, has ? paper_text(pm, 3).c_str() : "", r.mean_closest_pair,
+                  has ? paper_text(pa, 2).c_str() : "");
+    o << line;
+    std::snprintf(line, sizeof line,
+                  "  collisions %llu (airframe boxes), closest box gap %.3f m, pair crossings "
+                  "within 1 m %llu\n",
+                  static_cast<unsigned long long>(r.collisions), r.min_box_distance,
+                  static_cast<unsigned long long>(r.pair_crossings));
+    o << line;
+  }
+  std::snprintf(line, sizeof line,
+                "  altitude violations %llu, geofence violations %llu, solver overruns (> T) "
+                "%llu\n  wall time %.1f s, real-time factor %.2f\n",
+                static_cast<unsigned long long>(r.altitude_violations()),
+                static_cast<unsigned long long>(r.geofence_violations()),
+                static_cast<unsigned long long>(r.overruns()), r.wall_time, r.real_time_factor());
+  o << line;
+  return o.str();
+}
+
+std::string summary_yaml(const SimConfig& config, const SimResult& r) {
+  std::ostringstream o;
+  o.precision(8);
+  o << "scenario: " << config.scenario.name << "\nplanes: " << config.scenario.planes
+    << "\nseed: " << config.seed << "\nduration: " << r.duration << "\nwall_time: " << r.wall_time
+    << "\nreal_time_factor: " << r.real_time_factor()
+    << "\ntracking_fraction: " << r.tracking_fraction()
+    << "\nmin_distance: " << (std::isfinite(r.min_distance) ? r.min_distance : -1.0)
+    << "\nmean_closest_pair: " << r.mean_closest_pair
+    << "\nmin_box_distance: " << (std::isfinite(r.min_box_distance) ? r.min_box_distance : -1.0)
+    << "\ncollisions: " << r.collisions << "\npair_crossings: " << r.pair_crossings
+    << "\naltitude_violations: " << r.altitude_violations()
+    << "\ngeofence_violations: " << r.geofence_violations() << "\noverruns: " << r.overruns()
+    << "\nplanes_detail:\n";
+  for (const PlaneSummary& p : r.planes) {
+    o << "  - id: " << p.id << "\n    tracking_fraction: " << p.tracking_fraction()
+      << "\n    tracking_error_mean: " << p.tracking_error_mean
+      << "\n    tracking_error_max: " << p.tracking_error_max
+      << "\n    plans_accepted: " << p.controller.accepted
+      << "\n    plans_failed: " << p.controller.failed << "\n    plans_late: " << p.controller.late
+      << "\n    fallback_cycles: " << p.controller.fallback_cycles
+      << "\n    saturated_cycles: " << p.controller.saturated_cycles
+      << "\n    goals_moved: " << p.controller.goals_moved
+      << "\n    activation_time: " << p.controller.activation_time
+      << "\n    solves: " << p.solves << "\n    solve_wall_mean: " << p.solve_wall_mean
+      << "\n    solve_wall_max: " << p.solve_wall_max << "\n    iterations_mean: " << p.iterations_mean
+      << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries << "\n    altitude_violations: " << p.altitude_violations
+      << "\n    geofence_violations: " << p.geofence_violations
+      << "\n    time_outside: " << p.time_outside << "\n    plans_received: " << p.plans_received
+      << "\n    plans_lost: " << p.plans_lost << "\n";
+  }
+  return o.str();
+}
+
+}  // namespace wingswarm::sim

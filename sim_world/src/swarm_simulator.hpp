@@ -1,0 +1,136 @@
+#pragma once
+// The one-process swarm simulator (DESIGN.md, "Two ways to run a swarm", 2.): N planes, each with
+// its own receding-horizon controller and optimizer, a world that integrates the same flight
+// model (optionally with perturbed parameters, wind gusts and mocap-like noise), and a message
+// model for the plans planes share. Virtual time, deterministic for a seed.
+//
+// Solves and virtual time: a controller poses the problem for interval i+1 at the start of
+// interval i (from its predicted state x_hat_0); the simulator solves it at once, with virtual
+// time standing still, and the controller switches to the result at the end of interval i. The
+// solve's wall time is measured and compared with T (an overrun is counted), but never changes
+// what happens: the optimizer gets no clock, and its budget is its iteration limit.
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "wingswarm/core/geofence.hpp"
+#include "wingswarm/core/receding_horizon_controller.hpp"
+#include "wingswarm/core/trajectory_optimizer.hpp"
+
+namespace wingswarm::sim {
+
+/// The physical world.
+struct WorldSettings {
+  double physics_step = 0.005;     ///< RK4 step of the truth, collision checks [s]
+  double mocap_rate = 100.0;       ///< pose samples per second [Hz]
+  double position_noise = 5e-4;    ///< mocap position noise, sigma per axis [m]
+  double attitude_noise = 2e-3;    ///< mocap attitude noise, sigma per body axis [rad]
+  double model_error = 0.05;       ///< truth parameters scaled by 1 + U(-e, e) each [-]
+  double gust_sigma = 0.1;         ///< wind per axis, stationary sigma (Ornstein-Uhlenbeck) [m/s]
+  double gust_time_constant = 1.0; ///< [s]
+  double launch_position_noise = 0.05;  ///< sigma per axis of the throw position [m]
+  double launch_speed_noise = 0.2;      ///< sigma of the throw speed [m/s]
+  double launch_attitude_noise = 0.05;  ///< sigma per Euler angle of the throw [rad]
+  double launch_lead = 0.4;        ///< throws start this far before the activation plane [m]
+};
+
+/// Plans between planes.
+struct MessageSettings {
+  double loss = 0.0;    ///< probability that one receiver misses one plan [-]
+  double delay = 0.01;  ///< transport delay [s] (>= one physics step)
+};
+
+/// Which pattern, how many planes, how long.
+struct ScenarioSettings {
+  std::string name = "box";     ///< box | search
+  int planes = 3;
+  double duration = 120.0;      ///< [s]
+  double altitude = 2.0;        ///< of plane 0's pattern [m]
+  double altitude_step = 0.2;   ///< each next plane's pattern this much higher [m]
+  double corner_radius = 1.5;   ///< box corners [m]
+};
+
+struct SimConfig {
+  std::string aircraft_file;
+  std::uint64_t seed = 1;
+  ScenarioSettings scenario;
+  WorldSettings world;
+  MessageSettings messages;
+  core::RecedingHorizonSettings controller;
+  core::PlannerSettings planner;
+  core::Geofence geofence;
+  double geofence_inset = 0.35;  ///< planner position bounds this far inside the fence [m]
+  double tracking_threshold = 0.35;  ///< rho, for the tracking-error statistic [m]
+  /// A failed warm-started solve is retried once from the straight-line guess (same interval;
+  /// both solves count in the measured wall time).
+  bool retry_cold = true;
+  /// The fallback turns back toward the centre once this close to the geofence's sides [m].
+  double fallback_return_margin = 1.0;
+  std::string out_dir;           ///< run folder; empty: none
+  /// Defaults for an airframe (planner defaults, geofence as constraints, no CPU-time budget).
+  static SimConfig defaults(const std::string& aircraft_file);
+  void validate() const;
+};
+
+/// Per-plane outcome.
+struct PlaneSummary {
+  core::AgentId id = 0;
+  core::ControllerStats controller;
+  std::uint64_t tracking_samples = 0;
+  std::uint64_t tracking_within = 0;     ///< samples with error < tracking_threshold
+  double tracking_error_mean = 0.0;      ///< [m]
+  double tracking_error_max = 0.0;       ///< [m]
+  std::uint64_t solves = 0;
+  std::uint64_t overruns = 0;            ///< solves whose wall time exceeded T
+  std::uint64_t retries = 0;             ///< cold retries after a failed warm solve
+  double solve_wall_mean = 0.0;          ///< [s]
+  double solve_wall_max = 0.0;           ///< [s]
+  double iterations_mean = 0.0;
+  std::uint64_t altitude_violations = 0;
+  std::uint64_t geofence_violations = 0;
+  double time_outside = 0.0;             ///< [s]
+  std::uint64_t plans_received = 0;
+  std::uint64_t plans_lost = 0;
+  double tracking_fraction() const {
+    return tracking_samples == 0 ? 0.0
+                                 : static_cast<double>(tracking_within) / tracking_samples;
+  }
+};
+
+/// The run's outcome.
+struct SimResult {
+  std::vector<PlaneSummary> planes;
+  double duration = 0.0;                 ///< virtual [s]
+  double wall_time = 0.0;                ///< [s]
+  double min_distance = 0.0;             ///< smallest centre distance of any pair [m] (inf: 1 plane)
+  double mean_closest_pair = 0.0;        ///< time mean of the closest pair's centre distance [m]
+  double min_box_distance = 0.0;         ///< smallest airframe-box distance [m]
+  std::uint64_t collisions = 0;          ///< pair contacts (rising edges of box intersection)
+  std::uint64_t pair_crossings = 0;      ///< pairs coming within 1 m (rising edges)
+  double real_time_factor() const { return wall_time > 0.0 ? duration / wall_time : 0.0; }
+  std::uint64_t altitude_violations() const;
+  std::uint64_t geofence_violations() const;
+  double tracking_fraction() const;      ///< over all planes' samples
+  std::uint64_t overruns() const;
+};
+
+/// Runs one simulation; writes the run folder when config.out_dir is set.
+/// @throws std::invalid_argument for a bad config, std::runtime_error for I/O errors.
+SimResult run_simulation(const SimConfig& config);
+
+/// Writes SimConfig as YAML (the run folder's config.yaml).
+std::string to_yaml(const SimConfig& config);
+
+/// The paper's minimum and average closest-pair distances [m] for a scenario and plane count
+/// (box 3: 0.597 / 2.45, search 3: 0.298 / 2.27, box 4: 0.557 / 1.83); false if it has none.
+bool paper_distances(const std::string& scenario, int planes, double* min_distance,
+                     double* mean_closest_pair);
+
+/// The printed summary (text) and the run folder's summary.yaml.
+std::string summary_text(const SimConfig& config, const SimResult& result);
+std::string summary_yaml(const SimConfig& config, const SimResult& result);
+
+}  // namespace wingswarm::sim

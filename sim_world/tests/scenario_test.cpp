@@ -1,0 +1,42 @@
+// Short flights of the paper's scenarios, run in CI (label scenario). Moderate noise and 5 %
+// model error (the SimConfig defaults).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "swarm_simulator.hpp"
+#include "wingswarm/core/aircraft.hpp"
+
+namespace wingswarm::sim {
+namespace {
+
+SimResult fly(const char* scenario, int planes, double duration, std::uint64_t seed,
+              double loss) {
+  SimConfig c = SimConfig::defaults(core::default_aircraft_file());
+  c.scenario.name = scenario;
+  c.scenario.planes = planes;
+  c.scenario.duration = duration;
+  c.seed = seed;
+  c.messages.loss = loss;
+  const SimResult r = run_simulation(c);
+  std::printf("%s", summary_text(c, r).c_str());
+  return r;
+}
+
+TEST(Scenario, OnePlaneBoxFor20SecondsTracksItsPlansInsideTheGeofence) {
+  const SimResult r = fly("box", 1, 20.0, 1, 0.0);
+  EXPECT_EQ(r.altitude_violations(), 0u);
+  EXPECT_EQ(r.geofence_violations(), 0u);
+  EXPECT_GT(r.tracking_fraction(), 0.93);
+  EXPECT_GT(r.planes[0].controller.accepted, 90u);
+}
+
+TEST(Scenario, ThreePlaneAlternatingBoxFor20SecondsHasNoCollision) {
+  const SimResult r = fly("box", 3, 20.0, 1, 0.1);
+  EXPECT_EQ(r.collisions, 0u);
+  EXPECT_EQ(r.altitude_violations(), 0u);
+  EXPECT_GT(r.min_distance, 0.3);
+}
+
+}  // namespace
+}  // namespace wingswarm::sim

@@ -1,0 +1,102 @@
+#include "swarm_simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "wingswarm/core/aircraft.hpp"
+
+namespace wingswarm::sim {
+namespace {
+
+SimConfig short_config(int planes, double duration) {
+  SimConfig c = SimConfig::defaults(core::default_aircraft_file());
+  c.scenario.planes = planes;
+  c.scenario.duration = duration;
+  return c;
+}
+
+int count_lines(const std::string& path) {
+  std::ifstream f(path);
+  int n = 0;
+  for (std::string line; std::getline(f, line);) ++n;
+  return n;
+}
+
+TEST(SwarmSimulator, SameSeedGivesTheSameRunAndAnotherSeedADifferentOne) {
+  SimConfig c = short_config(2, 1.5);
+  c.messages.loss = 0.3;
+  const SimResult a = run_simulation(c);
+  const SimResult b = run_simulation(c);
+  ASSERT_EQ(a.planes.size(), 2u);
+  EXPECT_EQ(a.min_distance, b.min_distance);
+  EXPECT_EQ(a.mean_closest_pair, b.mean_closest_pair);
+  for (std::size_t i = 0; i < a.planes.size(); ++i) {
+    EXPECT_EQ(a.planes[i].tracking_error_mean, b.planes[i].tracking_error_mean);
+    EXPECT_EQ(a.planes[i].plans_lost, b.planes[i].plans_lost);
+    EXPECT_EQ(a.planes[i].controller.accepted, b.planes[i].controller.accepted);
+  }
+  c.seed = 2;
+  const SimResult d = run_simulation(c);
+  EXPECT_NE(a.planes[0].tracking_error_mean, d.planes[0].tracking_error_mean);
+}
+
+TEST(SwarmSimulator, TotalMessageLossMeansNoPeerPlanArrives) {
+  SimConfig c = short_config(2, 1.0);
+  c.messages.loss = 1.0;
+  const SimResult r = run_simulation(c);
+  for (const PlaneSummary& p : r.planes) {
+    EXPECT_EQ(p.plans_received, 0u);
+    EXPECT_GT(p.plans_lost, 0u);
+  }
+  c.messages.loss = 0.0;
+  const SimResult ok = run_simulation(c);
+  for (const PlaneSummary& p : ok.planes) {
+    EXPECT_GT(p.plans_received, 0u);
+    EXPECT_EQ(p.plans_lost, 0u);
+  }
+}
+
+TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / "wingswarm_sim_run_folder_test").string();
+  std::filesystem::remove_all(dir);
+  SimConfig c = short_config(2, 1.0);
+  c.out_dir = dir;
+  const SimResult r = run_simulation(c);
+  for (const char* f : {"config.yaml", "summary.yaml", "truth.csv", "estimates.csv",
+                        "commands.csv", "plans.csv", "plan_knots.csv", "distances.csv",
+                        "events.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
+  }
+  // Control cycles at 50 Hz from t = 0.01 s... (first at the second mocap frame, t = 0.02).
+  const int cycles = 50;  // t = 0.02 .. 1.00
+  EXPECT_EQ(count_lines(dir + "/truth.csv"), 1 + 2 * cycles);
+  EXPECT_EQ(count_lines(dir + "/commands.csv"), 1 + 2 * cycles);
+  std::uint64_t solves = 0;
+  for (const PlaneSummary& p : r.planes) solves += p.solves;
+  EXPECT_EQ(count_lines(dir + "/plans.csv"), 1 + static_cast<int>(solves));
+  std::ifstream cfg(dir + "/config.yaml");
+  std::string text;
+  for (std::string line; std::getline(cfg, line);) text += line + '\n';
+  EXPECT_NE(text.find("loss: 0"), std::string::npos);
+  EXPECT_NE(text.find("tvlqr_q: [25, 25, 25, 50"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
+  SimConfig c = short_config(1, 1.0);
+  c.scenario.name = "loop";
+  EXPECT_THROW(run_simulation(c), std::invalid_argument);
+  c = short_config(1, 1.0);
+  c.messages.delay = 0.0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = short_config(1, 1.0);
+  c.world.physics_step = 0.003;  // control period not a whole number of steps
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wingswarm::sim
