@@ -52,6 +52,8 @@ int run_trim_demo(const std::string& scenario, const std::string& aircraft,
 
 int main(int argc, char** argv) {
   CLI::App app{"wingswarm-sim: fly planes in simulation"};
+  // A later option overrides an earlier one (scripts/main.sh passes its defaults first).
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   std::string scenario = "trim-demo";
   std::string aircraft = wingswarm::core::default_aircraft_file();
   std::string out_dir;
