@@ -28,6 +28,7 @@ function(wingswarm_add_gtest)
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
                         wingswarm::warnings)
   gtest_discover_tests(${ARG_NAME}
+    TEST_PREFIX "${ARG_NAME}."
     DISCOVERY_MODE PRE_TEST
     PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT}
     ENVIRONMENT "WINGSWARM_SOURCE_DIR=${PROJECT_SOURCE_DIR};WINGSWARM_BINARY_DIR=${PROJECT_BINARY_DIR}")

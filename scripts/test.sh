@@ -11,11 +11,11 @@ jobs=${WINGSWARM_JOBS:-$(nproc)}
 echo "== release build and tests"
 bash scripts/build.sh release
 ctest --test-dir build/release --output-on-failure -j "$jobs" \
-  -L "${WINGSWARM_TEST_LABELS:-unit|integration|network|scenario}"
+  -L "^(${WINGSWARM_TEST_LABELS:-unit|integration|network|scenario})$"
 
 echo "== sanitizer build (address, undefined) and unit tests"
 bash scripts/build.sh asan
-ctest --test-dir build/asan --output-on-failure -j "$jobs" -L unit
+ctest --test-dir build/asan --output-on-failure -j "$jobs" -L "^unit$"
 
 echo "== fuzz targets (clang, libFuzzer), bounded time each"
 bash scripts/build.sh fuzz wingswarm_fuzzers
