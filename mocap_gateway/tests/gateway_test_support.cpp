@@ -105,6 +105,17 @@ SteadyTime TestServerBase::due(std::uint64_t k) const {
                              std::chrono::duration<double>(static_cast<double>(k) / rate_ + latency_));
 }
 
+void TestServerBase::record_body_sent(std::int32_t id, SteadyTime at) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  body_sends_[id].push_back(at);
+}
+
+std::vector<SteadyTime> TestServerBase::body_sends(std::int32_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = body_sends_.find(id);
+  return it == body_sends_.end() ? std::vector<SteadyTime>{} : it->second;
+}
+
 void TestServerBase::record(const SentFrame& f) {
   std::lock_guard<std::mutex> lock(mutex_);
   frames_.push_back(f);
@@ -237,6 +248,8 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
   } else {
     for (const auto& to : clients) command_->send_to(bytes, to);
   }
+  const auto sent = std::chrono::steady_clock::now();
+  for (const auto& b : bodies_) record_body_sent(b.id, sent);
   if (options_.send_junk && k % 10 == 5) {
     // A truncated frame, a frame whose header lies about its length, a frame with a lying
     // rigid-body count, and noise: the gateway must drop all of them.
@@ -338,6 +351,8 @@ bool VrpnTestServer::serve(int fd) {
     const auto usec = static_cast<std::uint32_t>(std::llround((frame_time - std::floor(frame_time)) * 1e6)) % 1000000U;
     const auto tracked = tracked_now();
     std::vector<Bytes> messages;
+    std::vector<std::pair<std::size_t, std::int32_t>> report_ends;  // byte offset, body id
+    std::size_t offset = 0;
     for (std::size_t i = 0; i < bodies_.size(); ++i) {
       const auto& b = bodies_[i];
       if (!tracked.at(b.id)) continue;  // VRPN sends nothing for a lost body
@@ -345,28 +360,48 @@ bool VrpnTestServer::serve(int fd) {
       const Eigen::Quaterniond q = motive_attitude(b.trajectory.euler(tau));
       const auto payload = vrpn::encode_pos_quat(0, {p.x(), p.y(), p.z()}, {q.x(), q.y(), q.z(), q.w()});
       messages.push_back(vrpn::encode_message(static_cast<std::int32_t>(10 + i), 4, sec, usec, sequence++, payload));
+      offset += messages.back().size();
+      report_ends.emplace_back(offset, b.id);
       if (k % 4 == 1 && i == 0) {
         // Between reports: a velocity report (another type) and a repeated sender description.
         messages.push_back(vrpn::encode_message(static_cast<std::int32_t>(10 + i), 7, sec, usec, sequence++, Bytes(72, 0)));
         messages.push_back(vrpn::encode_description(vrpn::kSenderDescription, static_cast<std::int32_t>(10 + i), b.name));
+        offset += messages[messages.size() - 2].size() + messages.back().size();
       }
     }
+    std::size_t written = 0;
+    std::size_t reported = 0;
+    const auto wrote = [&](std::size_t n) {
+      written += n;
+      const auto at = std::chrono::steady_clock::now();
+      for (; reported < report_ends.size() && report_ends[reported].first <= written; ++reported) {
+        record_body_sent(report_ends[reported].second, at);
+      }
+    };
     Bytes all;
     for (const auto& m : messages) append(all, m);
     record({sequence, tau, frame_time, std::chrono::steady_clock::now(), tracked});
     bool ok = true;
     switch (k % 4) {
       case 0:  // each message in its own write
-        for (const auto& m : messages) ok = ok && write_all(fd, m, 1.0);
+        for (const auto& m : messages) {
+          ok = ok && write_all(fd, m, 1.0);
+          if (ok) wrote(m.size());
+        }
         break;
       case 3: {  // the frame split mid-message across two writes
-        const std::size_t half = all.size() / 2 + 3;
-        ok = write_all(fd, std::span(all).first(std::min(half, all.size())), 1.0);
-        if (ok && half < all.size()) ok = write_all(fd, std::span(all).subspan(half), 1.0);
+        const std::size_t half = std::min(all.size() / 2 + 3, all.size());
+        ok = write_all(fd, std::span(all).first(half), 1.0);
+        if (ok) wrote(half);
+        if (ok && half < all.size()) {
+          ok = write_all(fd, std::span(all).subspan(half), 1.0);
+          if (ok) wrote(all.size() - half);
+        }
         break;
       }
       default:  // several messages in one write
         ok = write_all(fd, all, 1.0);
+        if (ok) wrote(all.size());
         break;
     }
     if (!ok) return false;
@@ -451,20 +486,20 @@ std::size_t count(const std::vector<Received>& s, core::AgentId agent,
 
 namespace wingswarm::mocap::testing {
 void expect_invalid_only_after_server_pauses(const std::vector<Received>& samples,
-                                             const TestServerBase& server) {
-  const auto frames = server.frames();
+                                             const TestServerBase& server,
+                                             const std::map<core::AgentId, std::int32_t>& bodies) {
+  constexpr double kPeriod = 0.0105;  // one frame period and a little [s]
   for (const auto& r : samples) {
     if (r.state.valid() || r.state.quality == core::StateQuality::kFirstFrame) continue;
-    bool paused = false;
-    for (std::size_t i = 1; i < frames.size() && !paused; ++i) {
-      const double gap = std::chrono::duration<double>(frames[i].sent - frames[i - 1].sent).count();
-      const double before = std::chrono::duration<double>(r.at - frames[i - 1].sent).count();
-      paused = gap > 0.011 && before > 0.0 && before < 0.1;
-    }
-    // A pause that has not ended yet (the sample came before the next frame was sent).
-    if (!paused && !frames.empty()) {
-      const double since_last = std::chrono::duration<double>(r.at - frames.back().sent).count();
-      paused = since_last > 0.011;
+    const auto body = bodies.find(r.state.agent_id);
+    if (body == bodies.end()) continue;  // another test's agent on a shared domain
+    const auto sends = server.body_sends(body->second);
+    bool paused = sends.empty() ||
+                  std::chrono::duration<double>(r.at - sends.back()).count() > kPeriod;
+    for (std::size_t i = 1; i < sends.size() && !paused; ++i) {
+      const double gap = std::chrono::duration<double>(sends[i] - sends[i - 1]).count();
+      const double since = std::chrono::duration<double>(r.at - sends[i - 1]).count();
+      paused = gap > kPeriod && since > 0.0 && since < 0.1;
     }
     EXPECT_TRUE(paused) << "agent " << r.state.agent_id << " frame " << r.state.frame_number
                         << " quality " << static_cast<int>(r.state.quality)

@@ -86,12 +86,16 @@ class TestServerBase {
   /// Swarm time of frame tau = 0 [s].
   double start_time() const { return start_system_; }
   const std::vector<TestBody>& bodies() const { return bodies_; }
+  /// When each report of a body had been handed to the kernel in full (it is then readable by
+  /// the gateway at once on loopback).
+  std::vector<SteadyTime> body_sends(std::int32_t id) const;
 
  protected:
   // Next frame's tau and the steady time it is due to be sent.
   SteadyTime due(std::uint64_t k) const;
   void record(const SentFrame& f);
   std::map<std::int32_t, bool> tracked_now() const;
+  void record_body_sent(std::int32_t id, SteadyTime at);
 
   std::vector<TestBody> bodies_;
   double rate_;
@@ -101,6 +105,7 @@ class TestServerBase {
   mutable std::mutex mutex_;
   std::map<std::int32_t, bool> tracked_;
   std::vector<SentFrame> frames_;
+  std::map<std::int32_t, std::vector<SteadyTime>> body_sends_;
 };
 
 /// Settings of a test NatNet server.
@@ -217,9 +222,10 @@ double wrap(double a);
 }  // namespace wingswarm::mocap::testing
 
 namespace wingswarm::mocap::testing {
-/// Fails for every invalid sample (other than a first frame) that no pause of the server's
-/// stream explains: a pause is a gap of more than one frame period between two sends within
-/// 100 ms before the sample's receipt.
+/// Fails for every invalid sample (other than a first frame) that no pause of the server
+/// explains: a gap of more than one frame period between two sends of that agent's body (a
+/// loaded machine can deschedule the server's thread for longer than the silence timeout).
 void expect_invalid_only_after_server_pauses(const std::vector<Received>& samples,
-                                             const TestServerBase& server);
+                                             const TestServerBase& server,
+                                             const std::map<core::AgentId, std::int32_t>& bodies);
 }  // namespace wingswarm::mocap::testing

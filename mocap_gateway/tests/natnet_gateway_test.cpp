@@ -110,7 +110,7 @@ void stream_known_trajectory(const natnet::Version& version) {
   EXPECT_GE(server.keepalives(), 1u) << "unicast clients keep the server alive";
   // No sample was invalid except where the server itself paused (a loaded machine can
   // deschedule its thread for longer than the silence timeout).
-  expect_invalid_only_after_server_pauses(samples, server);
+  expect_invalid_only_after_server_pauses(samples, server, {{kAlpha, 1}, {kBravo, 2}});
 }
 
 TEST(NatNetGateway, KnownTrajectoryComesOutConvertedDifferencedAndStampedNatNet30) {

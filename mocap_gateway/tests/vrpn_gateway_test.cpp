@@ -95,7 +95,7 @@ TEST(VrpnGateway, KnownTrajectoryComesOutConvertedDifferencedAndStampedWhateverT
   EXPECT_GE(check_against_trajectory(samples, kAlpha, server), 100u);
   EXPECT_GE(check_against_trajectory(samples, kBravo, server), 100u);
   EXPECT_EQ(server.connections(), 1u);
-  expect_invalid_only_after_server_pauses(samples, server);
+  expect_invalid_only_after_server_pauses(samples, server, {{kAlpha, 1}, {kBravo, 2}});
 }
 
 TEST(VrpnGateway, ABodysSilenceIsTrackingLossWithin20msAndItRecovers) {
