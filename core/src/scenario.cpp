@@ -168,6 +168,10 @@ void SearchPatternSettings::validate() const {
   if (!(max_heading_change > 0.0) || max_heading_change > kPi) {
     fail("max_heading_change must be in (0, pi]");
   }
+  if (!(containment_margin >= 0.0)) fail("containment_margin must be >= 0");
+  if (!(max_escape_heading_change >= max_heading_change) || max_escape_heading_change > kPi) {
+    fail("max_escape_heading_change must be in [max_heading_change, pi]");
+  }
   if (!std::isfinite(altitude) || !center.allFinite()) fail("center and altitude must be finite");
 }
 
@@ -204,11 +208,38 @@ StateVector SearchPattern::goal(double /*t0*/, const StateVector& x_start) {
   }
   // A constant-curvature arc of length L = V * lookahead turning toward the target.
   const double length = shape_.speed * shape_.lookahead;
-  const double turn = std::clamp(wrap(std::atan2(to.y(), to.x()) - yaw),
-                                 -settings_.max_heading_change, settings_.max_heading_change);
-  const double chord = std::abs(turn) < 1e-9 ? length : 2.0 * length / turn * std::sin(0.5 * turn);
-  const Eigen::Vector2d q = p + chord * Eigen::Vector2d(std::cos(yaw + 0.5 * turn),
-                                                        std::sin(yaw + 0.5 * turn));
+  auto arc_end = [&](double turn) {
+    const double chord =
+        std::abs(turn) < 1e-9 ? length : 2.0 * length / turn * std::sin(0.5 * turn);
+    return Eigen::Vector2d(p + chord * Eigen::Vector2d(std::cos(yaw + 0.5 * turn),
+                                                       std::sin(yaw + 0.5 * turn)));
+  };
+  const double half = 0.5 * settings_.size + settings_.containment_margin;
+  auto outside = [&](const Eigen::Vector2d& q) {
+    const Eigen::Vector2d d = (q - settings_.center).cwiseAbs();
+    return std::max(d.x() - half, d.y() - half);  // > 0: outside [m]
+  };
+  const double desired = wrap(std::atan2(to.y(), to.x()) - yaw);
+  double turn = std::clamp(desired, -settings_.max_heading_change, settings_.max_heading_change);
+  if (outside(arc_end(turn)) > 0.0) {
+    // Turn harder until the arc ends inside: toward the target's side first, then the other.
+    double best_turn = turn, best = outside(arc_end(turn));
+    const double side = desired >= 0.0 ? 1.0 : -1.0;
+    for (const double sign : {side, -side}) {
+      for (double m = 0.1; m <= settings_.max_escape_heading_change + 1e-9; m += 0.1) {
+        const double candidate = sign * m;
+        const double o = outside(arc_end(candidate));
+        if (o < best) {
+          best = o;
+          best_turn = candidate;
+        }
+        if (o <= 0.0) break;
+      }
+      if (best <= 0.0) break;
+    }
+    turn = best_turn;
+  }
+  const Eigen::Vector2d q = arc_end(turn);
   return goal_state(shape_, Eigen::Vector3d(q.x(), q.y(), settings_.altitude), wrap(yaw + turn),
                     turn / length);
 }

@@ -121,6 +121,7 @@ TEST(SearchPattern, SameSeedGivesTheSameSequenceOfGridPoints) {
 
 TEST(SearchPattern, GoalTurnsTowardTheTargetByAtMostTheLimitAtLookaheadDistance) {
   SearchPatternSettings s;
+  s.containment_margin = 10.0;  // far from any edge: only the turn limit acts
   SearchPattern search(s, shape());
   const Eigen::Vector2d t = search.target();
   // Fly away from the target: the goal turns by the limit.
@@ -133,6 +134,17 @@ TEST(SearchPattern, GoalTurnsTowardTheTargetByAtMostTheLimitAtLookaheadDistance)
   EXPECT_LT(chord, 4.0);
   EXPECT_GT(chord, 2.0);
   EXPECT_DOUBLE_EQ(g(ix::kPz), 2.0);
+}
+
+TEST(SearchPattern, NearTheEdgeHeadingOutTheGoalTurnsHarderToStayInsideTheArea) {
+  SearchPatternSettings s;
+  SearchPattern search(s, shape());
+  // At the right edge of the grid heading +x (out of the area), whatever the target.
+  const StateVector g = search.goal(0.0, at_position({2.5, 0.3, 2.0}, 0.0));
+  const double limit = 0.5 * s.size + s.containment_margin;
+  EXPECT_LE(std::abs(g(ix::kPx)), limit + 1e-9);
+  EXPECT_LE(std::abs(g(ix::kPy)), limit + 1e-9);
+  EXPECT_GT(std::abs(std::remainder(g(ix::kYaw), 2 * std::numbers::pi)), s.max_heading_change - 1e-9);
 }
 
 TEST(PatternSettings, InvalidValuesThrowNamingTheField) {

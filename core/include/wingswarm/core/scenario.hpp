@@ -99,6 +99,10 @@ struct SearchPatternSettings {
   double pass_radius = 1.5;         ///< a point behind the plane within this counts as reached [m]
   double min_leg = 2.0;             ///< next point at least this far from the last [m]
   double max_heading_change = 1.6;  ///< per goal [rad]
+  /// Goals stay inside the grid square grown by this margin: when the arc toward the target would
+  /// end outside, it turns harder (up to max_escape_heading_change), toward the inside.
+  double containment_margin = 0.5;  ///< [m]
+  double max_escape_heading_change = 3.0;  ///< [rad]
   std::uint64_t seed = 1;
   void validate() const;
 };
