@@ -32,6 +32,37 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
   return s;
 }
 
+// A fixed plate outside the prop wash, in closed form: its surface-frame velocity is linear in
+// (v_B, w_B), v_S = G (v_B, w_B) with G = R_BS0' [I, -[r_h]x], and its normal force is
+// f_n = -rho S g(v_S) with g(u) = u_z sqrt(|u|^2 + eps^2).
+struct FixedPlateTerms {
+  Eigen::Matrix<double, 3, 6> g_matrix;  // G
+  Eigen::Vector3d v_S;
+  double g = 0.0;                        // g(v_S)
+  Eigen::Vector3d dg;                    // dg/du
+  Eigen::Matrix3d ddg;                   // d2g/du2
+};
+
+FixedPlateTerms fixed_plate_terms(const Eigen::Matrix3d& r_BS0, const Eigen::Vector3d& r_h,
+                                  const Eigen::Vector3d& v_B, const Eigen::Vector3d& w_B,
+                                  double eps2, bool second_order) {
+  FixedPlateTerms t;
+  t.g_matrix.leftCols<3>() = r_BS0.transpose();
+  t.g_matrix.rightCols<3>() = -r_BS0.transpose() * skew(r_h);
+  t.v_S = r_BS0.transpose() * (v_B + w_B.cross(r_h));
+  const double n = std::sqrt(t.v_S.squaredNorm() + eps2);
+  const double uz = t.v_S.z();
+  t.g = uz * n;
+  t.dg = (uz / n) * t.v_S;
+  t.dg.z() += n;
+  if (second_order) {
+    t.ddg = (uz / n) * Eigen::Matrix3d::Identity() - (uz / (n * n * n)) * t.v_S * t.v_S.transpose();
+    t.ddg.col(2) += t.v_S / n;
+    t.ddg.row(2) += t.v_S.transpose() / n;
+  }
+  return t;
+}
+
 }  // namespace
 
 FlightModel::FlightModel(AircraftParameters parameters) : p_(std::move(parameters)) {
@@ -116,24 +147,18 @@ void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVec
   Eigen::Matrix<double, 3, kNz> d_force = Eigen::Matrix<double, 3, kNz>::Zero();
   Eigen::Matrix<double, 3, kNz> d_moment = Eigen::Matrix<double, 3, kNz>::Zero();
   d_force(0, ix::kThrust) = 1.0;
-  const double bw_value = backwash_speed(Vec3<double>(x.segment<3>(ix::kVx)),
-                                         Vec3<double>(x.segment<3>(ix::kWx)), xs[ix::kThrust]);
   for (const Plate& plate : plates_) {
     if (!plate.needs_thrust_input()) {
-      using D6 = D<6>;
-      const Vec3<D6> v = dual_vec<6>(xs + ix::kVx, 0), w = dual_vec<6>(xs + ix::kWx, 3);
-      Vec3<D6> f, m;
-      plate_wrench(plate, v, w, D6(0.0), D6(0.0), D6(bw_value), &f, &m);
-      const D6* fr[3] = {&f.x, &f.y, &f.z};
-      const D6* mr[3] = {&m.x, &m.y, &m.z};
-      for (int r = 0; r < 3; ++r) {
-        force(r) += fr[r]->v;
-        moment(r) += mr[r]->v;
-        for (int c = 0; c < 6; ++c) {
-          d_force(r, ix::kVx + c) += fr[r]->d[c];
-          d_moment(r, ix::kVx + c) += mr[r]->d[c];
-        }
-      }
+      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, x.segment<3>(ix::kVx),
+                                                  x.segment<3>(ix::kWx), eps2_, false);
+      const Eigen::Vector3d n_B = plate.r_BS0.col(2);
+      const Eigen::Vector3d lever_n = plate.r_h_B.cross(n_B);
+      const double f_n = -plate.rho_s * t.g;
+      const Eigen::Matrix<double, 1, 6> df_n = -plate.rho_s * t.dg.transpose() * t.g_matrix;
+      force += f_n * n_B;
+      moment += f_n * lever_n;
+      d_force.block<3, 6>(0, ix::kVx) += n_B * df_n;
+      d_moment.block<3, 6>(0, ix::kVx) += lever_n * df_n;
       continue;
     }
     // Inputs: v_B (3), w_B (3), thrust, signed deflection, signed deflection rate.
@@ -280,17 +305,15 @@ void FlightModel::weighted_hessian(const StateVector& x, const InputVector& u,
     scatter<8>(s, idx, sign, hessian);
   }
 
-  const double bw_value = backwash_speed(Vec3<double>(x.segment<3>(ix::kVx)),
-                                         Vec3<double>(x.segment<3>(ix::kWx)), xs[ix::kThrust]);
   for (const Plate& plate : plates_) {
     if (!plate.needs_thrust_input()) {
-      const Vec3<D2<6>> v = var2_vec<6>(xs + ix::kVx, 0), om = var2_vec<6>(xs + ix::kWx, 3);
-      Vec3<D2<6>> f, m;
-      plate_wrench(plate, v, om, D2<6>(0.0), D2<6>(0.0), D2<6>(bw_value), &f, &m);
-      const D2<6> s = weighted(a, f) + weighted(b, m);
-      constexpr int idx[6] = {ix::kVx, ix::kVy, ix::kVz, ix::kWx, ix::kWy, ix::kWz};
-      constexpr double sign[6] = {1, 1, 1, 1, 1, 1};
-      scatter<6>(s, idx, sign, hessian);
+      // s = a . F + b . M = c f_n with c = a . n + b . (r_h x n) constant: closed form.
+      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, x.segment<3>(ix::kVx),
+                                                  x.segment<3>(ix::kWx), eps2_, true);
+      const Eigen::Vector3d n_B = plate.r_BS0.col(2);
+      const double c = a.dot(n_B) + b.dot(plate.r_h_B.cross(n_B));
+      hessian->block<6, 6>(ix::kVx, ix::kVx) +=
+          (-plate.rho_s * c) * (t.g_matrix.transpose() * t.ddg * t.g_matrix);
       continue;
     }
     const Vec3<D2<9>> v = var2_vec<9>(xs + ix::kVx, 0), om = var2_vec<9>(xs + ix::kWx, 3);
