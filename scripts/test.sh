@@ -2,16 +2,28 @@
 # The whole test suite: set up, build, run every ctest label (unit, integration, network,
 # scenario) in the release build, the unit tests again under address + undefined-behaviour
 # sanitizers, and each fuzz target for a bounded time.
-# WINGSWARM_TEST_LABELS overrides the release run's label regex (e.g. "unit").
+# Integration and network tests measure real time (stream rates, failsafe and tracking-loss
+# deadlines), so they run one at a time, never beside the CPU-heavy scenario flights.
+# WINGSWARM_TEST_LABELS overrides the labels of the release run (e.g. "unit").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 jobs=${WINGSWARM_JOBS:-$(nproc)}
+labels=${WINGSWARM_TEST_LABELS:-unit|integration|network|scenario}
 
-echo "== release build and tests"
+run_label() {  # label, parallel jobs
+  if [[ "|$labels|" == *"|$1|"* ]]; then
+    echo "== release: $1 tests"
+    ctest --test-dir build/release --output-on-failure --no-tests=ignore -j "$2" -L "^$1\$"
+  fi
+}
+
+echo "== release build"
 bash scripts/build.sh release
-ctest --test-dir build/release --output-on-failure -j "$jobs" \
-  -L "^(${WINGSWARM_TEST_LABELS:-unit|integration|network|scenario})$"
+run_label unit "$jobs"
+run_label integration 1
+run_label network 1
+run_label scenario "$jobs"
 
 echo "== sanitizer build (address, undefined) and unit tests"
 bash scripts/build.sh asan
@@ -19,8 +31,4 @@ ctest --test-dir build/asan --output-on-failure -j "$jobs" -L "^unit$"
 
 echo "== fuzz targets (clang, libFuzzer), bounded time each"
 bash scripts/build.sh fuzz wingswarm_fuzzers
-if ctest --test-dir build/fuzz -N -L fuzz | grep -q "Total Tests: [1-9]"; then
-  ctest --test-dir build/fuzz --output-on-failure -j "$jobs" -L fuzz
-else
-  echo "no fuzz targets yet"
-fi
+ctest --test-dir build/fuzz --output-on-failure --no-tests=ignore -j "$jobs" -L "^fuzz$"
