@@ -87,6 +87,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 5.0));
   app.add_option("--corner-radius", sim.scenario.corner_radius, "box corner radius [m]")
       ->check(CLI::Range(0.0, 2.0));
+  double separation = -1.0;
+  app.add_option("--separation", separation,
+                 "planner separation d between plan centres [m] (default: the planner's)")
+      ->check(CLI::Range(0.0, 5.0));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -99,6 +103,7 @@ int main(int argc, char** argv) {
     config.world = sim.world;
     config.messages = sim.messages;
     config.out_dir = out_dir;
+    if (separation >= 0.0) config.planner.separation = separation;
     std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
                 config.scenario.planes, config.scenario.duration,
                 static_cast<unsigned long long>(config.seed), out_dir.empty() ? "" : ", run folder ",
