@@ -43,6 +43,10 @@ endif()
 if(WINGSWARM_BUILD_FUZZERS)
   add_custom_target(wingswarm_fuzzers)
 endif()
+# Every test program of one label, so that a build (e.g. the sanitizer one) can build only those.
+foreach(label IN ITEMS unit integration network scenario)
+  add_custom_target(wingswarm_${label}_tests)
+endforeach()
 
 add_subdirectory(core)
 add_subdirectory(idl)

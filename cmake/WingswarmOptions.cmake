@@ -27,6 +27,9 @@ function(wingswarm_add_gtest)
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
                         wingswarm::warnings)
+  if(TARGET wingswarm_${ARG_LABEL}_tests)
+    add_dependencies(wingswarm_${ARG_LABEL}_tests ${ARG_NAME})
+  endif()
   gtest_discover_tests(${ARG_NAME}
     TEST_PREFIX "${ARG_NAME}."
     DISCOVERY_MODE PRE_TEST

@@ -26,7 +26,7 @@ run_label network 1
 run_label scenario "$jobs"
 
 echo "== sanitizer build (address, undefined) and unit tests"
-bash scripts/build.sh asan
+bash scripts/build.sh asan wingswarm_unit_tests
 ctest --test-dir build/asan --output-on-failure -j "$jobs" -L "^unit$"
 
 echo "== fuzz targets (clang, libFuzzer), bounded time each"
