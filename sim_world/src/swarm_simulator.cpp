@@ -46,6 +46,12 @@ core::AircraftParameters perturbed(core::AircraftParameters p, double e, std::mt
   std::uniform_real_distribution<double> u(-e, e);
   p.mass *= 1.0 + u(rng);
   for (int i = 0; i < 3; ++i) p.inertia(i, i) *= 1.0 + u(rng);
+  // A rigid body's principal moments obey J_i <= J_j + J_k; the Edge's J_zz is within 3 % of
+  // J_xx + J_yy, so independent scaling can break it. Pull the largest back inside.
+  for (int i = 0; i < 3; ++i) {
+    const double others = p.inertia((i + 1) % 3, (i + 1) % 3) + p.inertia((i + 2) % 3, (i + 2) % 3);
+    p.inertia(i, i) = std::min(p.inertia(i, i), 0.999 * others);
+  }
   for (core::Surface& s : p.surfaces) s.area_factor *= 1.0 + u(rng);
   p.thrust_b *= 1.0 + u(rng);
   return p;

@@ -86,6 +86,16 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(SwarmSimulator, ModelErrorNeverMakesAnUnphysicalTruthAirframe) {
+  // Seed 2 at 5 % once broke the inertia triangle inequality (J_zz > J_xx + J_yy) and threw.
+  SimConfig c = short_config(3, 0.04);
+  c.world.model_error = 0.2;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    c.seed = seed;
+    EXPECT_NO_THROW(run_simulation(c)) << "seed " << seed;
+  }
+}
+
 TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
   SimConfig c = short_config(1, 1.0);
   c.scenario.name = "loop";
