@@ -1112,6 +1112,22 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     return result;
   }
 
+  // A peer already within the separation of the start box cannot be avoided by any plan.
+  if (problem.obstacles != nullptr && settings_.separation > 0.0) {
+    const double slack = settings_.initial_box.head<3>().norm();
+    for (AgentId peer : problem.obstacles->peers()) {
+      const double gap =
+          (problem.obstacles->sample(peer, problem.t0)->p_W - problem.x_start.segment<3>(ix::kPx)).norm();
+      if (gap + slack < settings_.separation) {
+        result.status = SolveStatus::kInfeasible;
+        result.message = "separation impossible: peer " + std::to_string(peer) + " is " +
+                         std::to_string(gap) + " m from the start, closer than " +
+                         std::to_string(settings_.separation) + " m";
+        return result;
+      }
+    }
+  }
+
   Ipopt::OptionsList& o = *impl_->app->Options();
   const bool warm = problem.warm_start_multipliers && last_.valid &&
                     last_.intervals == settings_.intervals;

@@ -157,7 +157,6 @@ TEST(FlightModel, WithoutAirTorqueFreeTumblingConservesEnergyAndAngularMomentum)
   const FlightModel model(vacuum());
   const Eigen::Matrix3d j = model.parameters().inertia;
   StateVector x = StateVector::Zero();
-  x.segment<3>(ix::kPz) << 0.0;
   x.segment<3>(ix::kWx) << 6.0, 0.4, -0.5;  // near the stable minor axis: no gimbal lock
   const InputVector u = InputVector::Zero();
   auto energy = [&](const StateVector& s) {

@@ -179,7 +179,8 @@ class EncounterTest : public ::testing::TestWithParam<Encounter> {};
 TEST_P(EncounterTest, ConstraintKeepsSeparationAtAndBetweenKnotsWhereTheFreePlanWouldConflict) {
   Fixture f;
   const Encounter e = GetParam();
-  const PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
   TrajectoryObstacleMap map(1);
   ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
   PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
@@ -233,19 +234,32 @@ TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
 TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan) {
   Fixture f;
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
-  s.max_iterations = 100;
-  TrajectoryOptimizer optimizer(f.model, s, now_seconds);
+  TrajectoryOptimizer optimizer(f.model, s);
   TrajectoryObstacleMap map(1);
-  // The peer flies exactly our path, at our position, at our speed.
+  // The peer flies exactly our path, at our position, at our speed: no plan can start.
   map.update(straight_peer(2, 0.0, {0.0, 0.0, 2.0}, {4.0, 0.0, 0.0}));
   PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
   p.obstacles = &map;
-  const PlanResult r = optimizer.solve(p);
+  PlanResult r = optimizer.solve(p);
+  EXPECT_EQ(r.status, SolveStatus::kInfeasible);
+  EXPECT_EQ(r.iterations, 0) << "answered before Ipopt runs";
+  EXPECT_TRUE(r.plan.empty());
+  EXPECT_NE(r.message.find("peer 2"), std::string::npos) << r.message;
+
+  // A peer that blocks the goal box instead: Ipopt itself must give up within its budget, with a
+  // status and no plan.
+  TrajectoryObstacleMap blocking(1);
+  blocking.update(straight_peer(3, 0.0, {4.0, 0.0, 2.0}, {0.0, 0.0, 0.0}));
+  s.max_iterations = 60;
+  s.cpu_time_budget = 60.0;
+  TrajectoryOptimizer bounded(f.model, s);
+  p.obstacles = &blocking;
+  r = bounded.solve(p);
   EXPECT_TRUE(r.status == SolveStatus::kInfeasible || r.status == SolveStatus::kBudgetExceeded)
       << to_string(r.status);
+  EXPECT_LE(r.iterations, 60);
   EXPECT_TRUE(r.plan.empty());
   EXPECT_FALSE(r.message.empty());
-  EXPECT_LT(r.solve_time, 2.0);
 }
 
 TEST(TrajectoryOptimizer, NonFiniteProblemFailsCleanly) {
