@@ -907,14 +907,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
       mp(kNx + i, kNx + i) = 1;
       mp(kNx + i, kNz + kNx + i) = 1;
     }
-    Eigen::Matrix<int, kNx, kNv> jp = (pattern_.jac * mp).cwiseMin(1);
-    for (int i = 0; i < kNx; ++i) {
-      jp(i, i) = 1;
-      jp(i, kNz + i) = 1;
-      jp(i, kNv - 1) = 1;
-    }
-    jp.block<kNx, kNz>(0, 0) = jp.block<kNx, kNz>(0, 0).cwiseMax(pattern_.jac);
-    jp.block<kNx, kNz>(0, kNz) = jp.block<kNx, kNz>(0, kNz).cwiseMax(pattern_.jac);
+    // The defect x_k - x_{k+1} + h/6 (f_k + 4 f_c + f_{k+1}) has the pattern of x_c's rows of
+    // mp (identities, f_k, f_{k+1}, h) plus that of f_c through the chain rule.
+    const Eigen::Matrix<int, kNx, kNv> jp =
+        (pattern_.jac * mp).cwiseMin(1).cwiseMax(mp.topRows<kNx>());
     jac_entries_.clear();
     for (int i = 0; i < kNx; ++i) {
       for (int c = 0; c < kNv; ++c) {
