@@ -26,33 +26,24 @@ target_compile_definitions(wingswarm_core PRIVATE
   WINGSWARM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 set_target_properties(wingswarm_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-wingswarm_add_gtest(NAME core_flight_model_test LABEL unit
-  SOURCES tests/flight_model_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_aircraft_test LABEL unit
-  SOURCES tests/aircraft_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_trim_test LABEL unit
-  SOURCES tests/trim_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_frames_test LABEL unit
-  SOURCES tests/frames_test.cpp LIBS wingswarm::core)
+# One unit-test program per core unit: tests/<unit>_test.cpp.
+foreach(unit IN ITEMS
+    flight_model
+    aircraft
+    trim
+    frames
+    trajectory_obstacle_map
+    trajectory_optimizer
+    tvlqr
+    scenario
+    geofence
+    airframe_contact
+    receding_horizon_controller)
+  wingswarm_add_gtest(NAME core_${unit}_test LABEL unit
+    SOURCES tests/${unit}_test.cpp LIBS wingswarm::core)
+endforeach()
 
 wingswarm_add_benchmark(NAME core_flight_model_bench
   SOURCES bench/flight_model_bench.cpp LIBS wingswarm::core)
-
-wingswarm_add_gtest(NAME core_trajectory_obstacle_map_test LABEL unit
-  SOURCES tests/trajectory_obstacle_map_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_trajectory_optimizer_test LABEL unit
-  SOURCES tests/trajectory_optimizer_test.cpp LIBS wingswarm::core)
 wingswarm_add_benchmark(NAME core_trajectory_optimizer_bench
   SOURCES bench/trajectory_optimizer_bench.cpp LIBS wingswarm::core)
-
-# Tracking and the receding-horizon loop (issue 4).
-wingswarm_add_gtest(NAME core_tvlqr_test LABEL unit
-  SOURCES tests/tvlqr_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_scenario_test LABEL unit
-  SOURCES tests/scenario_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_geofence_test LABEL unit
-  SOURCES tests/geofence_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_airframe_contact_test LABEL unit
-  SOURCES tests/airframe_contact_test.cpp LIBS wingswarm::core)
-wingswarm_add_gtest(NAME core_receding_horizon_controller_test LABEL unit
-  SOURCES tests/receding_horizon_controller_test.cpp LIBS wingswarm::core)

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <random>
 #include <cmath>
 #include <set>
@@ -155,29 +156,28 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   vec4("u_min", &s.u_min);
   vec4("u_max", &s.u_max);
   s.separation = root.number_in_or("separation", 0.0, 100.0, s.separation);
-  if (root.has("pairing")) {
-    const std::string p = root.string("pairing");
-    if (p == "interpolated") {
-      s.pairing = CollisionPairing::kInterpolated;
-    } else if (p == "window") {
-      s.pairing = CollisionPairing::kWindow;
-    } else {
-      root["pairing"].fail("pairing must be interpolated or window");
+  // An enumerated setting: one of `names`, mapped to the value at the same place in `values`.
+  auto choice = [&](const char* key, std::initializer_list<const char*> names, auto values,
+                    auto* out) {
+    if (!root.has(key)) return;
+    const std::string v = root.string(key);
+    std::string list;
+    std::size_t i = 0;
+    for (const char* name : names) {
+      if (v == name) {
+        *out = values[i];
+        return;
+      }
+      list += (i++ == 0 ? "" : ", ") + std::string(name);
     }
-  }
+    root[key].fail(std::string(key) + " must be one of " + list);
+  };
+  choice("pairing", {"interpolated", "window"},
+         std::array{CollisionPairing::kInterpolated, CollisionPairing::kWindow}, &s.pairing);
   s.pairing_window = root.number_in_or("pairing_window", 1e-3, 1e9, s.pairing_window);
-  if (root.has("collision_form")) {
-    const std::string f = root.string("collision_form");
-    if (f == "auto") {
-      s.collision_form = CollisionForm::kAuto;
-    } else if (f == "half_space") {
-      s.collision_form = CollisionForm::kHalfSpace;
-    } else if (f == "sphere") {
-      s.collision_form = CollisionForm::kSphere;
-    } else {
-      root["collision_form"].fail("collision_form must be auto, half_space or sphere");
-    }
-  }
+  choice("collision_form", {"auto", "half_space", "sphere"},
+         std::array{CollisionForm::kAuto, CollisionForm::kHalfSpace, CollisionForm::kSphere},
+         &s.collision_form);
   s.own_speed_bound = root.number_in_or("own_speed_bound", 0.0, 100.0, s.own_speed_bound);
   s.acceleration_bound = root.number_in_or("acceleration_bound", 0.0, 1000.0, s.acceleration_bound);
   s.broad_phase_slack = root.number_in_or("broad_phase_slack", 0.0, 100.0, s.broad_phase_slack);

@@ -12,6 +12,7 @@
 #include "test_support.hpp"
 #include "wingswarm/core/integrator.hpp"
 #include "wingswarm/core/trim.hpp"
+#include "wingswarm/core/yaml_config.hpp"
 
 namespace wingswarm::core {
 namespace {
@@ -260,6 +261,29 @@ TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan)
   EXPECT_LE(r.iterations, 60);
   EXPECT_TRUE(r.plan.empty());
   EXPECT_FALSE(r.message.empty());
+}
+
+TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {
+  Fixture f;
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string good = (dir / ("wingswarm_planner_" + std::to_string(::getpid()) + ".yaml")).string();
+  std::ofstream(good) << "intervals: 12\npairing: window\npairing_window: 0.3\ncollision_form: sphere\n";
+  const PlannerSettings s = load_planner_settings(good, f.model.parameters());
+  EXPECT_EQ(s.intervals, 12);
+  EXPECT_EQ(s.pairing, CollisionPairing::kWindow);
+  EXPECT_DOUBLE_EQ(s.pairing_window, 0.3);
+  EXPECT_EQ(s.collision_form, CollisionForm::kSphere);
+  std::ofstream(good) << "pairing: nearest\n";
+  try {
+    load_planner_settings(good, f.model.parameters());
+    ADD_FAILURE() << "a bad pairing was accepted";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(good), std::string::npos) << what;
+    EXPECT_NE(what.find("pairing must be one of interpolated, window"), std::string::npos) << what;
+    EXPECT_NE(what.find("nearest"), std::string::npos) << what;
+  }
+  std::filesystem::remove(good);
 }
 
 TEST(TrajectoryOptimizer, NonFiniteProblemFailsCleanly) {
