@@ -29,6 +29,7 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
 enable_testing()

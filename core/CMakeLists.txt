@@ -7,7 +7,9 @@ add_library(wingswarm_core STATIC
   src/flight_model.cpp
   src/frames.cpp
   src/geofence.cpp
+  src/hoeffding.cpp
   src/integrator.cpp
+  src/metrics.cpp
   src/receding_horizon_controller.cpp
   src/scenario.cpp
   src/swarm_types.cpp
@@ -21,7 +23,7 @@ add_library(wingswarm::core ALIAS wingswarm_core)
 target_include_directories(wingswarm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wingswarm_core
   PUBLIC Eigen3::Eigen yaml-cpp PkgConfig::IPOPT fcl
-  PRIVATE wingswarm::warnings)
+  PRIVATE wingswarm::warnings PkgConfig::QHULL_R)
 target_compile_definitions(wingswarm_core PRIVATE
   WINGSWARM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 set_target_properties(wingswarm_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -38,7 +40,9 @@ foreach(unit IN ITEMS
     scenario
     geofence
     airframe_contact
-    receding_horizon_controller)
+    receding_horizon_controller
+    metrics
+    hoeffding)
   wingswarm_add_gtest(NAME core_${unit}_test LABEL unit
     SOURCES tests/${unit}_test.cpp LIBS wingswarm::core)
 endforeach()
