@@ -90,15 +90,13 @@ void FlightRecord::validate() const {
   for (std::size_t i = 0; i < planes.size(); ++i) {
     const PlaneTrack& p = planes[i];
     const std::size_t n = p.t.size();
-    if (p.x.size() != n) {
-      invalid_sample(
-          *this, i, std::min(n, p.x.size()),
-          "x has " + std::to_string(p.x.size()) + " samples but t has " + std::to_string(n));
-    }
-    if (p.v_W.size() != n) {
-      invalid_sample(
-          *this, i, std::min(n, p.v_W.size()),
-          "v_W has " + std::to_string(p.v_W.size()) + " samples but t has " + std::to_string(n));
+    for (const auto& [name, size] : {std::pair<const char*, std::size_t>{"x", p.x.size()},
+                                     std::pair<const char*, std::size_t>{"v_W", p.v_W.size()}}) {
+      if (size != n) {
+        invalid_sample(*this, i, std::min(n, size),
+                       std::string(name) + " has " + std::to_string(size) + " samples but t has " +
+                           std::to_string(n));
+      }
     }
     for (std::size_t k = 0; k < n; ++k) {
       if (!std::isfinite(p.t[k])) invalid_sample(*this, i, k, "time is not finite");
@@ -259,7 +257,10 @@ std::vector<double> tracking_errors(const PlaneTrack& track, const std::vector<P
   errors.reserve(track.t.size());
   std::size_t next = 0;  // first plan that has not started yet
   for (std::size_t k = 0; k < track.t.size(); ++k) {
-    while (next < own.size() && own[next]->plan.start_time() <= track.t[k]) ++next;
+    // A plan starting at a sample's time up to rounding is already the one tracked there.
+    while (next < own.size() && own[next]->plan.start_time() <= track.t[k] + kTimeTolerance) {
+      ++next;
+    }
     if (next == 0) continue;  // before the first plan
     errors.push_back(plan_error(track, k, own[next - 1]->plan));
   }

@@ -352,11 +352,14 @@ TEST(TrackingErrors, FollowTheNewestPlanOfTheTracksPlaneAndSkipSamplesBeforeTheF
   plans.push_back(circle_plan(1.0, 2, constant_offset(0.3)));
   plans.push_back(circle_plan(0.5, 1, constant_offset(0.1)));               // out of order
   plans.push_back(circle_plan(0.0, 0, constant_offset(5.0), /*plane=*/8));  // another plane's
+  // Starts at 0.6000000000000001, just after the sample at 0.6: it is tracked from that sample.
+  plans.push_back(circle_plan(0.2 * 3, 3, constant_offset(0.2)));
   const std::vector<double> errors = tracking_errors(circle_track(), plans);
   ASSERT_EQ(errors.size(), static_cast<std::size_t>(kCircleSamples - 50));  // from t = 0.5
   for (std::size_t i = 0; i < errors.size(); ++i) {
     const double t = 0.5 + static_cast<double>(i) * kDt;
-    EXPECT_NEAR(errors[i], t < 1.0 - 1e-9 ? 0.1 : 0.3, 1e-5) << "t = " << t;
+    const double offset = t < 0.6 - 1e-9 ? 0.1 : (t < 1.0 - 1e-9 ? 0.2 : 0.3);
+    EXPECT_NEAR(errors[i], offset, 1e-5) << "t = " << t;
   }
 }
 
