@@ -1,0 +1,38 @@
+# analysis: `wingswarm report` (the paper's figures and tables from run folders, rendered by
+# report/render_report.py with matplotlib) and `wingswarm paper` (the paper's simulation study).
+
+add_library(wingswarm_analysis STATIC
+  src/csv_table.cpp
+  src/run_folder_reader.cpp
+  src/run_analysis.cpp
+  src/json_writer.cpp
+  src/child_process.cpp
+  src/report_writer.cpp
+  src/paper_study.cpp)
+add_library(wingswarm::analysis ALIAS wingswarm_analysis)
+target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(wingswarm_analysis
+  PUBLIC wingswarm::core wingswarm::sim_world
+  PRIVATE wingswarm::warnings)
+# The renderer is found in the source tree (env WINGSWARM_REPORT_SCRIPT overrides).
+target_compile_definitions(wingswarm_analysis PRIVATE
+  WINGSWARM_ANALYSIS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+add_executable(wingswarm main.cpp)
+target_link_libraries(wingswarm PRIVATE wingswarm::analysis CLI11::CLI11 wingswarm::warnings)
+
+wingswarm_add_gtest(NAME analysis_csv_table_test LABEL unit
+  SOURCES tests/csv_table_test.cpp LIBS wingswarm::analysis)
+wingswarm_add_gtest(NAME analysis_run_folder_reader_test LABEL unit
+  SOURCES tests/run_folder_reader_test.cpp LIBS wingswarm::analysis)
+# Flies short simulated flights, then runs the wingswarm program on them.
+wingswarm_add_gtest(NAME analysis_report_test LABEL integration TIMEOUT 600
+  SOURCES tests/report_test.cpp LIBS wingswarm::analysis)
+wingswarm_add_gtest(NAME analysis_paper_study_test LABEL integration TIMEOUT 600
+  SOURCES tests/paper_study_test.cpp LIBS wingswarm::analysis)
+foreach(test IN ITEMS analysis_report_test analysis_paper_study_test)
+  if(TARGET ${test})
+    add_dependencies(${test} wingswarm)
+    target_compile_definitions(${test} PRIVATE WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>")
+  endif()
+endforeach()

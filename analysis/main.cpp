@@ -1,0 +1,172 @@
+// wingswarm: analysis of flights.
+//   wingswarm report RUN_DIR... [--out DIR]   the paper's figures and tables for run folders
+//   wingswarm paper [--flights N ...]         the paper's simulation study (bound and its check)
+//   wingswarm paper --merge DIR...            merges split studies
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "paper_study.hpp"
+#include "report_writer.hpp"
+
+namespace {
+
+namespace analysis = wingswarm::analysis;
+
+// "A-B" or "A" into a seed range.
+bool parse_range(const std::string& text, std::uint64_t* from, std::uint64_t* to) {
+  const std::size_t dash = text.find('-');
+  try {
+    std::size_t used = 0;
+    *from = std::stoull(text.substr(0, dash), &used);
+    if (used != (dash == std::string::npos ? text.size() : dash)) return false;
+    *to = *from;
+    if (dash != std::string::npos) {
+      const std::string rest = text.substr(dash + 1);
+      *to = std::stoull(rest, &used);
+      if (used != rest.size()) return false;
+    }
+  } catch (const std::exception&) {
+    return false;
+  }
+  return *from >= 1 && *to >= *from;
+}
+
+bool parse_shard(const std::string& text, int* k, int* n) {
+  const std::size_t slash = text.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    *k = std::stoi(text.substr(0, slash));
+    *n = std::stoi(text.substr(slash + 1));
+  } catch (const std::exception&) {
+    return false;
+  }
+  return *n >= 1 && *k >= 1 && *k <= *n;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wingswarm: reports and the paper's simulation study from run folders"};
+  app.require_subcommand(1);
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+
+  // report
+  CLI::App* report = app.add_subcommand("report", "write the report (Markdown, HTML, PNG figures)");
+  std::vector<std::string> run_dirs;
+  analysis::ReportOptions ro;
+  bool no_render = false;
+  report->add_option("runs", run_dirs, "run folders, or folders holding run folders")
+      ->required()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  report->add_option("--out", ro.out_dir,
+                     "report folder (default: RUN/report for one run, "
+                     "else ./report)");
+  report->add_option("--title", ro.title, "report title");
+  report->add_option("--aircraft", ro.read.aircraft_override,
+                     "aircraft file (default: the one config.yaml names, else the project's)");
+  report->add_option("--rho", ro.analysis.tube.rho, "tube radius rho [m] (default: the run's)")
+      ->check(CLI::Range(0.0, 100.0));
+  report->add_option("--epsilon", ro.analysis.tube.epsilon, "replanning bound epsilon [m]")
+      ->check(CLI::Range(0.0, 100.0));
+  report
+      ->add_option("--bound-fraction", ro.analysis.bound_fraction,
+                   "share of the flights (or planes) that make the bound")
+      ->check(CLI::Range(0.01, 0.99));
+  report->add_option("--split-seed", ro.analysis.seed, "seed of the bound / check splits");
+  report->add_flag("--data-only", no_render, "write the data files, do not render");
+
+  // paper
+  CLI::App* paper =
+      app.add_subcommand("paper", "the paper's simulation study (1- and 3-plane box)");
+  analysis::PaperStudyOptions po;
+  std::string seeds, shard;
+  bool quick = false, no_progress = false;
+  paper->add_option("--out", po.out_dir, "study folder")->capture_default_str();
+  paper
+      ->add_option("--flights", po.flights,
+                   "flights per maneuver (default: enough for the paper's trial counts)")
+      ->check(CLI::Range(1, 100000));
+  paper->add_option("--flight-duration", po.flight_duration, "virtual seconds per flight")
+      ->check(CLI::Range(1.0, 3600.0))
+      ->capture_default_str();
+  paper->add_option("--seeds", seeds, "seeds FROM-TO of each maneuver (overrides --flights)");
+  paper->add_option("--shard", shard, "fly shard k/n of the flights (index % n == k - 1)");
+  paper->add_option("--jobs,-j", po.jobs, "parallel flight processes")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  paper->add_option("--maneuvers", po.scenarios, "only these: box1, box3")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->check(CLI::IsMember({"box1", "box3"}));
+  paper->add_option("--aircraft", po.aircraft, "aircraft file")->check(CLI::ExistingFile);
+  paper->add_option("--merge", po.merge, "merge these study folders (fly nothing)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  paper->add_option("--split-seed", po.split_seed, "seed of the bound / check split");
+  paper->add_flag("--report", po.report, "also write the full report over every flight");
+  paper->add_flag("--quick", quick, "a small study: 2 flights of 5 s per maneuver");
+  paper->add_flag("--no-progress", no_progress, "no progress bar");
+
+  // paper-flight: one flight of the study, run as a child process by `paper`.
+  CLI::App* flight = app.add_subcommand("paper-flight", "");
+  flight->group("");
+  analysis::FlightJob job;
+  std::string flight_aircraft;
+  flight->add_option("--scenario", job.scenario)->required();
+  flight->add_option("--planes", job.planes)->required();
+  flight->add_option("--duration", job.duration)->required();
+  flight->add_option("--seed", job.seed)->required();
+  flight->add_option("--out", job.dir)->required();
+  flight->add_option("--aircraft", flight_aircraft);
+
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    if (report->parsed()) {
+      const std::vector<std::string> runs = analysis::expand_run_dirs(run_dirs);
+      if (ro.out_dir.empty()) {
+        ro.out_dir = runs.size() == 1 ? (std::filesystem::path(runs.front()) / "report").string()
+                                      : std::string("report");
+      }
+      ro.render = !no_render;
+      const analysis::ReportResult r = analysis::write_report(runs, ro);
+      std::printf("wingswarm report: %zu run(s)\n  data: %s\n", r.runs, r.data_file.c_str());
+      if (ro.render)
+        std::printf("  markdown: %s\n  html: %s\n", r.markdown.c_str(), r.html.c_str());
+      return 0;
+    }
+    if (paper->parsed()) {
+      if (quick) {
+        if (po.flights == 0) po.flights = 2;
+        po.flight_duration = 5.0;
+      }
+      if (!seeds.empty() && !parse_range(seeds, &po.seed_from, &po.seed_to)) {
+        std::fprintf(stderr, "wingswarm paper: --seeds wants FROM-TO (1 <= FROM <= TO), got %s\n",
+                     seeds.c_str());
+        return 2;
+      }
+      if (!shard.empty() && !parse_shard(shard, &po.shard_index, &po.shard_count)) {
+        std::fprintf(stderr, "wingswarm paper: --shard wants k/n (1 <= k <= n), got %s\n",
+                     shard.c_str());
+        return 2;
+      }
+      po.progress = !no_progress;
+      return analysis::run_paper_study(po);
+    }
+    if (flight->parsed()) {
+      job.key = job.scenario + std::to_string(job.planes);
+      const analysis::FlightOutcome o = analysis::fly_study_flight(job, flight_aircraft);
+      std::printf("%s: %llu trials, %llu left the tube, %.1f s\n", job.dir.c_str(),
+                  static_cast<unsigned long long>(o.trials),
+                  static_cast<unsigned long long>(o.violations), o.wall_time);
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wingswarm: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
