@@ -5,12 +5,22 @@
 // Ipopt state; warm: from the previous plan (and, optionally, its multipliers shifted by T). Each benchmark run
 // flies `steps` replans and reports the median and 99th percentile of the solve wall time, the
 // median iteration count and how many solves were not usable.
+//
+// For load-independent counts (valgrind --tool=callgrind, Ipopt iterations), two environment
+// variables: WINGSWARM_BENCH_CPU_BUDGET=<seconds> replaces the planner's 1 s CPU budget (under
+// valgrind the solves run ~50 times slower and would be cut short), and
+// WINGSWARM_BENCH_IPOPT="name=value,name=value" adds Ipopt options (for experiments; the warm-start
+// options that the optimizer sets per solve override these). WINGSWARM_BENCH_VERBOSE=1 prints
+// every solve's status, iterations and time to stderr.
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "wingswarm/core/aircraft.hpp"
@@ -23,6 +33,30 @@ using namespace wingswarm::core;  // NOLINT(google-build-using-namespace): bench
 
 double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The environment's overrides of the settings (see the file comment).
+void apply_environment(PlannerSettings* settings) {
+  if (const char* budget = std::getenv("WINGSWARM_BENCH_CPU_BUDGET")) {
+    settings->cpu_time_budget = std::atof(budget);
+  }
+  if (const char* options = std::getenv("WINGSWARM_BENCH_IPOPT")) {
+    std::string list = options;
+    std::size_t start = 0;
+    while (start < list.size()) {
+      const std::size_t comma = std::min(list.find(',', start), list.size());
+      const std::string item = list.substr(start, comma - start);
+      if (const std::size_t eq = item.find('='); eq != std::string::npos) {
+        settings->ipopt_options[item.substr(0, eq)] = item.substr(eq + 1);
+      }
+      start = comma + 1;
+    }
+  }
+}
+
+bool verbose() {
+  const char* v = std::getenv("WINGSWARM_BENCH_VERBOSE");
+  return v != nullptr && v[0] == '1';
 }
 
 constexpr double kRadius = 3.0, kSpeed = 4.0, kT = 0.2;
@@ -66,6 +100,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     settings.pairing = CollisionPairing::kWindow;
     settings.pairing_window = 0.15;
   }
+  apply_environment(&settings);
   double min_separation = 1e9;
   std::vector<double> times;
   std::vector<int> iterations;
@@ -110,6 +145,11 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
         times.push_back(r.solve_time);
         iterations.push_back(r.iterations);
       }
+      if (verbose()) {
+        std::fprintf(stderr, "solve %2d: %-15s %3d iterations %7.2f ms, %d rows\n", i,
+                     to_string(r.status), r.iterations, 1e3 * r.solve_time,
+                     r.collision_constraints);
+      }
       if (r.usable()) {
         // Safety: the true distance to every peer's plan over the first interval T (the part that
         // is flown before the next plan), sampled every 1 ms.
@@ -137,6 +177,9 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
   state.counters["p99_ms"] = 1e3 * pct(0.99);
   state.counters["max_ms"] = 1e3 * times.back();
   state.counters["median_iters"] = iterations[iterations.size() / 2];
+  double total_iterations = 0.0;
+  for (int it : iterations) total_iterations += it;
+  state.counters["total_iters"] = total_iterations;
   state.counters["unusable"] = unusable;
   state.counters["solves"] = static_cast<double>(times.size());
   if (peers > 0) state.counters["min_sep_m"] = min_separation;

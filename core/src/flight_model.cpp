@@ -63,6 +63,130 @@ FixedPlateTerms fixed_plate_terms(const Eigen::Matrix3d& r_BS0, const Eigen::Vec
   return t;
 }
 
+// The backwash speed bw(v_B, w_B, thrust) = sqrt(s + D t) - sqrt(s), s = |v_B + w_B x r_p|^2 +
+// eps^2, t = (thrust + sqrt(thrust^2 + eps_t^2))/2, with its gradient and Hessian over
+// p = (v_B, w_B, thrust), in closed form (shared by every plate in the prop wash).
+struct BackwashTerms {
+  double value = 0.0;
+  Eigen::Matrix<double, 7, 1> grad;
+  Eigen::Matrix<double, 7, 7> hess;
+};
+
+BackwashTerms backwash_terms(const Eigen::Vector3d& r_p, double eps2, double thrust_eps2,
+                             double disk, const Eigen::Vector3d& v_B, const Eigen::Vector3d& w_B,
+                             double thrust, bool second_order) {
+  BackwashTerms b;
+  Eigen::Matrix<double, 3, 6> dvp;  // d(v_B + w_B x r_p)/d(v_B, w_B)
+  dvp.leftCols<3>().setIdentity();
+  dvp.rightCols<3>() = -skew(r_p);
+  const Eigen::Vector3d vp = v_B + w_B.cross(r_p);
+  const double s = vp.squaredNorm() + eps2;
+  const double root = std::sqrt(thrust * thrust + thrust_eps2);
+  const double t = 0.5 * (thrust + root);
+  const double dt = 0.5 * (1.0 + thrust / root);
+  const double a1 = std::sqrt(s + disk * t), a0 = std::sqrt(s);
+  b.value = a1 - a0;
+  const double bs = 0.5 / a1 - 0.5 / a0, bt = 0.5 * disk / a1;
+  const Eigen::Matrix<double, 6, 1> ds = 2.0 * dvp.transpose() * vp;
+  b.grad.head<6>() = bs * ds;
+  b.grad(6) = bt * dt;
+  if (second_order) {
+    const double ddt = 0.5 * thrust_eps2 / (root * root * root);
+    const double a13 = a1 * a1 * a1, a03 = a0 * a0 * a0;
+    const double bss = -0.25 / a13 + 0.25 / a03, bst = -0.25 * disk / a13;
+    const double btt = -0.25 * disk * disk / a13;
+    b.hess.topLeftCorner<6, 6>() = bss * ds * ds.transpose() + (2.0 * bs) * dvp.transpose() * dvp;
+    b.hess.block<6, 1>(0, 6) = (bst * dt) * ds;
+    b.hess.block<1, 6>(6, 0) = (bst * dt) * ds.transpose();
+    b.hess(6, 6) = btt * dt * dt + bt * ddt;
+  }
+  return b;
+}
+
+// A plate that moves or sits in the prop wash, in closed form. Inputs y = (v_B, w_B, thrust,
+// delta, delta_rate), delta and its rate signed as the plate sees them. The surface frame R_BS =
+// R_BS0 Ry(delta) has axes x_S = c e0 - s e2, y_S = e1, z_S = s e0 + c e2 (so x_S' = -z_S,
+// z_S' = x_S); its velocity through the air is
+//   v_S = R' v_h + (R' w_B) x r_s + delta_rate (e_y x r_s),  v_h = v_B + w_B x r_h + gamma bw e_x,
+// linear in q = (v_B, w_B, bw) at fixed delta. The normal force is f_n = -rho S g(v_S), the force
+// f_n z_S and the moment f_n (l x z_S) with lever l = r_h + R r_s.
+struct MovingPlateTerms {
+  Eigen::Vector3d x_S, z_S;
+  Eigen::Vector3d lever, dlever;          // l and dl/d(delta)
+  Eigen::Matrix<double, 3, 9> ju;         // d v_S / dy
+  Eigen::Matrix<double, 3, 7> du_dq;      // d v_S / dq at fixed delta (for the Hessian)
+  Eigen::Matrix<double, 3, 7> ddu_ddelta_dp;  // d2 v_S / d(delta) dp, p = (v_B, w_B, thrust)
+  Eigen::Vector3d ddu_ddelta2;            // d2 v_S / d(delta)^2
+  double g = 0.0;                         // g(v_S) = v_S,z sqrt(|v_S|^2 + eps^2)
+  Eigen::Vector3d dg;
+  Eigen::Matrix3d ddg;
+};
+
+MovingPlateTerms moving_plate_terms(const FlightModel::Plate& plate, const Eigen::Vector3d& v_B,
+                                    const Eigen::Vector3d& w_B, const BackwashTerms& bw,
+                                    double delta, double delta_rate, double eps2,
+                                    bool second_order) {
+  MovingPlateTerms t;
+  const Eigen::Vector3d e0 = plate.r_BS0.col(0), e1 = plate.r_BS0.col(1), e2 = plate.r_BS0.col(2);
+  const double c = std::cos(delta), s = std::sin(delta);
+  t.x_S = c * e0 - s * e2;
+  t.z_S = s * e0 + c * e2;
+  // A fixed plate (in the wash) has its centre of pressure at r_h, as in plate_wrench.
+  const Eigen::Vector3d r_s = plate.deflection_index >= 0 ? plate.r_s_S : Eigen::Vector3d::Zero();
+  t.lever = plate.r_h_B + r_s.x() * t.x_S + r_s.y() * e1 + r_s.z() * t.z_S;
+  t.dlever = -r_s.x() * t.z_S + r_s.z() * t.x_S;
+  Eigen::Vector3d v_h = v_B + w_B.cross(plate.r_h_B);
+  v_h.x() += plate.gamma * bw.value;
+  const Eigen::Matrix3d skew_rh = skew(plate.r_h_B), skew_rs = skew(r_s);
+  // For a matrix m with the rows of R' (or of its derivatives in delta): the value
+  // m v_h + (m w_B) x r_s and its derivative over q = (v_B, w_B, bw).
+  auto linear_part = [&](const Eigen::Matrix3d& m, Eigen::Vector3d* value,
+                         Eigen::Matrix<double, 3, 7>* dq) {
+    *value = m * v_h - skew_rs * (m * w_B);
+    if (dq != nullptr) {
+      dq->leftCols<3>() = m;
+      dq->middleCols<3>(3) = -m * skew_rh - skew_rs * m;
+      dq->col(6) = plate.gamma * m.col(0);
+    }
+  };
+  // d v_S/dp from d v_S/dq: bw depends on p.
+  auto to_p = [&](const Eigen::Matrix<double, 3, 7>& dq) {
+    Eigen::Matrix<double, 3, 7> dp;
+    dp.leftCols<6>() = dq.leftCols<6>();
+    dp.col(6).setZero();
+    dp.noalias() += dq.col(6) * bw.grad.transpose();
+    return dp;
+  };
+  Eigen::Matrix3d rt, drt;  // R' and d(R')/d(delta), by rows
+  rt.row(0) = t.x_S.transpose();
+  rt.row(1) = e1.transpose();
+  rt.row(2) = t.z_S.transpose();
+  drt.row(0) = -t.z_S.transpose();
+  drt.row(1).setZero();
+  drt.row(2) = t.x_S.transpose();
+  const Eigen::Vector3d k = Eigen::Vector3d::UnitY().cross(r_s);
+  Eigen::Vector3d u, du_ddelta;
+  Eigen::Matrix<double, 3, 7> ddelta_dq;
+  linear_part(rt, &u, &t.du_dq);
+  linear_part(drt, &du_ddelta, second_order ? &ddelta_dq : nullptr);
+  u += delta_rate * k;
+  t.ju.leftCols<7>() = to_p(t.du_dq);
+  t.ju.col(7) = du_ddelta;
+  t.ju.col(8) = k;
+  const double n = std::sqrt(u.squaredNorm() + eps2);
+  t.g = u.z() * n;
+  t.dg = (u.z() / n) * u;
+  t.dg.z() += n;
+  if (second_order) {
+    t.ddu_ddelta_dp = to_p(ddelta_dq);
+    linear_part(-rt + Eigen::Vector3d::UnitY() * e1.transpose(), &t.ddu_ddelta2, nullptr);
+    t.ddg = (u.z() / n) * Eigen::Matrix3d::Identity() - (u.z() / (n * n * n)) * u * u.transpose();
+    t.ddg.col(2) += u / n;
+    t.ddg.row(2) += u.transpose() / n;
+  }
+  return t;
+}
+
 }  // namespace
 
 FlightModel::FlightModel(AircraftParameters parameters) : p_(std::move(parameters)) {
@@ -143,14 +267,16 @@ void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVec
   (*b)(ix::kThrust, iu::kThrottle) = p_.thrust_b;
 
   // Forces and moments, with their derivatives over z = (x, u).
+  const Eigen::Vector3d v_B = x.segment<3>(ix::kVx), w_B = x.segment<3>(ix::kWx);
+  const BackwashTerms bw = backwash_terms(p_.prop_position_B, eps2_, thrust_eps2_, disk_coeff_, v_B,
+                                          w_B, xs[ix::kThrust], false);
   Eigen::Vector3d force(xs[ix::kThrust], 0.0, 0.0), moment = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 3, kNz> d_force = Eigen::Matrix<double, 3, kNz>::Zero();
   Eigen::Matrix<double, 3, kNz> d_moment = Eigen::Matrix<double, 3, kNz>::Zero();
   d_force(0, ix::kThrust) = 1.0;
   for (const Plate& plate : plates_) {
     if (!plate.needs_thrust_input()) {
-      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, x.segment<3>(ix::kVx),
-                                                  x.segment<3>(ix::kWx), eps2_, false);
+      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, v_B, w_B, eps2_, false);
       const Eigen::Vector3d n_B = plate.r_BS0.col(2);
       const Eigen::Vector3d lever_n = plate.r_h_B.cross(n_B);
       const double f_n = -plate.rho_s * t.g;
@@ -161,38 +287,32 @@ void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVec
       d_moment.block<3, 6>(0, ix::kVx) += lever_n * df_n;
       continue;
     }
-    // Inputs: v_B (3), w_B (3), thrust, signed deflection, signed deflection rate.
-    using D9 = D<9>;
-    const Vec3<D9> v = dual_vec<9>(xs + ix::kVx, 0), w = dual_vec<9>(xs + ix::kWx, 3);
-    const D9 thrust = D9::variable(xs[ix::kThrust], 6);
-    D9 delta(0.0), delta_rate(0.0);
-    if (plate.deflection_index >= 0) {
-      delta = D9::variable(plate.deflection_sign * xs[plate.deflection_index], 7);
-      delta_rate =
-          D9::variable(plate.deflection_sign * u(plate.deflection_index - ix::kAileron), 8);
-    }
-    const D9 bw = backwash_speed(v, w, thrust);
-    Vec3<D9> f, m;
-    plate_wrench(plate, v, w, delta, delta_rate, bw, &f, &m);
-    const D9* fr[3] = {&f.x, &f.y, &f.z};
-    const D9* mr[3] = {&m.x, &m.y, &m.z};
-    for (int r = 0; r < 3; ++r) {
-      force(r) += fr[r]->v;
-      moment(r) += mr[r]->v;
-      for (int c = 0; c < 6; ++c) {
-        d_force(r, ix::kVx + c) += fr[r]->d[c];
-        d_moment(r, ix::kVx + c) += mr[r]->d[c];
-      }
-      d_force(r, ix::kThrust) += fr[r]->d[6];
-      d_moment(r, ix::kThrust) += mr[r]->d[6];
-      if (plate.deflection_index >= 0) {
-        const int xi = plate.deflection_index;
-        const int ui = kNx + plate.deflection_index - ix::kAileron;
-        d_force(r, xi) += plate.deflection_sign * fr[r]->d[7];
-        d_moment(r, xi) += plate.deflection_sign * mr[r]->d[7];
-        d_force(r, ui) += plate.deflection_sign * fr[r]->d[8];
-        d_moment(r, ui) += plate.deflection_sign * mr[r]->d[8];
-      }
+    // A moving or backwash-fed plate: F = f_n z_S, M = f_n (l x z_S), f_n = -rho S g(v_S).
+    const bool actuated = plate.deflection_index >= 0;
+    const double sg = plate.deflection_sign;
+    const double delta = actuated ? sg * xs[plate.deflection_index] : 0.0;
+    const double delta_rate = actuated ? sg * u(plate.deflection_index - ix::kAileron) : 0.0;
+    const MovingPlateTerms t = moving_plate_terms(plate, v_B, w_B, bw, delta, delta_rate, eps2_, false);
+    const double f_n = -plate.rho_s * t.g;
+    const Eigen::Matrix<double, 1, 9> df_n = -plate.rho_s * t.dg.transpose() * t.ju;
+    const Eigen::Vector3d m_dir = t.lever.cross(t.z_S);
+    force += f_n * t.z_S;
+    moment += f_n * m_dir;
+    d_force.block<3, 6>(0, ix::kVx) += t.z_S * df_n.head<6>();
+    d_moment.block<3, 6>(0, ix::kVx) += m_dir * df_n.head<6>();
+    d_force.col(ix::kThrust) += df_n(6) * t.z_S;
+    d_moment.col(ix::kThrust) += df_n(6) * m_dir;
+    if (actuated) {
+      // d/d(delta) of z_S is x_S, of l x z_S is l' x z_S + l x x_S.
+      const Eigen::Vector3d dforce = df_n(7) * t.z_S + f_n * t.x_S;
+      const Eigen::Vector3d dmoment =
+          df_n(7) * m_dir + f_n * (t.dlever.cross(t.z_S) + t.lever.cross(t.x_S));
+      const int xi = plate.deflection_index;
+      const int ui = kNx + plate.deflection_index - ix::kAileron;
+      d_force.col(xi) += sg * dforce;
+      d_moment.col(xi) += sg * dmoment;
+      d_force.col(ui) += (sg * df_n(8)) * t.z_S;
+      d_moment.col(ui) += (sg * df_n(8)) * m_dir;
     }
   }
 
@@ -204,7 +324,6 @@ void FlightModel::linearize(const StateVector& x, const InputVector& u, StateVec
   Eigen::Matrix<double, 3, 2> d_g;
   d_g << 0.0, g * cp, -g * cp * cr, g * sp * sr, g * cp * sr, g * sp * cr;
 
-  const Eigen::Vector3d v_B = x.segment<3>(ix::kVx), w_B = x.segment<3>(ix::kWx);
   const double inv_m = 1.0 / p_.mass;
   xdot->segment<3>(ix::kVx) = inv_m * force + g_B - w_B.cross(v_B);
   const Eigen::Vector3d jw = p_.inertia * w_B;
@@ -272,13 +391,24 @@ void FlightModel::weighted_hessian(const StateVector& x, const InputVector& u,
   const Eigen::Vector3d a = w_v / p_.mass;
   const Eigen::Vector3d b = inertia_inv_.transpose() * w_w;
 
-  // Position rate.
+  // Position rate s = w_p . R_WB(e) v_B: bilinear, so second-order AD over the three Euler angles
+  // only (R's entries), with the v_B terms read off R's first derivatives.
   if (w_p.squaredNorm() > 0.0) {
-    const Vec3<D2<6>> e = var2_vec<6>(xs + ix::kRoll, 0), v = var2_vec<6>(xs + ix::kVx, 3);
-    const D2<6> s = weighted(w_p, rotation_from_euler(e.x, e.y, e.z) * v);
-    constexpr int idx[6] = {ix::kRoll, ix::kPitch, ix::kYaw, ix::kVx, ix::kVy, ix::kVz};
-    constexpr double sign[6] = {1, 1, 1, 1, 1, 1};
-    scatter<6>(s, idx, sign, hessian);
+    const D2<3> roll = var2<3>(xs[ix::kRoll], 0), pitch = var2<3>(xs[ix::kPitch], 1),
+                yaw = var2<3>(xs[ix::kYaw], 2);
+    const Mat3<D2<3>> r = rotation_from_euler(roll, pitch, yaw);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        const D2<3>& rij = r.m[i][j];
+        const double wv = w_p(i) * xs[ix::kVx + j];
+        for (int a = 0; a < 3; ++a) {
+          const double cross = w_p(i) * rij.d[a].v;  // d2 s / d e_a d v_j
+          (*hessian)(ix::kRoll + a, ix::kVx + j) += cross;
+          (*hessian)(ix::kVx + j, ix::kRoll + a) += cross;
+          for (int c = 0; c < 3; ++c) (*hessian)(ix::kRoll + a, ix::kRoll + c) += wv * rij.d[a].d[c];
+        }
+      }
+    }
   }
   // Euler rates.
   if (w_e.squaredNorm() > 0.0) {
@@ -291,56 +421,94 @@ void FlightModel::weighted_hessian(const StateVector& x, const InputVector& u,
   }
   if (a.squaredNorm() == 0.0 && b.squaredNorm() == 0.0) return;
 
-  // Rigid-body terms: w_v . (g_B - w x v) - b . (w x J w) over roll, pitch, v, w.
+  const Eigen::Vector3d v_B = x.segment<3>(ix::kVx), w_B = x.segment<3>(ix::kWx);
+  // Rigid-body terms in closed form: w_v . g_B(roll, pitch) - w_v . (w x v) - b . (w x J w).
   {
-    const D2<8> roll = var2<8>(xs[ix::kRoll], 0), pitch = var2<8>(xs[ix::kPitch], 1);
-    const Vec3<D2<8>> v = var2_vec<8>(xs + ix::kVx, 2), om = var2_vec<8>(xs + ix::kWx, 5);
     const double g = p_.gravity;
-    const D2<8> cp = cos(pitch);
-    const Vec3<D2<8>> g_B(g * sin(pitch), -g * cp * sin(roll), -g * cp * cos(roll));
-    const D2<8> s = weighted(w_v, g_B - cross(om, v)) - weighted(b, cross(om, mul(p_.inertia, om)));
-    constexpr int idx[8] = {ix::kRoll, ix::kPitch, ix::kVx, ix::kVy, ix::kVz,
-                            ix::kWx,   ix::kWy,    ix::kWz};
-    constexpr double sign[8] = {1, 1, 1, 1, 1, 1, 1, 1};
-    scatter<8>(s, idx, sign, hessian);
+    const double cr = std::cos(xs[ix::kRoll]), sr = std::sin(xs[ix::kRoll]);
+    const double cp = std::cos(xs[ix::kPitch]), sp = std::sin(xs[ix::kPitch]);
+    // g_B = (g sp, -g cp sr, -g cp cr); its second derivatives over (roll, pitch).
+    const Eigen::Vector3d g_rr(0.0, g * cp * sr, g * cp * cr);
+    const Eigen::Vector3d g_pp(-g * sp, g * cp * sr, g * cp * cr);
+    const Eigen::Vector3d g_rp(0.0, g * sp * cr, -g * sp * sr);
+    (*hessian)(ix::kRoll, ix::kRoll) += w_v.dot(g_rr);
+    (*hessian)(ix::kPitch, ix::kPitch) += w_v.dot(g_pp);
+    (*hessian)(ix::kRoll, ix::kPitch) += w_v.dot(g_rp);
+    (*hessian)(ix::kPitch, ix::kRoll) += w_v.dot(g_rp);
+    // -w_v . (w x v): d2/dv dw = -[w_v]x (rows v, columns w).
+    const Eigen::Matrix3d sw = skew(w_v);
+    hessian->block<3, 3>(ix::kVx, ix::kWx) -= sw;
+    hessian->block<3, 3>(ix::kWx, ix::kVx) += sw;
+    // -b . (w x J w): d2/dw2 = [b]x J - J' [b]x.
+    const Eigen::Matrix3d sb = skew(b);
+    hessian->block<3, 3>(ix::kWx, ix::kWx) += sb * p_.inertia - p_.inertia.transpose() * sb;
   }
 
+  bool any_wash = false;
+  for (const Plate& plate : plates_) any_wash = any_wash || plate.needs_thrust_input();
+  BackwashTerms bw;
+  if (any_wash) {
+    bw = backwash_terms(p_.prop_position_B, eps2_, thrust_eps2_, disk_coeff_, v_B, w_B,
+                        xs[ix::kThrust], true);
+  }
   for (const Plate& plate : plates_) {
     if (!plate.needs_thrust_input()) {
       // s = a . F + b . M = c f_n with c = a . n + b . (r_h x n) constant: closed form.
-      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, x.segment<3>(ix::kVx),
-                                                  x.segment<3>(ix::kWx), eps2_, true);
+      const FixedPlateTerms t = fixed_plate_terms(plate.r_BS0, plate.r_h_B, v_B, w_B, eps2_, true);
       const Eigen::Vector3d n_B = plate.r_BS0.col(2);
       const double c = a.dot(n_B) + b.dot(plate.r_h_B.cross(n_B));
       hessian->block<6, 6>(ix::kVx, ix::kVx) +=
           (-plate.rho_s * c) * (t.g_matrix.transpose() * t.ddg * t.g_matrix);
       continue;
     }
-    const Vec3<D2<9>> v = var2_vec<9>(xs + ix::kVx, 0), om = var2_vec<9>(xs + ix::kWx, 3);
-    const D2<9> thrust = var2<9>(xs[ix::kThrust], 6);
+    // A moving or backwash-fed plate: s = a . F + b . M = -rho S g(v_S(y)) c(delta) with
+    // c = a . z_S + b . (l x z_S). Over y = (v_B, w_B, thrust, delta, delta_rate):
+    //   H_s = -rho S (c H_g + c' (e_d grad_g' + grad_g e_d') + c'' g e_d e_d'),
+    //   H_g = J' g'' J + sum_i g'_i H(v_S,i),
+    // where H(v_S,i) has the backwash's Hessian (through gamma bw), the delta-p cross terms and
+    // the delta-delta term (v_S is linear in everything else).
     const bool actuated = plate.deflection_index >= 0;
     const double sg = plate.deflection_sign;
-    D2<9> delta(0.0), delta_rate(0.0);
+    const double delta = actuated ? sg * xs[plate.deflection_index] : 0.0;
+    const double delta_rate = actuated ? sg * u(plate.deflection_index - ix::kAileron) : 0.0;
+    const MovingPlateTerms t = moving_plate_terms(plate, v_B, w_B, bw, delta, delta_rate, eps2_, true);
+    const int dim = actuated ? 9 : 7;
+    Eigen::Matrix<double, 9, 9> hg;
+    hg.noalias() = t.ju.transpose() * t.ddg * t.ju;
+    hg.topLeftCorner<7, 7>() += t.dg.dot(t.du_dq.col(6)) * bw.hess;
+    const double scale = -plate.rho_s;
     if (actuated) {
-      delta = var2<9>(sg * xs[plate.deflection_index], 7);
-      delta_rate = var2<9>(sg * u(plate.deflection_index - ix::kAileron), 8);
-    }
-    const D2<9> bw = backwash_speed(v, om, thrust);
-    Vec3<D2<9>> f, m;
-    plate_wrench(plate, v, om, delta, delta_rate, bw, &f, &m);
-    const D2<9> s = weighted(a, f) + weighted(b, m);
-    if (actuated) {
+      const Eigen::Matrix<double, 1, 7> cross = t.dg.transpose() * t.ddu_ddelta_dp;
+      hg.block<1, 7>(7, 0) += cross;
+      hg.block<7, 1>(0, 7) += cross.transpose();
+      hg(7, 7) += t.dg.dot(t.ddu_ddelta2);
+      // c(delta) and its derivatives: z_S' = x_S, x_S' = -z_S, l'' = -(r_s,x x_S + r_s,z z_S).
+      const Eigen::Vector3d& r_s = plate.r_s_S;
+      const Eigen::Vector3d ddlever = -r_s.x() * t.x_S - r_s.z() * t.z_S;
+      const double c = a.dot(t.z_S) + b.dot(t.lever.cross(t.z_S));
+      const double dc = a.dot(t.x_S) + b.dot(t.dlever.cross(t.z_S) + t.lever.cross(t.x_S));
+      const double ddc = -a.dot(t.z_S) + b.dot(ddlever.cross(t.z_S) + 2.0 * t.dlever.cross(t.x_S) -
+                                               t.lever.cross(t.z_S));
+      const Eigen::Matrix<double, 9, 1> grad_g = t.ju.transpose() * t.dg;
+      Eigen::Matrix<double, 9, 9> hs = c * hg;
+      hs.row(7) += dc * grad_g.transpose();
+      hs.col(7) += dc * grad_g;
+      hs(7, 7) += ddc * t.g;
       const int idx[9] = {ix::kVx, ix::kVy, ix::kVz, ix::kWx, ix::kWy, ix::kWz, ix::kThrust,
                           plate.deflection_index, kNx + plate.deflection_index - ix::kAileron};
       const double sign[9] = {1, 1, 1, 1, 1, 1, 1, sg, sg};
-      scatter<9>(s, idx, sign, hessian);
+      for (int i = 0; i < dim; ++i) {
+        for (int j = 0; j < dim; ++j) (*hessian)(idx[i], idx[j]) += scale * sign[i] * sign[j] * hs(i, j);
+      }
     } else {
-      // Backwash-fed fixed plate: the deflection directions are zero; only the first 7 matter.
+      // Backwash-fed fixed plate: c is constant.
+      const Eigen::Vector3d n_B = plate.r_BS0.col(2);
+      const double c = a.dot(n_B) + b.dot(plate.r_h_B.cross(n_B));
       for (int i = 0; i < 7; ++i) {
         const int zi = i < 6 ? ix::kVx + i : ix::kThrust;
         for (int j = 0; j < 7; ++j) {
           const int zj = j < 6 ? ix::kVx + j : ix::kThrust;
-          (*hessian)(zi, zj) += s.d[i].d[j];
+          (*hessian)(zi, zj) += scale * c * hg(i, j);
         }
       }
     }

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "test_support.hpp"
 #include "wingswarm/core/integrator.hpp"
@@ -121,6 +122,42 @@ TEST(FlightModel, WeightedHessianMatchesFiniteDifferencesOfTheJacobian) {
       for (int r = 0; r < kNz; ++r) {
         ASSERT_NEAR(h(r, i), fd(r), 1e-6 * std::max(1.0, std::abs(fd(r))))
             << "trial " << trial << " H(" << r << "," << i << ")";
+      }
+    }
+  }
+}
+
+TEST(FlightModel, WeightedHessianEqualsNestedForwardADThroughTheWholeModel) {
+  // The closed-form second derivatives (plates, backwash, rigid body) must equal 20 x 20
+  // nested forward AD through the whole template, to rounding.
+  const FlightModel model(edge540());
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> uw(-1.0, 1.0);
+  using D1 = Dual<double, kNz>;
+  using D2 = Dual<D1, kNz>;
+  auto var = [](double value, int i) {
+    D2 r(D1::variable(value, i), {});
+    for (int k = 0; k < kNz; ++k) r.d[k] = D1(0.0);
+    r.d[i] = D1(1.0);
+    return r;
+  };
+  for (int trial = 0; trial < 30; ++trial) {
+    const StateVector x = random_state(rng);
+    const InputVector u = random_input(rng);
+    StateVector w;
+    for (int i = 0; i < kNx; ++i) w(i) = uw(rng);
+    std::vector<D2> xd(kNx), ud(kNu), out(kNx);
+    for (int i = 0; i < kNx; ++i) xd[i] = var(x(i), i);
+    for (int i = 0; i < kNu; ++i) ud[i] = var(u(i), kNx + i);
+    model.dynamics(xd.data(), ud.data(), out.data());
+    Eigen::Matrix<double, kNz, kNz> h;
+    model.weighted_hessian(x, u, w, &h);
+    for (int r = 0; r < kNz; ++r) {
+      for (int c = 0; c < kNz; ++c) {
+        double ad = 0.0;
+        for (int i = 0; i < kNx; ++i) ad += w(i) * out[i].d[r].d[c];
+        ASSERT_NEAR(h(r, c), ad, 1e-10 * (1.0 + std::abs(ad)))
+            << "trial " << trial << " H(" << r << "," << c << ")";
       }
     }
   }
