@@ -401,11 +401,11 @@ void FlightModel::weighted_hessian(const StateVector& x, const InputVector& u,
       for (int j = 0; j < 3; ++j) {
         const D2<3>& rij = r.m[i][j];
         const double wv = w_p(i) * xs[ix::kVx + j];
-        for (int a = 0; a < 3; ++a) {
-          const double cross = w_p(i) * rij.d[a].v;  // d2 s / d e_a d v_j
-          (*hessian)(ix::kRoll + a, ix::kVx + j) += cross;
-          (*hessian)(ix::kVx + j, ix::kRoll + a) += cross;
-          for (int c = 0; c < 3; ++c) (*hessian)(ix::kRoll + a, ix::kRoll + c) += wv * rij.d[a].d[c];
+        for (int e = 0; e < 3; ++e) {
+          const double cross = w_p(i) * rij.d[e].v;  // d2 s / d(angle e) d v_j
+          (*hessian)(ix::kRoll + e, ix::kVx + j) += cross;
+          (*hessian)(ix::kVx + j, ix::kRoll + e) += cross;
+          for (int c = 0; c < 3; ++c) (*hessian)(ix::kRoll + e, ix::kRoll + c) += wv * rij.d[e].d[c];
         }
       }
     }
