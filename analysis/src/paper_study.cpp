@@ -444,6 +444,20 @@ class ProgressBar {
   std::map<std::string, std::size_t> count_;
 };
 
+// The flights in turns of the maneuvers (box1 seed 1, box3 seed 1, box1 seed 2, ...), so that
+// the time estimate has measured every maneuver early.
+std::vector<FlightJob> interleave_maneuvers(const std::vector<FlightJob>& jobs) {
+  std::map<std::string, std::vector<FlightJob>> by_key;
+  for (const FlightJob& j : jobs) by_key[j.key].push_back(j);
+  std::vector<FlightJob> out;
+  for (std::size_t i = 0; out.size() < jobs.size(); ++i) {
+    for (const auto& [key, list] : by_key) {
+      if (i < list.size()) out.push_back(list[i]);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 int run_paper_study(const PaperStudyOptions& options) {
@@ -475,6 +489,7 @@ int run_paper_study(const PaperStudyOptions& options) {
               planned.size(), options.flight_duration, reused, std::max(1, options.jobs),
               options.out_dir.c_str());
   std::fflush(stdout);
+  jobs = interleave_maneuvers(jobs);
   const std::string exe = own_executable();
   std::map<std::string, std::size_t> left;
   for (const FlightJob& j : jobs) ++left[j.key];
