@@ -48,7 +48,7 @@ std::string aircraft_path(const RunConfig& config, const ReadOptions& options) {
   return core::default_aircraft_file();
 }
 
-RunCounts read_counts(const std::string& dir, const RunConfig& config) {
+RunCounts read_counts(const std::string& dir) {
   RunCounts counts;
   const CsvTable plans =
       read_csv(require_file(dir, "plans.csv"), {{}, {"plane", "usable", "overrun"}});
@@ -73,7 +73,6 @@ RunCounts read_counts(const std::string& dir, const RunConfig& config) {
     const core::ConfigNode s = core::ConfigNode::load_file(summary.string());
     counts.wall_time = s.number_or("wall_time", 0.0);
   }
-  (void)config;
   return counts;
 }
 
@@ -244,7 +243,7 @@ RunFolder read_run_folder(const std::string& dir, const ReadOptions& options) {
   const CsvTable knots = read_csv(require_file(dir, "plan_knots.csv"),
                                   {knot_columns, {"plane", "sequence", "k", "t"}});
   run.plans = plans_from_knots(knots, run.aircraft);
-  run.counts = read_counts(dir, run.config);
+  run.counts = read_counts(dir);
   return run;
 }
 
