@@ -23,6 +23,8 @@ target_link_libraries(wingswarm PRIVATE wingswarm::analysis CLI11::CLI11 wingswa
 
 wingswarm_add_gtest(NAME analysis_csv_table_test LABEL unit
   SOURCES tests/csv_table_test.cpp LIBS wingswarm::analysis)
+wingswarm_add_gtest(NAME analysis_json_writer_test LABEL unit
+  SOURCES tests/json_writer_test.cpp LIBS wingswarm::analysis)
 wingswarm_add_gtest(NAME analysis_run_folder_reader_test LABEL unit
   SOURCES tests/run_folder_reader_test.cpp LIBS wingswarm::analysis)
 # Flies short simulated flights, then runs the wingswarm program on them.

@@ -111,7 +111,7 @@ std::vector<ScenarioStudy> study(const std::vector<FlightOutcome>& outcomes,
       st.total_trials += o.trials;
       st.total_violations += o.violations;
       st.mean_wall += o.wall_time;
-      st.mean_cpu += o.cpu_time;
+      st.mean_cpu += o.cpu_time > 0.0 ? o.cpu_time : o.wall_time;  // older trials.yaml: no CPU
       st.duration = o.flight.duration;
     }
     if (st.flights.empty()) continue;
