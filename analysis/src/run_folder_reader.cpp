@@ -30,6 +30,9 @@ std::vector<std::string> concat(std::vector<std::string> a, const std::vector<st
   return a;
 }
 
+// A whole number that fits an unsigned 32-bit id.
+bool is_count(double v) { return v >= 0.0 && v <= 4294967295.0 && v == std::floor(v); }
+
 std::string require_file(const std::string& dir, const std::string& file) {
   const std::string path = (fs::path(dir) / file).string();
   if (!fs::is_regular_file(path)) {
@@ -116,9 +119,7 @@ metrics::FlightRecord flight_from_truth(const CsvTable& truth) {
   std::map<std::uint32_t, std::size_t> index;  // plane id -> track
   metrics::FlightRecord flight;
   for (std::size_t r = 0; r < truth.rows(); ++r) {
-    if (plane[r] < 0 || plane[r] != std::floor(plane[r])) {
-      truth.fail(r, "plane", "not a plane number");
-    }
+    if (!is_count(plane[r])) truth.fail(r, "plane", "not a plane number");
     const auto id = static_cast<std::uint32_t>(plane[r]);
     auto it = index.find(id);
     if (it == index.end()) {
@@ -177,6 +178,8 @@ std::vector<metrics::PlanRecord> plans_from_knots(const CsvTable& knots,
   std::size_t r = 0;
   while (r < knots.rows()) {
     const std::size_t first = r;
+    if (!is_count(plane[first])) knots.fail(first, "plane", "not a plane number");
+    if (!is_count(seq[first])) knots.fail(first, "sequence", "not a sequence number");
     while (r < knots.rows() && plane[r] == plane[first] && seq[r] == seq[first]) ++r;
     const std::size_t n = r - first;
     if (n < 2) knots.fail(first, "k", "a plan needs at least 2 knots, has " + std::to_string(n));

@@ -206,6 +206,23 @@ TEST_F(RunFolderReader, APlanOfOneKnotNamesTheLine) {
             std::string::npos);
 }
 
+TEST_F(RunFolderReader, APlaneNumberThatIsNoWholeNumberNamesTheLine) {
+  std::ostringstream knots;
+  knots << "plane,sequence,t0,k,t," << join(state_columns())
+        << ",u_aileron_rate,u_elevator_rate,u_rudder_rate,u_throttle\n"
+        << "-1" << knot_row(0, 0.02).substr(1) << '\n';
+  write("plan_knots.csv", knots.str());
+  EXPECT_NE(read_error().find("plan_knots.csv:2:1 (column 'plane'): not a plane number"),
+            std::string::npos);
+  std::ostringstream truth;
+  truth << "t,plane," << join(state_columns()) << ",vx_W,vy_W,vz_W,wind_x,wind_y,wind_z\n"
+        << "0.02,1.5" << truth_row(0.02, 1).substr(6) << '\n';
+  write("truth.csv", truth.str());
+  EXPECT_NE(read_error().find("truth.csv:2:2 (column 'plane'): not a plane number"),
+            std::string::npos)
+      << read_error();
+}
+
 TEST_F(RunFolderReader, ABadNumberInConfigNamesTheKey) {
   write("config.yaml", "seed: 1\nscenario:\n  name: box\n  planes: 2\n  duration: soon\n");
   const std::string e = read_error();
