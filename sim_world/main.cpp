@@ -77,6 +77,22 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--delay", sim.messages.delay, "plan transport delay [s]")
       ->check(CLI::Range(0.005, 5.0));
+  app.add_option("--jitter", sim.messages.jitter, "extra plan delay, uniform in [0, jitter] [s]")
+      ->check(CLI::Range(0.0, 5.0));
+  app.add_option("--reorder", sim.messages.reorder,
+                 "probability a plan message is held back past the sender's next plan")
+      ->check(CLI::Range(0.0, 1.0));
+  int replan_phases = -1;
+  app.add_option("--replan-phases", replan_phases,
+                 "distinct replanning phases (0: one per plane, 1: all at once)")
+      ->check(CLI::Range(0, 16));
+  double retry_separation = -1.0;
+  app.add_option("--retry-separation", retry_separation,
+                 "separation of the last retry of a failed solve [m] (0: none)")
+      ->check(CLI::Range(0.0, 5.0));
+  int max_iterations = -1;
+  app.add_option("--max-iterations", max_iterations, "planner iteration limit per solve")
+      ->check(CLI::Range(1, 10000));
   app.add_option("--model-error", sim.world.model_error,
                  "truth parameters scaled by 1 + U(-e, e)")->check(CLI::Range(0.0, 0.49));
   app.add_option("--position-noise", sim.world.position_noise, "mocap sigma [m]")
@@ -104,6 +120,9 @@ int main(int argc, char** argv) {
     config.messages = sim.messages;
     config.out_dir = out_dir;
     if (separation >= 0.0) config.planner.separation = separation;
+    if (replan_phases >= 0) config.replan_phases = replan_phases;
+    if (retry_separation >= 0.0) config.retry_separation = retry_separation;
+    if (max_iterations > 0) config.planner.max_iterations = max_iterations;
     std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
                 config.scenario.planes, config.scenario.duration,
                 static_cast<unsigned long long>(config.seed), out_dir.empty() ? "" : ", run folder ",

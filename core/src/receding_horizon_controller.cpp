@@ -35,6 +35,8 @@ void RecedingHorizonSettings::validate() const {
   if (!(cruise_speed > 0.0)) fail("cruise_speed must be > 0");
   if (!(horizon > 0.0)) fail("horizon must be > 0");
   if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
+  if (std::isinf(replan_phase)) fail("replan_phase must be finite or NaN");
+  if (std::isinf(fallback_altitude)) fail("fallback_altitude must be finite or NaN");
   if (!(fallback_altitude_error_limit > 0.0)) fail("fallback_altitude_error_limit must be > 0");
   if (!(fallback_heading_error_limit > 0.0)) fail("fallback_heading_error_limit must be > 0");
   if (!return_center.allFinite() || (return_half_extent.array() < 0.0).any()) {
@@ -122,7 +124,8 @@ InputVector RecedingHorizonController::law_input(Law law, double t, const StateV
         xr(ix::kYaw) = x(ix::kYaw) + std::clamp(err, -lim, lim);
       }
       const double z = x(ix::kPz);
-      const double z_target = std::clamp(z, settings_.safe_z_min, settings_.safe_z_max);
+      const double z_hold = std::isnan(settings_.fallback_altitude) ? z : settings_.fallback_altitude;
+      const double z_target = std::clamp(z_hold, settings_.safe_z_min, settings_.safe_z_max);
       const double lim = settings_.fallback_altitude_error_limit;
       xr(ix::kPz) = z + std::clamp(z_target - z, -lim, lim);
       return trim_u_ - fallback_k_ * tracking_error(x, xr);
@@ -261,6 +264,11 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     active_ = true;
     stats_.activation_time = t;
     next_switch_ = t;
+    if (!std::isnan(settings_.replan_phase)) {
+      const double big_t = settings_.replan_interval;
+      next_switch_ = settings_.replan_phase +
+                     big_t * std::ceil((t - settings_.replan_phase) / big_t - 1e-6);
+    }
   }
   if (active_ && t >= next_switch_ - kTimeEps) {
     if (pending_) {  // no answer arrived for this switch time

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
+#include <vector>
 
 #include "test_support.hpp"
 #include "wingswarm/core/integrator.hpp"
@@ -31,6 +33,14 @@ struct Loop {
                                                       PlannerSettings::defaults(model.parameters()));
     truth = controller->trim_state();
     truth.segment<3>(ix::kPx) << -2.0, -2.0, altitude;  // on the bottom edge, heading +x
+  }
+
+  // A fresh controller with settings s on the default box (trim from the current one).
+  void use(const RecedingHorizonSettings& s) {
+    GoalShape shape;
+    shape.trim = controller->trim_state();
+    controller = std::make_unique<RecedingHorizonController>(
+        model, 1, s, std::make_unique<BoxPattern>(BoxPatternSettings{}, shape));
   }
 
   // Flies `duration` with perfect measurements; `solve` false makes every solve fail.
@@ -149,6 +159,45 @@ TEST(RecedingHorizonController, PassiveUntilThePositionThresholdIsCrossed) {
   EXPECT_GT(loop.controller->stats().requests, 0u);
 }
 
+TEST(RecedingHorizonController, AReplanningPhasePutsEverySwitchOnItsGrid) {
+  // GIVEN a controller whose switches lie on 0.06 + m 0.2 s, activated at once at t = 0.1
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.replan_phase = 0.06;
+  loop.use(s);
+  std::vector<double> posed;
+  for (int i = 5; i < 60; ++i) {
+    const double t = 0.02 * i;
+    const ControlOutput out = loop.controller->update(t, from_state_vector(1, t, loop.truth));
+    if (out.planning_due) {
+      posed.push_back(t);
+      loop.controller->accept(loop.optimizer->solve(*loop.controller->planning_problem()), t);
+    }
+    loop.truth = rk4_integrate(loop.model, loop.truth, out.u, 0.02, 5e-3);
+  }
+  // THEN problems are posed at 0.26, 0.46, ... (not at the activation time 0.1)
+  ASSERT_GE(posed.size(), 4u);
+  for (std::size_t k = 0; k < posed.size(); ++k) EXPECT_NEAR(posed[k], 0.26 + 0.2 * k, 1e-9);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kTracking);
+}
+
+TEST(RecedingHorizonController, FallbackReturnsToItsLaneAltitude) {
+  // GIVEN a plane at 2.6 m with lane altitude 2.0 m and no solver
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.fallback_altitude = 2.0;
+  loop.use(s);
+  loop.truth(ix::kPz) = 2.6;
+  bool ok = true;
+  // WHEN it flies the fallback for 3 s
+  loop.fly(0.0, 3.0, false, &ok);
+  // THEN it has descended to its lane (a fallback holding 2.6 m would stay there)
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kFallback);
+  std::printf("  after 3 s of fallback from 2.6 m: z %.3f m\n", loop.truth(ix::kPz));
+  EXPECT_NEAR(loop.truth(ix::kPz), 2.0, 0.15);
+}
+
 TEST(RecedingHorizonController, LateResultsAreCountedAndIgnored) {
   Loop loop;
   bool ok = true;
@@ -172,6 +221,9 @@ TEST(RecedingHorizonController, InvalidSettingsThrow) {
   EXPECT_THROW(s.validate(), std::invalid_argument);
   s = {};
   s.safe_z_min = 3.5;
+  EXPECT_THROW(s.validate(), std::invalid_argument);
+  s = {};
+  s.replan_phase = std::numeric_limits<double>::infinity();
   EXPECT_THROW(s.validate(), std::invalid_argument);
 }
 

@@ -94,6 +94,7 @@ struct Plane {
   Mocap mocap;
   std::unique_ptr<core::RecedingHorizonController> controller;
   std::unique_ptr<core::TrajectoryOptimizer> optimizer;
+  std::unique_ptr<core::TrajectoryOptimizer> retry_optimizer;  // at retry_separation, or null
   std::unique_ptr<core::GeofenceMonitor> fence;
   PlaneSummary summary;
   double tracking_error_sum = 0.0;
@@ -127,6 +128,10 @@ SimConfig SimConfig::defaults(const std::string& aircraft_file) {
   // the machine's load.
   c.planner.cpu_time_budget = 1e4;
   c.planner.wall_time_budget = 0.0;
+  // Plan centres 0.9 m apart (the planner's default is 0.7 m): the airframe boxes (0.60 long,
+  // 0.61 span) touch up to 0.87 m apart centre to centre, and with 0.7 m the 3-plane boxes
+  // collided while both planes tracked plans that kept 0.78-0.86 m (docs/controller.md).
+  c.planner.separation = 0.9;
   c.geofence.constrain(&c.planner, c.geofence_inset);
   return c;
 }
@@ -150,6 +155,14 @@ void SimConfig::validate() const {
   }
   if (!(messages.loss >= 0.0 && messages.loss <= 1.0)) fail("loss must be in [0, 1]");
   if (!(messages.delay >= world.physics_step)) fail("delay must be at least one physics step");
+  if (!(messages.jitter >= 0.0) || !(messages.reorder >= 0.0 && messages.reorder <= 1.0) ||
+      !(messages.reorder_hold >= 0.0)) {
+    fail("jitter and reorder_hold must be >= 0, reorder in [0, 1]");
+  }
+  if (replan_phases < 0) fail("replan_phases must be >= 0");
+  if (!(retry_separation >= 0.0) || !(goal_clearance_margin >= 0.0)) {
+    fail("retry_separation and goal_clearance_margin must be >= 0");
+  }
   if (world.position_noise < 0 || world.attitude_noise < 0 || world.model_error < 0 ||
       world.model_error >= 0.5 || world.gust_sigma < 0 || !(world.gust_time_constant > 0)) {
     fail("noise, gust and model-error settings must be >= 0 (model_error < 0.5)");
@@ -207,7 +220,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  launch_attitude_noise: " << w.launch_attitude_noise
     << "\n  launch_lead: " << w.launch_lead << "\n";
   o << "messages:\n  loss: " << c.messages.loss << "\n  delay: " << c.messages.delay
-    << "  # [s]\n";
+    << "  # [s]\n  jitter: " << c.messages.jitter << "  # [s]\n  reorder: " << c.messages.reorder
+    << "\n  reorder_hold: " << c.messages.reorder_hold << "  # [s]\n";
   const core::RecedingHorizonSettings& r = c.controller;
   o << "controller:\n  replan_interval: " << r.replan_interval
     << "\n  control_period: " << r.control_period << "\n  prediction_step: " << r.prediction_step
@@ -224,6 +238,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  goal_clearance_window: " << r.goal_clearance_window
     << "\n  goal_lateral_step: " << r.goal_lateral_step
     << "\n  goal_vertical_step: " << r.goal_vertical_step << "\n";
+  o << "replan_phases: " << c.replan_phases << "  # 0: one per plane\nfallback_to_pattern_altitude: "
+    << (c.fallback_to_pattern_altitude ? "true" : "false") << "\n";
   const core::PlannerSettings& p = c.planner;
   o << "planner:\n  intervals: " << p.intervals << "\n  h_min: " << p.h_min
     << "\n  h_max: " << p.h_max << "\n  q: ";
@@ -254,6 +270,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  z_min: " << c.geofence.z_min << "\n  z_max: " << c.geofence.z_max
     << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
+    << "\nretry_separation: " << c.retry_separation
+    << "  # [m]\ngoal_clearance_margin: " << c.goal_clearance_margin << "  # [m]"
     << "\nfallback_return_margin: " << c.fallback_return_margin
     << "\n";
   return o.str();
@@ -289,7 +307,7 @@ SimResult run_simulation(const SimConfig& config) {
   run.open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
                          "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
                          "min_clearance_margin", "collision_constraints", "peers_considered",
-                         "peers_total", "h", "sequence"});
+                         "peers_total", "h", "sequence", "attempts", "relaxed"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -334,6 +352,20 @@ SimResult run_simulation(const SimConfig& config) {
     double fraction = static_cast<double>(i) / n;
     if (const auto* b = dynamic_cast<const core::BoxPattern*>(pattern.get())) {
       fraction = b->edge_middle(i) / b->perimeter();
+      // Alternating boxes of 2-4 planes: launched at edge middles (in counter-clockwise loop
+      // terms: 0 bottom, 1 right, 2 top, 3 left) chosen so that clockwise/counter-clockwise
+      // pairs first meet after about 1.15-1.7 s (a gap of at least half the loop), with one
+      // pair of the 4-plane layout at 0.6 s (no 4-point layout avoids it). The edge-middle
+      // layout in flight order made the first pair meet at a corner 0.6 s after the throw,
+      // where the later plane's first cold solves found no plan (docs/controller.md).
+      static constexpr int kEdges[3][4] = {{0, 2, 0, 0}, {0, 2, 3, 0}, {0, 2, 3, 1}};
+      if (n >= 2 && n <= 4) {
+        const double s_ccw = b->edge_middle(kEdges[n - 2][i]);
+        // The clockwise pattern is the mirror image in y: its own arc length s' reaches the
+        // counter-clockwise loop's point s at s' = P/2 - s.
+        const double s_own = (i % 2 == 1) ? 0.5 * b->perimeter() - s_ccw : s_ccw;
+        fraction = std::fmod(s_own / b->perimeter() + 1.0, 1.0);
+      }
     }
     Eigen::Vector3d p_launch;
     double yaw = 0.0;
@@ -341,6 +373,10 @@ SimResult run_simulation(const SimConfig& config) {
     const Eigen::Vector3d heading(std::cos(yaw), std::sin(yaw), 0.0);
 
     core::RecedingHorizonSettings cs = config.controller;
+    if (cs.goal_clearance > 0.0) {
+      cs.goal_clearance =
+          std::max(cs.goal_clearance, config.planner.separation + config.goal_clearance_margin);
+    }
     cs.return_center = config.geofence.center;
     cs.return_half_extent =
         Eigen::Vector2d(0.5 * config.geofence.size_x, 0.5 * config.geofence.size_y).array() -
@@ -350,11 +386,22 @@ SimResult run_simulation(const SimConfig& config) {
       cs.goal_min(a) = config.planner.x_min(kPx + a) + 0.1;
       cs.goal_max(a) = config.planner.x_max(kPx + a) - 0.1;
     }
+    {
+      const int groups = config.replan_phases == 0 ? n : config.replan_phases;
+      const double phase = big_t * static_cast<double>(i % groups) / groups;
+      cs.replan_phase = period * std::round(phase / period);
+    }
+    if (config.fallback_to_pattern_altitude) cs.fallback_altitude = altitude;
     cs.activation_normal = heading;
     cs.activation_offset = heading.dot(p_launch);
     pl.controller = std::make_unique<core::RecedingHorizonController>(nominal, pl.id, cs,
                                                                       std::move(pattern));
     pl.optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
+    if (config.retry_separation > 0.0 && config.retry_separation < config.planner.separation) {
+      core::PlannerSettings relaxed = config.planner;
+      relaxed.separation = config.retry_separation;
+      pl.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, relaxed);
+    }
     pl.fence = std::make_unique<core::GeofenceMonitor>(config.geofence);
 
     std::mt19937_64 model_rng = stream(config.seed, static_cast<std::uint64_t>(i), kModel);
@@ -376,6 +423,8 @@ SimResult run_simulation(const SimConfig& config) {
   }
   std::mt19937_64 message_rng = stream(config.seed, 0, kMessages);
   std::bernoulli_distribution lost(config.messages.loss);
+  std::bernoulli_distribution held_back(config.messages.reorder);
+  std::uniform_real_distribution<double> jitter(0.0, 1.0);
   std::multimap<double, PendingMessage> in_flight;  // by delivery time, FIFO for equal times
 
   SimResult result;
@@ -396,7 +445,9 @@ SimResult run_simulation(const SimConfig& config) {
     while (!in_flight.empty() && in_flight.begin()->first <= t + 1e-9) {
       const PendingMessage& m = in_flight.begin()->second;
       Plane& to = planes[m.to - 1];
-      to.controller->receive(m.plan);
+      if (to.controller->receive(m.plan) != core::PlanRejection::kAccepted) {
+        ++to.summary.plans_rejected;
+      }
       ++to.summary.plans_received;
       in_flight.erase(in_flight.begin());
     }
@@ -445,6 +496,8 @@ SimResult run_simulation(const SimConfig& config) {
           const core::PlanningProblem* problem = pl.controller->planning_problem();
           const double w0 = wall_seconds();
           core::PlanResult r = pl.optimizer->solve(*problem);
+          int attempts = 1;
+          bool relaxed_used = false;
           if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
             // A warm start near a previous plan can sit in a poor basin during an encounter; try
             // once more from the straight-line guess, in the same interval.
@@ -453,7 +506,18 @@ SimResult run_simulation(const SimConfig& config) {
             cold.initial_guess = nullptr;
             cold.warm_start_multipliers = false;
             r = pl.optimizer->solve(cold);
+            ++attempts;
             ++pl.summary.retries;
+          }
+          if (!r.usable() && pl.retry_optimizer) {
+            pl.iterations_sum += r.iterations;
+            core::PlanningProblem relaxed = *problem;
+            relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
+            r = pl.retry_optimizer->solve(relaxed);
+            ++attempts;
+            relaxed_used = true;
+            ++pl.summary.separation_retries;
+            if (r.usable()) ++pl.summary.separation_rescues;
           }
           const double wall = wall_seconds() - w0;
           ++pl.summary.solves;
@@ -476,7 +540,8 @@ SimResult run_simulation(const SimConfig& config) {
                             static_cast<double>(r.collision_constraints),
                             static_cast<double>(r.peers_considered),
                             static_cast<double>(r.peers_total),
-                            r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq)});
+                            r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq),
+                            static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0});
           if (shared) {
             const auto& xs = r.plan.knot_states();
             const auto& us = r.plan.knot_inputs();
@@ -494,7 +559,12 @@ SimResult run_simulation(const SimConfig& config) {
                 ++other.summary.plans_lost;
                 continue;
               }
-              in_flight.emplace(t + config.messages.delay, PendingMessage{other.id, *shared});
+              double delay = config.messages.delay + config.messages.jitter * jitter(message_rng);
+              if (held_back(message_rng)) {
+                delay += config.messages.reorder_hold;
+                ++other.summary.plans_held_back;
+              }
+              in_flight.emplace(t + delay, PendingMessage{other.id, *shared});
             }
           }
         }
@@ -742,10 +812,13 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
       << "\n    activation_time: " << p.controller.activation_time
       << "\n    solves: " << p.solves << "\n    solve_wall_mean: " << p.solve_wall_mean
       << "\n    solve_wall_max: " << p.solve_wall_max << "\n    iterations_mean: " << p.iterations_mean
-      << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries << "\n    altitude_violations: " << p.altitude_violations
+      << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries
+      << "\n    separation_retries: " << p.separation_retries
+      << "\n    separation_rescues: " << p.separation_rescues << "\n    altitude_violations: " << p.altitude_violations
       << "\n    geofence_violations: " << p.geofence_violations
       << "\n    time_outside: " << p.time_outside << "\n    plans_received: " << p.plans_received
-      << "\n    plans_lost: " << p.plans_lost << "\n";
+      << "\n    plans_lost: " << p.plans_lost << "\n    plans_held_back: " << p.plans_held_back
+      << "\n    plans_rejected: " << p.plans_rejected << "\n";
   }
   return o.str();
 }

@@ -37,10 +37,16 @@ struct WorldSettings {
   double launch_lead = 0.4;        ///< throws start this far before the activation plane [m]
 };
 
-/// Plans between planes.
+/// Plans between planes: each (plan, receiver) message is lost with probability `loss`; else it
+/// arrives after delay + U(0, jitter), or, with probability `reorder`, reorder_hold later still
+/// (after the sender's next plan, which the receiver then holds: the late one is rejected as out
+/// of order). All draws from one seeded stream, in a fixed order.
 struct MessageSettings {
   double loss = 0.0;    ///< probability that one receiver misses one plan [-]
   double delay = 0.01;  ///< transport delay [s] (>= one physics step)
+  double jitter = 0.0;  ///< extra delay, uniform in [0, jitter] [s]
+  double reorder = 0.0; ///< probability that a message is held back by reorder_hold [-]
+  double reorder_hold = 0.25;  ///< [s], > T makes it arrive after the sender's next plan
 };
 
 /// Which pattern, how many planes, how long.
@@ -67,6 +73,19 @@ struct SimConfig {
   /// A failed warm-started solve is retried once from the straight-line guess (same interval;
   /// both solves count in the measured wall time).
   bool retry_cold = true;
+  /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
+  /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
+  /// stale plan running out and a fallback flying blind. 0: no such retry. [m]
+  double retry_separation = 0.7;
+  /// Goals are moved off peers' plans that pass within separation + this of them (the goal
+  /// deconfliction's clearance, never below the controller's goal_clearance) [m].
+  double goal_clearance_margin = 0.4;
+  /// Replanning phases: plane i (from 0) replans at (i mod G) T / G (rounded to control periods)
+  /// + m T, G = replan_phases; 0: one phase per plane (all replan in turn, each against the
+  /// others' newest plans), 1: all at once.
+  int replan_phases = 0;
+  /// The fallback flies back to the plane's pattern altitude (else it holds its altitude).
+  bool fallback_to_pattern_altitude = true;
   /// The fallback turns back toward the centre once this close to the geofence's sides [m].
   double fallback_return_margin = 1.0;
   std::string out_dir;           ///< run folder; empty: none
@@ -86,6 +105,8 @@ struct PlaneSummary {
   std::uint64_t solves = 0;
   std::uint64_t overruns = 0;            ///< solves whose wall time exceeded T
   std::uint64_t retries = 0;             ///< cold retries after a failed warm solve
+  std::uint64_t separation_retries = 0;  ///< retries at retry_separation
+  std::uint64_t separation_rescues = 0;  ///< of which gave a usable plan
   double solve_wall_mean = 0.0;          ///< [s]
   double solve_wall_max = 0.0;           ///< [s]
   double iterations_mean = 0.0;
@@ -94,6 +115,8 @@ struct PlaneSummary {
   double time_outside = 0.0;             ///< [s]
   std::uint64_t plans_received = 0;
   std::uint64_t plans_lost = 0;
+  std::uint64_t plans_held_back = 0;     ///< messages to this plane held back (reordering)
+  std::uint64_t plans_rejected = 0;      ///< received plans the obstacle map refused (older etc.)
   double tracking_fraction() const {
     return tracking_samples == 0 ? 0.0
                                  : static_cast<double>(tracking_within) / tracking_samples;

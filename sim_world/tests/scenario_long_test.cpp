@@ -1,8 +1,13 @@
-// The issue's result targets: 120 s flights, seeds 1-5, moderate noise and 5 % model error
-// (label scenario-long; not run by CI: about 3-6 minutes per 3-plane flight on one core today).
+// The issue's result targets: 120 s flights, seeds 1-5, moderate noise and 5 % model error,
+// plan messages lost (10 %), delayed (10-20 ms) and reordered (5 %) (label scenario-long; not
+// run by CI: 5-15 minutes per multi-plane flight on the shared development machine today).
+// The real-time target (a 3-plane box at least 3x faster than real time) is asserted too; it
+// depends on the machine and its load, and was not met when this was written
+// (docs/controller.md).
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
 
 #include "swarm_simulator.hpp"
 #include "wingswarm/core/aircraft.hpp"
@@ -25,6 +30,8 @@ TEST_P(LongScenario, MeetsTheIssueTargets) {
   cfg.scenario.duration = 120.0;
   cfg.seed = static_cast<std::uint64_t>(seed);
   cfg.messages.loss = 0.1;
+  cfg.messages.jitter = 0.01;
+  cfg.messages.reorder = 0.05;
   const SimResult r = run_simulation(cfg);
   std::printf("%s", summary_text(cfg, r).c_str());
   EXPECT_EQ(r.altitude_violations(), 0u);
@@ -33,6 +40,16 @@ TEST_P(LongScenario, MeetsTheIssueTargets) {
     EXPECT_GE(r.tracking_fraction(), 0.93);
   } else {
     EXPECT_EQ(r.collisions, 0u);
+    double paper_min = 0.0, paper_mean = 0.0;
+    if (paper_distances(c.scenario, c.planes, &paper_min, &paper_mean)) {
+      std::printf("  %s %d planes seed %d: min distance %.3f m (paper %.3f), average closest "
+                  "pair %.3f m (paper %.2f)\n",
+                  c.scenario, c.planes, seed, r.min_distance, paper_min, r.mean_closest_pair,
+                  paper_mean);
+    }
+  }
+  if (std::string(c.scenario) == "box" && c.planes == 3) {
+    EXPECT_GE(r.real_time_factor(), 3.0) << "the issue's real-time target";
   }
 }
 

@@ -1,5 +1,6 @@
 // Short flights of the paper's scenarios, run in CI (label scenario). Moderate noise and 5 %
-// model error (the SimConfig defaults).
+// model error (the SimConfig defaults); plan messages lost (10 %), delayed (10-20 ms) and
+// reordered (5 % held back past the sender's next plan).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -18,6 +19,8 @@ SimResult fly(const char* scenario, int planes, double duration, std::uint64_t s
   c.scenario.duration = duration;
   c.seed = seed;
   c.messages.loss = loss;
+  c.messages.jitter = 0.01;
+  c.messages.reorder = loss > 0.0 ? 0.05 : 0.0;
   const SimResult r = run_simulation(c);
   std::printf("%s", summary_text(c, r).c_str());
   return r;
@@ -35,7 +38,11 @@ TEST(Scenario, ThreePlaneAlternatingBoxFor20SecondsHasNoCollision) {
   const SimResult r = fly("box", 3, 20.0, 1, 0.1);
   EXPECT_EQ(r.collisions, 0u);
   EXPECT_EQ(r.altitude_violations(), 0u);
-  EXPECT_GT(r.min_distance, 0.3);
+  EXPECT_EQ(r.geofence_violations(), 0u);
+  EXPECT_GT(r.min_distance, 0.6);
+  std::uint64_t held = 0;
+  for (const PlaneSummary& p : r.planes) held += p.plans_held_back;
+  EXPECT_GT(held, 0u);
 }
 
 }  // namespace

@@ -59,6 +59,31 @@ TEST(SwarmSimulator, TotalMessageLossMeansNoPeerPlanArrives) {
   }
 }
 
+TEST(SwarmSimulator, HeldBackPlansArriveAfterNewerOnesAndAreRejectedAsOutOfOrder) {
+  // GIVEN every message held back past the sender's next plan, half of them (seeded)
+  SimConfig c = short_config(2, 2.0);
+  c.messages.reorder = 0.5;
+  c.messages.jitter = 0.02;
+  const SimResult a = run_simulation(c);
+  const SimResult b = run_simulation(c);
+  for (std::size_t i = 0; i < a.planes.size(); ++i) {
+    const PlaneSummary& p = a.planes[i];
+    // THEN some arrive after a newer plan of the same sender and the obstacle map refuses them
+    EXPECT_GT(p.plans_held_back, 0u);
+    EXPECT_GT(p.plans_rejected, 0u);
+    EXPECT_LE(p.plans_rejected, p.plans_held_back);
+    // AND the draws are seeded: the same run twice is the same run
+    EXPECT_EQ(p.plans_held_back, b.planes[i].plans_held_back);
+    EXPECT_EQ(p.plans_rejected, b.planes[i].plans_rejected);
+    EXPECT_EQ(p.tracking_error_mean, b.planes[i].tracking_error_mean);
+  }
+  c.messages.reorder = 0.0;
+  for (const PlaneSummary& p : run_simulation(c).planes) {
+    EXPECT_EQ(p.plans_held_back, 0u);
+    EXPECT_EQ(p.plans_rejected, 0u);  // jitter 0.02 s < T: no reordering
+  }
+}
+
 TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   const std::string dir =
       (std::filesystem::temp_directory_path() / "wingswarm_sim_run_folder_test").string();
@@ -102,6 +127,9 @@ TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
   EXPECT_THROW(run_simulation(c), std::invalid_argument);
   c = short_config(1, 1.0);
   c.messages.delay = 0.0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = short_config(1, 1.0);
+  c.messages.reorder = 1.5;
   EXPECT_THROW(c.validate(), std::invalid_argument);
   c = short_config(1, 1.0);
   c.world.physics_step = 0.003;  // control period not a whole number of steps

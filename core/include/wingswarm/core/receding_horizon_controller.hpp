@@ -47,8 +47,18 @@ struct RecedingHorizonSettings {
   /// Activation half-space n . p_W >= offset (n need not be unit; -inf offset: active at once).
   Eigen::Vector3d activation_normal = Eigen::Vector3d::UnitX();
   double activation_offset = -std::numeric_limits<double>::infinity();  ///< [m]
+  /// Replanning phase: switch times are replan_phase + m T on the swarm clock (the first one at
+  /// or after activation). Planes with different phases replan in turn, each against the others'
+  /// newest plans, so that of two plans flown at the same time one was planned against the other
+  /// (planes replanning at the same instant each plan against the other's previous plan).
+  /// NaN: the first switch at activation.
+  double replan_phase = std::numeric_limits<double>::quiet_NaN();  ///< [s]
   double safe_z_min = 1.5;          ///< safe altitude band of the fallback [m]
   double safe_z_max = 3.0;          ///< [m]
+  /// Altitude the fallback returns to (clamped into the safe band), e.g. the plane's own pattern
+  /// altitude, so that planes on fallback keep their vertical lanes. NaN: hold the current
+  /// altitude inside the band.
+  double fallback_altitude = std::numeric_limits<double>::quiet_NaN();  ///< [m]
   double fallback_altitude_error_limit = 0.5;  ///< altitude error the fallback acts on, clamped [m]
   /// Outside the rectangle return_center +- return_half_extent (W, x and y) the fallback does not
   /// hold wings level but turns toward return_center (heading error clamped to
