@@ -180,6 +180,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
   double total_iterations = 0.0;
   for (int it : iterations) total_iterations += it;
   state.counters["total_iters"] = total_iterations;
+  state.counters["max_iters"] = iterations.back();
   state.counters["unusable"] = unusable;
   state.counters["solves"] = static_cast<double>(times.size());
   if (peers > 0) state.counters["min_sep_m"] = min_separation;

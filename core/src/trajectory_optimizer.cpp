@@ -217,6 +217,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
     build_collision_rows();
     build_interval_patterns();
     build_hessian_structure();
+    for (int i = 0; i < kNz; ++i) {
+      if (pattern_.hess.row(i).any()) hess_active_.push_back(i);
+    }
     knot_f_.resize(static_cast<std::size_t>(n_knots_));
     knot_a_.resize(static_cast<std::size_t>(n_knots_));
     knot_b_.resize(static_cast<std::size_t>(n_knots_));
@@ -462,10 +465,19 @@ class TrajectoryNlp : public Ipopt::TNLP {
       midpoint_jacobian(k, h, &mm);
       Eigen::Matrix<double, kNx, kNz> jc;
       jc << mid_a_[k], mid_b_[k];
-      // 4h/6 lambda' f(z_c): M' H_f(z_c) M.
+      // 4h/6 lambda' f(z_c): M' H_f(z_c) M, over the rows and columns of H_f that can be nonzero
+      // (positions and throttle never are), lower triangle only (scatter_interval reads no more).
       ZMatrix hc;
       model_.weighted_hessian(mid_x_[k], mid_u_[k], (4.0 * h / 6.0) * lam, &hc);
-      hi.noalias() += mm.transpose() * hc * mm;
+      const int na = static_cast<int>(hess_active_.size());
+      Eigen::Matrix<double, Eigen::Dynamic, kNv, 0, kNz, kNv> ma(na, kNv), tm(na, kNv);
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kNz, kNz> ha(na, na);
+      for (int i = 0; i < na; ++i) {
+        ma.row(i) = mm.row(hess_active_[i]);
+        for (int j = 0; j < na; ++j) ha(i, j) = hc(hess_active_[i], hess_active_[j]);
+      }
+      tm.noalias() = ha * ma;
+      hi.triangularView<Eigen::Lower>() += ma.transpose() * tm;
       // Gradient of phi = lambda' f(z_c) over the interval's variables, and its x_c part g.
       const Eigen::Matrix<double, kNz, 1> jcl = jc.transpose() * lam;
       const Eigen::Matrix<double, kNv, 1> grad_phi = mm.transpose() * jcl;
@@ -1010,6 +1022,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::vector<int> interval_index_;
   std::vector<std::pair<int, int>> jac_entries_;  // (defect row, interval column) of one interval
   Eigen::Matrix<int, kNv, kNv> hess_pattern_;
+  std::vector<int> hess_active_;  // z indices of the model Hessian's structurally nonzero rows
 
   bool values_ready_ = false, jacobians_ready_ = false;
   Eigen::VectorXd cached_x_;
@@ -1055,6 +1068,17 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
   o.SetNumericValue("acceptable_obj_change_tol", settings_.acceptable_objective_change);
   o.SetIntegerValue("max_iter", settings_.max_iterations);
   o.SetNumericValue("max_cpu_time", settings_.cpu_time_budget);
+  // Linear algebra (docs/performance.md, callgrind on 50 warm replans): MUMPS's matching and
+  // scaling of the KKT matrix cost about 6 % of the instructions and change no iteration count
+  // at this size; Ipopt's default of one iterative-refinement solve per step even when the first
+  // solve's residual is already small another 7 % (it still refines when the residual is large).
+  o.SetIntegerValue("mumps_permuting_scaling", 0);
+  o.SetIntegerValue("mumps_scaling", 0);
+  o.SetIntegerValue("min_refinement_steps", 0);
+  // Mehrotra's affine-scaling corrector in the adaptive barrier update's free mode: one more
+  // back-solve per iteration, no more factorizations, and fewer iterations (50 replans with 3
+  // peers: 647 -> 525 warm, 742 -> 712 cold; without peers 358 -> 311 warm, 572 -> 516 cold).
+  o.SetStringValue("corrector_type", "affine");
   for (const auto& [name, value] : settings_.ipopt_options) {
     // Numeric if it parses as one, else integer, else string.
     char* end = nullptr;
@@ -1128,17 +1152,26 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   const bool warm = problem.warm_start_multipliers && last_.valid &&
                     last_.intervals == settings_.intervals;
   if (warm) {
-    // The adaptive barrier update ignores mu_init; a warm start needs the monotone one.
-    o.SetStringValue("mu_strategy", "monotone");
+    // The previous plan and multipliers, with the adaptive barrier update and the probing
+    // (Mehrotra) oracle, variables pushed 1e-2 inside their bounds. With peers the shifted plan
+    // violates the moved goal box and some half-space rows, and the monotone update from
+    // mu_init = 1e-6 with 1e-6 pushes crawled through tens of steps cut short by the
+    // fraction-to-boundary rule. 50 warm replans (docs/performance.md), 3 peers: 925 iterations
+    // monotone, 647 adaptive, 522 with the affine corrector; no peers: 314, 358, 309. Here
+    // mu_init only sets the first iteration's barrier.
+    o.SetStringValue("mu_strategy", "adaptive");
+    o.SetStringValue("mu_oracle", "probing");
     o.SetStringValue("warm_start_init_point", "yes");
     o.SetNumericValue("mu_init", settings_.warm_start_mu_init);
-    o.SetNumericValue("warm_start_bound_push", 1e-6);
-    o.SetNumericValue("warm_start_bound_frac", 1e-6);
-    o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
-    o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+    o.SetNumericValue("warm_start_bound_push", 1e-2);
+    o.SetNumericValue("warm_start_bound_frac", 1e-2);
+    o.SetNumericValue("warm_start_slack_bound_push", 1e-2);
+    o.SetNumericValue("warm_start_slack_bound_frac", 1e-2);
     o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
   } else {
     o.SetStringValue("mu_strategy", "adaptive");
+    // Probing cold: 735 iterations against 572 (50 cold solves, before the corrector).
+    o.SetStringValue("mu_oracle", "quality-function");
     o.SetStringValue("warm_start_init_point", "no");
     o.SetNumericValue("mu_init", 0.1);
   }
