@@ -280,6 +280,7 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
       try {
         policy_ = TvlqrPolicy::design(model_, *answer_, settings_.weights,
                                       settings_.control_period);
+        policy_sequence_ = answer_sequence_;
         ++stats_.accepted;
         out.switched = true;
       } catch (const std::exception&) {
@@ -340,7 +341,13 @@ std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& re
   }
   answer_ = result.plan;
   last_solve_usable_ = true;
-  return result.plan.to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
+  answer_sequence_ = ++sequence_;
+  return result.plan.to_shared_plan(id_, answer_sequence_, now, settings_.tube_radius);
+}
+
+std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double now) const {
+  if (policy_.empty() || policy_sequence_ == 0 || policy_.end_time() <= now) return std::nullopt;
+  return policy_.plan().to_shared_plan(id_, policy_sequence_, now, settings_.tube_radius);
 }
 
 PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {

@@ -98,9 +98,18 @@ TEST(RecedingHorizonController, FailedSolvesKeepThePreviousPlanThenFallBackAndCl
   // THEN it keeps tracking the remaining plan while it lasts...
   EXPECT_EQ(loop.controller->mode(),
             1.4 <= plan_end ? CommandMode::kTracking : CommandMode::kFallback);
+  // (and offers that plan, as first shared, to be sent again while it lasts)
+  const std::optional<SharedPlan> again = loop.controller->current_shared_plan(1.4);
+  EXPECT_EQ(again.has_value(), 1.4 < plan_end);
+  if (again) {
+    EXPECT_EQ(again->agent_id, 1u);
+    EXPECT_EQ(again->start, loop.controller->policy().start_time());
+    EXPECT_GT(again->sequence, 0u);
+  }
   loop.fly(1.4, 1.6, false, &ok);
   // ...then flies the fallback: finite, within limits, wings level, climbing toward the band
   EXPECT_EQ(loop.controller->mode(), CommandMode::kFallback);
+  EXPECT_FALSE(loop.controller->current_shared_plan(3.0).has_value());
   EXPECT_TRUE(ok);
   EXPECT_GE(loop.controller->stats().failed, 9u);  // one per interval from t = 1.0 to 3.0
   EXPECT_GT(loop.controller->stats().fallback_cycles, 0u);

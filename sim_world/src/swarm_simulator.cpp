@@ -271,7 +271,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
     << "\nretry_separation: " << c.retry_separation
-    << "  # [m]\ngoal_clearance_margin: " << c.goal_clearance_margin << "  # [m]"
+    << "  # [m]\ngoal_clearance_margin: " << c.goal_clearance_margin
+    << "  # [m]\nrepublish_on_failure: " << (c.republish_on_failure ? "true" : "false")
     << "\nfallback_return_margin: " << c.fallback_return_margin
     << "\n";
   return o.str();
@@ -531,8 +532,13 @@ SimResult run_simulation(const SimConfig& config) {
           }
           if (!r.usable()) run.row("events", {t, static_cast<double>(pl.id), 0, 6,
                                               static_cast<double>(r.status)});
-          const std::optional<core::SharedPlan> shared = pl.controller->accept(r, t);
-          const std::uint32_t seq = shared ? shared->sequence : 0;
+          std::optional<core::SharedPlan> shared = pl.controller->accept(r, t);
+          const bool fresh = shared.has_value();
+          if (!shared && config.republish_on_failure) {
+            shared = pl.controller->current_shared_plan(t);
+            if (shared) ++pl.summary.republished;
+          }
+          const std::uint32_t seq = fresh ? shared->sequence : 0;
           run.row("plans", {t, static_cast<double>(pl.id), problem->t0,
                             static_cast<double>(r.status), r.usable() ? 1.0 : 0.0,
                             static_cast<double>(r.iterations), wall, r.solve_time,
@@ -542,7 +548,7 @@ SimResult run_simulation(const SimConfig& config) {
                             static_cast<double>(r.peers_total),
                             r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq),
                             static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0});
-          if (shared) {
+          if (fresh) {
             const auto& xs = r.plan.knot_states();
             const auto& us = r.plan.knot_inputs();
             for (std::size_t kk = 0; kk < xs.size(); ++kk) {
@@ -553,6 +559,8 @@ SimResult run_simulation(const SimConfig& config) {
               for (int j = 0; j < core::kNu; ++j) row.push_back(us[kk](j));
               run.row("plan_knots", row);
             }
+          }
+          if (shared) {
             for (Plane& other : planes) {
               if (other.id == pl.id) continue;
               if (lost(message_rng)) {
@@ -814,7 +822,8 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
       << "\n    solve_wall_max: " << p.solve_wall_max << "\n    iterations_mean: " << p.iterations_mean
       << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries
       << "\n    separation_retries: " << p.separation_retries
-      << "\n    separation_rescues: " << p.separation_rescues << "\n    altitude_violations: " << p.altitude_violations
+      << "\n    separation_rescues: " << p.separation_rescues
+      << "\n    republished: " << p.republished << "\n    altitude_violations: " << p.altitude_violations
       << "\n    geofence_violations: " << p.geofence_violations
       << "\n    time_outside: " << p.time_outside << "\n    plans_received: " << p.plans_received
       << "\n    plans_lost: " << p.plans_lost << "\n    plans_held_back: " << p.plans_held_back

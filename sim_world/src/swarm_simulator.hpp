@@ -80,6 +80,9 @@ struct SimConfig {
   /// Goals are moved off peers' plans that pass within separation + this of them (the goal
   /// deconfliction's clearance, never below the controller's goal_clearance) [m].
   double goal_clearance_margin = 0.4;
+  /// After a failed solve the plan being flown is sent again (same sequence number, same
+  /// message model), so that a peer that lost it stops planning against an older one.
+  bool republish_on_failure = true;
   /// Replanning phases: plane i (from 0) replans at (i mod G) T / G (rounded to control periods)
   /// + m T, G = replan_phases; 0: one phase per plane (all replan in turn, each against the
   /// others' newest plans), 1: all at once.
@@ -107,6 +110,7 @@ struct PlaneSummary {
   std::uint64_t retries = 0;             ///< cold retries after a failed warm solve
   std::uint64_t separation_retries = 0;  ///< retries at retry_separation
   std::uint64_t separation_rescues = 0;  ///< of which gave a usable plan
+  std::uint64_t republished = 0;         ///< current plans sent again after a failed solve
   double solve_wall_mean = 0.0;          ///< [s]
   double solve_wall_max = 0.0;           ///< [s]
   double iterations_mean = 0.0;

@@ -64,6 +64,7 @@ TEST(SwarmSimulator, HeldBackPlansArriveAfterNewerOnesAndAreRejectedAsOutOfOrder
   SimConfig c = short_config(2, 2.0);
   c.messages.reorder = 0.5;
   c.messages.jitter = 0.02;
+  c.republish_on_failure = false;  // repeats of a current plan are refused too
   const SimResult a = run_simulation(c);
   const SimResult b = run_simulation(c);
   for (std::size_t i = 0; i < a.planes.size(); ++i) {

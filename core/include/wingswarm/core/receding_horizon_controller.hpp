@@ -125,6 +125,11 @@ class RecedingHorizonController {
   /// the result is usable (it takes over at the problem's t0).
   std::optional<SharedPlan> accept(const PlanResult& result, double now);
 
+  /// The plan being flown, to share again (same sequence number) when the pending solve failed:
+  /// a peer that missed it would otherwise plan against an older one for as long as solves keep
+  /// failing. std::nullopt when no plan is being tracked at `now`.
+  std::optional<SharedPlan> current_shared_plan(double now) const;
+
   /// A peer's plan, as received. Returns what the obstacle map did with it.
   PlanRejection receive(const SharedPlan& plan);
 
@@ -172,6 +177,8 @@ class RecedingHorizonController {
   std::optional<HermiteTrajectory> answer_;
   bool last_solve_usable_ = false;
   std::uint32_t sequence_ = 0;
+  std::uint32_t answer_sequence_ = 0;  // shared sequence number of answer_
+  std::uint32_t policy_sequence_ = 0;  // ... and of the plan being tracked
 };
 
 }  // namespace wingswarm::core
