@@ -21,6 +21,24 @@ core::FlightTrials count_trials(const std::vector<metrics::PlanDeviation>& devia
   return trials;
 }
 
+namespace {
+
+// The samples of a track at which the controller tracked a plan.
+metrics::PlaneTrack tracked_samples(const metrics::PlaneTrack& track,
+                                    const std::vector<bool>& tracking) {
+  metrics::PlaneTrack out;
+  out.plane = track.plane;
+  for (std::size_t k = 0; k < track.t.size(); ++k) {
+    if (!tracking[k]) continue;
+    out.t.push_back(track.t[k]);
+    out.x.push_back(track.x[k]);
+    out.v_W.push_back(track.v_W[k]);
+  }
+  return out;
+}
+
+}  // namespace
+
 RunAnalysis analyse_run(const RunFolder& run, const AnalysisSettings& settings) {
   RunAnalysis a;
   a.name = run.name;
@@ -57,7 +75,10 @@ RunAnalysis analyse_run(const RunFolder& run, const AnalysisSettings& settings) 
     for (const metrics::PlanRecord& p : run.plans) {
       if (p.plane == track.plane) own.push_back(p);
     }
-    const std::vector<double> errors = metrics::tracking_errors(track, own);
+    // The eCDF is of the errors while a plan was tracked (not while the fallback flew).
+    const std::size_t index = a.plane_trials.size();
+    const std::vector<double> errors = metrics::tracking_errors(
+        run.tracking.empty() ? track : tracked_samples(track, run.tracking[index]), own);
     a.tracking_errors.insert(a.tracking_errors.end(), errors.begin(), errors.end());
     const std::vector<metrics::PlanDeviation> dev = metrics::plan_deviations(track, own, a.tube);
     a.deviations.insert(a.deviations.end(), dev.begin(), dev.end());

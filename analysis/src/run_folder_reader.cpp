@@ -224,6 +224,32 @@ std::vector<metrics::PlanRecord> plans_from_knots(const CsvTable& knots,
   return plans;
 }
 
+std::vector<std::vector<bool>> tracking_flags(const CsvTable& commands,
+                                              const metrics::FlightRecord& flight) {
+  const auto& t = commands.column("t");
+  const auto& plane = commands.column("plane");
+  const auto& tracking = commands.column("tracking");
+  std::map<std::uint32_t, std::size_t> index;
+  for (std::size_t i = 0; i < flight.planes.size(); ++i) index[flight.planes[i].plane] = i;
+  std::vector<std::vector<bool>> flags(flight.planes.size());
+  for (std::size_t i = 0; i < flight.planes.size(); ++i) {
+    flags[i].assign(flight.planes[i].t.size(), false);
+  }
+  for (std::size_t r = 0; r < commands.rows(); ++r) {
+    if (!is_count(plane[r])) commands.fail(r, "plane", "not a plane number");
+    const auto it = index.find(static_cast<std::uint32_t>(plane[r]));
+    if (it == index.end()) continue;  // a plane without truth
+    const std::vector<double>& times = flight.planes[it->second].t;
+    // The command of a control cycle has the time of that cycle's truth sample.
+    const auto k = std::lower_bound(times.begin(), times.end(), t[r] - 1e-6) - times.begin();
+    if (k < static_cast<std::ptrdiff_t>(times.size()) &&
+        std::abs(times[static_cast<std::size_t>(k)] - t[r]) <= 1e-6) {
+      flags[it->second][static_cast<std::size_t>(k)] = tracking[r] != 0.0;
+    }
+  }
+  return flags;
+}
+
 RunFolder read_run_folder(const std::string& dir, const ReadOptions& options) {
   RunFolder run;
   run.path = dir;
@@ -247,6 +273,11 @@ RunFolder read_run_folder(const std::string& dir, const ReadOptions& options) {
                                   {knot_columns, {"plane", "sequence", "k", "t"}});
   run.plans = plans_from_knots(knots, run.aircraft);
   run.counts = read_counts(dir);
+  const fs::path commands = fs::path(dir) / "commands.csv";
+  if (fs::is_regular_file(commands)) {
+    run.tracking =
+        tracking_flags(read_csv(commands.string(), {{}, {"t", "plane", "tracking"}}), run.flight);
+  }
   return run;
 }
 

@@ -54,6 +54,9 @@ struct RunFolder {
   core::metrics::FlightRecord flight;            ///< truth.csv
   std::vector<core::metrics::PlanRecord> plans;  ///< plan_knots.csv, by plane then sequence
   RunCounts counts;
+  /// Per plane (as flight.planes) and truth sample: the controller tracked a plan then
+  /// (commands.csv `tracking`); empty when the folder has no commands.csv.
+  std::vector<std::vector<bool>> tracking;
 };
 
 /// Where to find the aircraft file when config.yaml's path does not exist here (a folder copied
@@ -62,9 +65,15 @@ struct ReadOptions {
   std::string aircraft_override;
 };
 
-/// Reads config.yaml, truth.csv, plans.csv, plan_knots.csv and events.csv (summary.yaml when
-/// present). @throws RunFolderError for a missing folder or file, CsvError for bad CSV content.
+/// Reads config.yaml, truth.csv, plans.csv, plan_knots.csv and events.csv (commands.csv and
+/// summary.yaml when present). @throws RunFolderError for a missing folder or file, CsvError for
+/// bad CSV content.
 RunFolder read_run_folder(const std::string& dir, const ReadOptions& options = {});
+
+/// The `tracking` flags of commands.csv per plane of `flight`, on its time grid (a sample with no
+/// command row counts as not tracking). @throws CsvError for bad content.
+std::vector<std::vector<bool>> tracking_flags(const CsvTable& commands,
+                                              const core::metrics::FlightRecord& flight);
 
 /// Reads config.yaml only.
 RunConfig read_run_config(const std::string& dir);

@@ -122,6 +122,17 @@ TEST_F(RunFolderReader, CountsSolvesOverrunsAndSimulatorEvents) {
   EXPECT_EQ(run.counts.wall_time, 0.0);  // no summary.yaml: an interrupted run
 }
 
+TEST_F(RunFolderReader, TrackingFlagsOfCommandsLandOnTheTruthSamples) {
+  EXPECT_TRUE(read_run_folder(dir_).tracking.empty());  // no commands.csv: none
+  write("commands.csv",
+        "t,plane,mode,tracking,tracking_error\n0.02,1,0,0,nan\n0.04,1,1,1,0.1\n"
+        "0.04,2,1,1,0.2\n0.08,2,2,0,nan\n0.08,9,1,1,0\n");
+  const RunFolder run = read_run_folder(dir_);
+  ASSERT_EQ(run.tracking.size(), 2u);
+  EXPECT_EQ(run.tracking[0], (std::vector<bool>{false, true, false, false}));
+  EXPECT_EQ(run.tracking[1], (std::vector<bool>{false, true, false, false}));
+}
+
 TEST_F(RunFolderReader, AMissingFileIsNamed) {
   for (const std::string file : {"plan_knots.csv", "truth.csv", "config.yaml", "events.csv"}) {
     SetUp();
