@@ -90,6 +90,9 @@ int main(int argc, char** argv) {
   app.add_option("--retry-separation", retry_separation,
                  "separation of the last retry of a failed solve [m] (0: none)")
       ->check(CLI::Range(0.0, 5.0));
+  double retry_goal_box = -1.0;
+  app.add_option("--retry-goal-box", retry_goal_box,
+                 "goal box half-width of the last retry [m]")->check(CLI::Range(0.0, 5.0));
   int max_iterations = -1;
   app.add_option("--max-iterations", max_iterations, "planner iteration limit per solve")
       ->check(CLI::Range(1, 10000));
@@ -122,6 +125,7 @@ int main(int argc, char** argv) {
     if (separation >= 0.0) config.planner.separation = separation;
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
+    if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;
     if (max_iterations > 0) config.planner.max_iterations = max_iterations;
     std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
                 config.scenario.planes, config.scenario.duration,

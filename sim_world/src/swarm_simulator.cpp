@@ -160,8 +160,8 @@ void SimConfig::validate() const {
     fail("jitter and reorder_hold must be >= 0, reorder in [0, 1]");
   }
   if (replan_phases < 0) fail("replan_phases must be >= 0");
-  if (!(retry_separation >= 0.0) || !(goal_clearance_margin >= 0.0)) {
-    fail("retry_separation and goal_clearance_margin must be >= 0");
+  if (!(retry_separation >= 0.0) || !(goal_clearance_margin >= 0.0) || !(retry_goal_box >= 0.0)) {
+    fail("retry_separation, retry_goal_box and goal_clearance_margin must be >= 0");
   }
   if (world.position_noise < 0 || world.attitude_noise < 0 || world.model_error < 0 ||
       world.model_error >= 0.5 || world.gust_sigma < 0 || !(world.gust_time_constant > 0)) {
@@ -271,6 +271,7 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
     << "\nretry_separation: " << c.retry_separation
+    << "  # [m]\nretry_goal_box: " << c.retry_goal_box
     << "  # [m]\ngoal_clearance_margin: " << c.goal_clearance_margin
     << "  # [m]\nrepublish_on_failure: " << (c.republish_on_failure ? "true" : "false")
     << "\nfallback_return_margin: " << c.fallback_return_margin
@@ -401,6 +402,9 @@ SimResult run_simulation(const SimConfig& config) {
     if (config.retry_separation > 0.0 && config.retry_separation < config.planner.separation) {
       core::PlannerSettings relaxed = config.planner;
       relaxed.separation = config.retry_separation;
+      for (int a = 0; a < 3; ++a) {
+        relaxed.final_box(kPx + a) = std::max(relaxed.final_box(kPx + a), config.retry_goal_box);
+      }
       pl.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, relaxed);
     }
     pl.fence = std::make_unique<core::GeofenceMonitor>(config.geofence);

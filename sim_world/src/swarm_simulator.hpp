@@ -77,6 +77,9 @@ struct SimConfig {
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
   /// stale plan running out and a fallback flying blind. 0: no such retry. [m]
   double retry_separation = 0.7;
+  /// ... and with the goal box's position half-widths widened to at least this [m] (a goal one
+  /// horizon ahead on the pattern, behind a peer, is what many encounters cannot reach).
+  double retry_goal_box = 0.5;
   /// Goals are moved off peers' plans that pass within separation + this of them (the goal
   /// deconfliction's clearance, never below the controller's goal_clearance) [m].
   double goal_clearance_margin = 0.4;
