@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "wingswarm/core/frames.hpp"
 #include "wingswarm/core/integrator.hpp"
@@ -258,6 +259,8 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     x(ix::kYaw) = unwrap_angle(x(ix::kYaw), plan_yaw);
   }
   out.x_estimate = x;
+  last_estimate_ = x;
+  last_update_time_ = t;
 
   if (!active_ && settings_.activation_normal.dot(x.segment<3>(ix::kPx)) >=
                       settings_.activation_offset) {
@@ -348,6 +351,37 @@ std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& re
 std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double now) const {
   if (policy_.empty() || policy_sequence_ == 0 || policy_.end_time() <= now) return std::nullopt;
   return policy_.plan().to_shared_plan(id_, policy_sequence_, now, settings_.tube_radius);
+}
+
+std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double now) {
+  if (last_update_time_ < 0.0 || current_law(now) != Law::kFallback) return std::nullopt;
+  const int n = 10;
+  const double h = settings_.horizon / n;
+  const int steps = std::max(1, static_cast<int>(std::lround(h / settings_.control_period)));
+  const double dt = h / steps;
+  std::vector<StateVector> xs, xdots;
+  std::vector<InputVector> us;
+  StateVector x = last_estimate_;
+  for (int k = 0; k <= n; ++k) {
+    bool clipped = false;
+    InputVector u = law_input(Law::kFallback, now + k * h, x);
+    if (!u.allFinite()) u = trim_u_;
+    u = saturate(u, x, &clipped);
+    xs.push_back(x);
+    us.push_back(u);
+    xdots.push_back(model_.f(x, u));
+    if (k == n) break;
+    for (int j = 0; j < steps; ++j) {
+      InputVector uj = law_input(Law::kFallback, now + k * h + j * dt, x);
+      if (!uj.allFinite()) uj = trim_u_;
+      uj = saturate(uj, x, &clipped);
+      x = rk4_integrate(model_, x, uj, dt, settings_.prediction_step);
+    }
+    if (!x.allFinite()) return std::nullopt;
+  }
+  const HermiteTrajectory predicted(last_update_time_, h, std::move(xs), std::move(us),
+                                    std::move(xdots));
+  return predicted.to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
 }
 
 PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {

@@ -110,6 +110,15 @@ TEST(RecedingHorizonController, FailedSolvesKeepThePreviousPlanThenFallBackAndCl
   // ...then flies the fallback: finite, within limits, wings level, climbing toward the band
   EXPECT_EQ(loop.controller->mode(), CommandMode::kFallback);
   EXPECT_FALSE(loop.controller->current_shared_plan(3.0).has_value());
+  // (and shares its own prediction instead: one horizon of the fallback, from where it is)
+  const std::optional<SharedPlan> predicted = loop.controller->fallback_shared_plan(3.0);
+  ASSERT_TRUE(predicted.has_value());
+  ASSERT_EQ(predicted->knots.size(), 11u);
+  EXPECT_LT((predicted->knots.front().p_W - loop.truth.head<3>()).norm(), 0.2);
+  const double travelled = (predicted->knots.back().p_W - predicted->knots.front().p_W).norm();
+  EXPECT_NEAR(travelled, 4.0, 0.8);  // about a second at cruise speed
+  EXPECT_GT(predicted->sequence, 0u);
+  EXPECT_EQ(TrajectoryObstacleMap(2).update(*predicted), PlanRejection::kAccepted);
   EXPECT_TRUE(ok);
   EXPECT_GE(loop.controller->stats().failed, 9u);  // one per interval from t = 1.0 to 3.0
   EXPECT_GT(loop.controller->stats().fallback_cycles, 0u);

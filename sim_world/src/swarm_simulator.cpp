@@ -540,7 +540,11 @@ SimResult run_simulation(const SimConfig& config) {
           const bool fresh = shared.has_value();
           if (!shared && config.republish_on_failure) {
             shared = pl.controller->current_shared_plan(t);
-            if (shared) ++pl.summary.republished;
+            if (shared) {
+              ++pl.summary.republished;
+            } else if ((shared = pl.controller->fallback_shared_plan(t))) {
+              ++pl.summary.fallback_plans;
+            }
           }
           const std::uint32_t seq = fresh ? shared->sequence : 0;
           run.row("plans", {t, static_cast<double>(pl.id), problem->t0,
@@ -827,7 +831,7 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
       << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries
       << "\n    separation_retries: " << p.separation_retries
       << "\n    separation_rescues: " << p.separation_rescues
-      << "\n    republished: " << p.republished << "\n    altitude_violations: " << p.altitude_violations
+      << "\n    republished: " << p.republished << "\n    fallback_plans: " << p.fallback_plans << "\n    altitude_violations: " << p.altitude_violations
       << "\n    geofence_violations: " << p.geofence_violations
       << "\n    time_outside: " << p.time_outside << "\n    plans_received: " << p.plans_received
       << "\n    plans_lost: " << p.plans_lost << "\n    plans_held_back: " << p.plans_held_back

@@ -84,7 +84,8 @@ struct SimConfig {
   /// deconfliction's clearance, never below the controller's goal_clearance) [m].
   double goal_clearance_margin = 0.4;
   /// After a failed solve the plan being flown is sent again (same sequence number, same
-  /// message model), so that a peer that lost it stops planning against an older one.
+  /// message model), so that a peer that lost it stops planning against an older one; with no
+  /// plan left, the fallback's own prediction over one horizon is sent instead.
   bool republish_on_failure = true;
   /// Replanning phases: plane i (from 0) replans at (i mod G) T / G (rounded to control periods)
   /// + m T, G = replan_phases; 0: one phase per plane (all replan in turn, each against the
@@ -114,6 +115,7 @@ struct PlaneSummary {
   std::uint64_t separation_retries = 0;  ///< retries at retry_separation
   std::uint64_t separation_rescues = 0;  ///< of which gave a usable plan
   std::uint64_t republished = 0;         ///< current plans sent again after a failed solve
+  std::uint64_t fallback_plans = 0;      ///< fallback predictions shared (no plan left)
   double solve_wall_mean = 0.0;          ///< [s]
   double solve_wall_max = 0.0;           ///< [s]
   double iterations_mean = 0.0;

@@ -130,6 +130,12 @@ class RecedingHorizonController {
   /// failing. std::nullopt when no plan is being tracked at `now`.
   std::optional<SharedPlan> current_shared_plan(double now) const;
 
+  /// While the fallback flies (no plan left): its own prediction, the fallback law flown on the
+  /// nominal model from the last estimate over one horizon (knots every horizon/10), shared
+  /// like a plan under a new sequence number, so that peers avoid where it is going instead of
+  /// extrapolating its last plan or forgetting it. std::nullopt when not on the fallback.
+  std::optional<SharedPlan> fallback_shared_plan(double now);
+
   /// A peer's plan, as received. Returns what the obstacle map did with it.
   PlanRejection receive(const SharedPlan& plan);
 
@@ -179,6 +185,8 @@ class RecedingHorizonController {
   std::uint32_t sequence_ = 0;
   std::uint32_t answer_sequence_ = 0;  // shared sequence number of answer_
   std::uint32_t policy_sequence_ = 0;  // ... and of the plan being tracked
+  StateVector last_estimate_ = StateVector::Zero();  // x of the last update()
+  double last_update_time_ = -1.0;                    // [s]
 };
 
 }  // namespace wingswarm::core
