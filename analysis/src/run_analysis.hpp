@@ -16,8 +16,8 @@ struct AnalysisSettings {
   /// rho, epsilon and T of the tube test; T < 0 (the default) takes T from each run's config and
   /// rho < 0 takes the run's tube radius.
   core::metrics::TubeSettings tube{-1.0, 0.15, -1.0};
-  double crossing_enter = 1.0;   ///< a pair crossing starts within this distance [m]
-  double crossing_rearm = 1.2;   ///< and re-arms beyond this one [m]
+  double crossing_enter = core::metrics::kCrossingEnter;  ///< a crossing starts within this [m]
+  double crossing_rearm = core::metrics::kCrossingRearm;  ///< and re-arms beyond this [m]
   double min_airspeed = 1.0;     ///< samples slower than this have no angle of attack [m/s]
   double delta = 0.01;           ///< 1 - confidence of the bound
   double bound_fraction = 0.25;  ///< share of the cross-validation units that make the bound

@@ -163,21 +163,27 @@ void RecedingHorizonController::integrate_actuators(const InputVector& u,
   (*actuators)(ix::kThrust) = e * (*actuators)(ix::kThrust) + b / a * (e - 1.0) * u(iu::kThrottle);
 }
 
-StateVector RecedingHorizonController::predict(Law law, double t, const StateVector& x,
-                                               double duration) const {
-  StateVector xs = x;
+bool RecedingHorizonController::fly_closed_loop(Law law, double t, double duration,
+                                                StateVector* x) const {
   const int cycles = static_cast<int>(std::lround(duration / settings_.control_period));
   for (int j = 0; j < cycles; ++j) {
     const double tau = t + settings_.control_period * j;
     const Law l = law == Law::kPassive ? law : current_law(tau);
-    InputVector u = law_input(l, tau, xs);
+    InputVector u = law_input(l, tau, *x);
     if (!u.allFinite()) u = trim_u_;
     bool clipped = false;
-    u = saturate(u, xs, &clipped);
-    xs = rk4_integrate(model_, xs, u, settings_.control_period, settings_.prediction_step);
-    if (!xs.allFinite()) return x;  // keep the problem finite; the solve will start from x
+    u = saturate(u, *x, &clipped);
+    *x = rk4_integrate(model_, *x, u, settings_.control_period, settings_.prediction_step);
+    if (!x->allFinite()) return false;
   }
-  return xs;
+  return true;
+}
+
+StateVector RecedingHorizonController::predict(Law law, double t, const StateVector& x,
+                                               double duration) const {
+  StateVector xs = x;
+  // Keep the problem finite; the solve will start from x.
+  return fly_closed_loop(law, t, duration, &xs) ? xs : x;
 }
 
 void RecedingHorizonController::pose_problem(Law law, double t, const StateVector& x) {
@@ -355,10 +361,11 @@ std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double 
 
 std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double now) {
   if (last_update_time_ < 0.0 || current_law(now) != Law::kFallback) return std::nullopt;
+  // Ten knots over about one horizon, each a whole number of control cycles (the fallback's
+  // commands are held over a cycle, as in flight).
   const int n = 10;
-  const double h = settings_.horizon / n;
-  const int steps = std::max(1, static_cast<int>(std::lround(h / settings_.control_period)));
-  const double dt = h / steps;
+  const double cycle = settings_.control_period;
+  const double h = cycle * std::max(1.0, std::round(settings_.horizon / n / cycle));
   std::vector<StateVector> xs, xdots;
   std::vector<InputVector> us;
   StateVector x = last_estimate_;
@@ -370,14 +377,7 @@ std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double
     xs.push_back(x);
     us.push_back(u);
     xdots.push_back(model_.f(x, u));
-    if (k == n) break;
-    for (int j = 0; j < steps; ++j) {
-      InputVector uj = law_input(Law::kFallback, now + k * h + j * dt, x);
-      if (!uj.allFinite()) uj = trim_u_;
-      uj = saturate(uj, x, &clipped);
-      x = rk4_integrate(model_, x, uj, dt, settings_.prediction_step);
-    }
-    if (!x.allFinite()) return std::nullopt;
+    if (k < n && !fly_closed_loop(Law::kFallback, now + k * h, h, &x)) return std::nullopt;
   }
   const HermiteTrajectory predicted(last_update_time_, h, std::move(xs), std::move(us),
                                     std::move(xdots));

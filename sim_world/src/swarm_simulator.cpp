@@ -17,6 +17,7 @@
 #include "wingswarm/core/airframe_contact.hpp"
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/core/frames.hpp"
+#include "wingswarm/core/metrics.hpp"
 #include "wingswarm/core/trim.hpp"
 
 namespace wingswarm::sim {
@@ -655,8 +656,11 @@ SimResult run_simulation(const SimConfig& config) {
         }
         was = contact;
         bool& crossing = in_crossing[{a, b}];
-        if (d < 1.0 && !crossing) ++result.pair_crossings;
-        crossing = d < 1.0 ? true : (d > 1.2 ? false : crossing);
+        // The rule of core::metrics::pair_crossings, online.
+        if (d < core::metrics::kCrossingEnter && !crossing) ++result.pair_crossings;
+        crossing = d < core::metrics::kCrossingEnter
+                       ? true
+                       : (d > core::metrics::kCrossingRearm ? false : crossing);
         if (d < 1.5) closest_box = std::min(closest_box, core::airframe_distance(box, qa, box, qb));
       }
     }

@@ -55,9 +55,12 @@ struct DistanceStats {
 };
 DistanceStats distance_stats(const FlightRecord& flight);
 
+inline constexpr double kCrossingEnter = 1.0;  ///< a pair within this is crossing [m]
+inline constexpr double kCrossingRearm = 1.2;  ///< and counts again once beyond this [m]
 /// Pairs coming within `enter` [m] (rising edges; a pair re-arms beyond `rearm` [m]). A pair
 /// that starts the flight within `enter` counts once. @throws unless 0 < enter <= rearm.
-std::uint64_t pair_crossings(const FlightRecord& flight, double enter = 1.0, double rearm = 1.2);
+std::uint64_t pair_crossings(const FlightRecord& flight, double enter = kCrossingEnter,
+                             double rearm = kCrossingRearm);
 
 /// One contact: the airframe boxes of planes a and b start to intersect at t.
 struct Contact {

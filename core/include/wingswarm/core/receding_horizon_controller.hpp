@@ -131,9 +131,9 @@ class RecedingHorizonController {
   std::optional<SharedPlan> current_shared_plan(double now) const;
 
   /// While the fallback flies (no plan left): its own prediction, the fallback law flown on the
-  /// nominal model from the last estimate over one horizon (knots every horizon/10), shared
-  /// like a plan under a new sequence number, so that peers avoid where it is going instead of
-  /// extrapolating its last plan or forgetting it. std::nullopt when not on the fallback.
+  /// nominal model from the last estimate over one horizon (knots every horizon/10 in whole
+  /// control cycles), shared like a plan under a new sequence number, so that peers avoid where
+  /// it is going instead of extrapolating its last plan or forgetting it. std::nullopt when not on the fallback.
   std::optional<SharedPlan> fallback_shared_plan(double now);
 
   /// A peer's plan, as received. Returns what the obstacle map did with it.
@@ -156,6 +156,9 @@ class RecedingHorizonController {
   InputVector saturate(const InputVector& u, const StateVector& actuators, bool* clipped) const;
   void integrate_actuators(const InputVector& u, StateVector* actuators) const;
   StateVector predict(Law law, double t, const StateVector& x, double duration) const;
+  /// Flies the closed loop (law, saturated inputs, RK4 on the nominal model) from *x at t for
+  /// `duration`, in control cycles; false (and *x unspecified) if the state became non-finite.
+  bool fly_closed_loop(Law law, double t, double duration, StateVector* x) const;
   void pose_problem(Law law, double t, const StateVector& x);
   StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;
