@@ -96,6 +96,20 @@ int main(int argc, char** argv) {
   int max_iterations = -1;
   app.add_option("--max-iterations", max_iterations, "planner iteration limit per solve")
       ->check(CLI::Range(1, 10000));
+  int attempt_iterations[3] = {-1, -1, -1};
+  app.add_option("--warm-iterations", attempt_iterations[0],
+                 "iteration limit of the warm-started attempt (0: --max-iterations)")
+      ->check(CLI::Range(0, 10000));
+  app.add_option("--cold-iterations", attempt_iterations[1],
+                 "iteration limit of the cold retry (0: --max-iterations)")
+      ->check(CLI::Range(0, 10000));
+  app.add_option("--relaxed-iterations", attempt_iterations[2],
+                 "iteration limit of the retry at --retry-separation (0: --max-iterations)")
+      ->check(CLI::Range(0, 10000));
+  bool fallback_guess = false;
+  app.add_flag("--fallback-guess", fallback_guess,
+               "with no plan to shift, start the solver from the fallback flown from the "
+               "predicted start (default: a straight line)");
   app.add_option("--model-error", sim.world.model_error,
                  "truth parameters scaled by 1 + U(-e, e)")->check(CLI::Range(0.0, 0.49));
   app.add_option("--position-noise", sim.world.position_noise, "mocap sigma [m]")
@@ -127,6 +141,10 @@ int main(int argc, char** argv) {
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;
     if (max_iterations > 0) config.planner.max_iterations = max_iterations;
+    if (fallback_guess) config.controller.guess_from_fallback = true;
+    if (attempt_iterations[0] >= 0) config.warm_max_iterations = attempt_iterations[0];
+    if (attempt_iterations[1] >= 0) config.cold_max_iterations = attempt_iterations[1];
+    if (attempt_iterations[2] >= 0) config.relaxed_max_iterations = attempt_iterations[2];
     std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
                 config.scenario.planes, config.scenario.duration,
                 static_cast<unsigned long long>(config.seed), out_dir.empty() ? "" : ", run folder ",

@@ -205,6 +205,13 @@ void RecedingHorizonController::pose_problem(Law law, double t, const StateVecto
     problem_.initial_guess = &guess_;
     problem_.warm_start_multipliers = last_solve_usable_ && std::abs(shift - big_t) < 1e-6;
     problem_.multiplier_shift = shift;
+  } else if (settings_.guess_from_fallback && active_) {
+    // No plan to shift: what the fallback would fly from x_hat_0 (defects near zero, the start
+    // box met) rather than a straight line through attitudes and speeds no plane flies.
+    if (std::optional<HermiteTrajectory> flight = fallback_flight(t0, t0, x_hat)) {
+      guess_ = std::move(*flight);
+      problem_.initial_guess = &guess_;
+    }
   }
   pending_ = true;
   ++stats_.requests;
@@ -359,8 +366,9 @@ std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double 
   return policy_.plan().to_shared_plan(id_, policy_sequence_, now, settings_.tube_radius);
 }
 
-std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double now) {
-  if (last_update_time_ < 0.0 || current_law(now) != Law::kFallback) return std::nullopt;
+std::optional<HermiteTrajectory> RecedingHorizonController::fallback_flight(double t_law,
+                                                                           double t_start,
+                                                                           StateVector x) const {
   // Ten knots over about one horizon, each a whole number of control cycles (the fallback's
   // commands are held over a cycle, as in flight).
   const int n = 10;
@@ -368,20 +376,25 @@ std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double
   const double h = cycle * std::max(1.0, std::round(settings_.horizon / n / cycle));
   std::vector<StateVector> xs, xdots;
   std::vector<InputVector> us;
-  StateVector x = last_estimate_;
   for (int k = 0; k <= n; ++k) {
     bool clipped = false;
-    InputVector u = law_input(Law::kFallback, now + k * h, x);
+    InputVector u = law_input(Law::kFallback, t_law + k * h, x);
     if (!u.allFinite()) u = trim_u_;
     u = saturate(u, x, &clipped);
     xs.push_back(x);
     us.push_back(u);
     xdots.push_back(model_.f(x, u));
-    if (k < n && !fly_closed_loop(Law::kFallback, now + k * h, h, &x)) return std::nullopt;
+    if (k < n && !fly_closed_loop(Law::kFallback, t_law + k * h, h, &x)) return std::nullopt;
   }
-  const HermiteTrajectory predicted(last_update_time_, h, std::move(xs), std::move(us),
-                                    std::move(xdots));
-  return predicted.to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
+  return HermiteTrajectory(t_start, h, std::move(xs), std::move(us), std::move(xdots));
+}
+
+std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double now) {
+  if (last_update_time_ < 0.0 || current_law(now) != Law::kFallback) return std::nullopt;
+  const std::optional<HermiteTrajectory> predicted =
+      fallback_flight(now, last_update_time_, last_estimate_);
+  if (!predicted) return std::nullopt;
+  return predicted->to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
 }
 
 PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {

@@ -1148,7 +1148,14 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     }
   }
 
+  if (problem.max_iterations < 0) {
+    result.status = SolveStatus::kFailed;
+    result.message = "max_iterations must be >= 0 (0: the settings' limit)";
+    return result;
+  }
   Ipopt::OptionsList& o = *impl_->app->Options();
+  o.SetIntegerValue("max_iter",
+                    problem.max_iterations > 0 ? problem.max_iterations : settings_.max_iterations);
   const bool warm = problem.warm_start_multipliers && last_.valid &&
                     last_.intervals == settings_.intervals;
   if (warm) {

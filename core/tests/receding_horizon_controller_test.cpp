@@ -233,6 +233,37 @@ TEST(RecedingHorizonController, LateResultsAreCountedAndIgnored) {
   EXPECT_TRUE(ok);
 }
 
+TEST(RecedingHorizonController, WithNoPlanTheGuessIsTheFallbackFlownFromThePredictedStart) {
+  Loop loop;
+  RecedingHorizonSettings fallback_guess = loop.settings;
+  fallback_guess.guess_from_fallback = true;
+  loop.use(fallback_guess);
+  const ControlOutput first = loop.controller->update(0.0, from_state_vector(1, 0.0, loop.truth));
+  ASSERT_TRUE(first.planning_due);
+  const PlanningProblem& p = *loop.controller->planning_problem();
+  ASSERT_NE(p.initial_guess, nullptr) << "no plan yet: the fallback's flight is the guess";
+  const HermiteTrajectory& g = *p.initial_guess;
+  EXPECT_DOUBLE_EQ(g.start_time(), p.t0);
+  EXPECT_EQ(g.intervals(), 10);
+  EXPECT_NEAR(g.end_time() - g.start_time(), loop.settings.horizon, 1e-9);
+  EXPECT_LT((g.knot_states().front() - p.x_start).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_FALSE(p.warm_start_multipliers);
+  // Dynamically consistent: each knot is the model flown from the one before (the fallback law
+  // from level trim stays near trim, so the knots' speeds stay near cruise).
+  for (const StateVector& x : g.knot_states()) {
+    EXPECT_TRUE(x.allFinite());
+    EXPECT_NEAR(x.segment<3>(ix::kVx).norm(), loop.settings.cruise_speed, 0.5);
+  }
+  // It solves, and to a usable plan.
+  const PlanResult r = loop.optimizer->solve(p);
+  EXPECT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+
+  // Off (the default): the planner's straight line (no guess given).
+  loop.use(loop.settings);
+  ASSERT_TRUE(loop.controller->update(0.0, from_state_vector(1, 0.0, loop.truth)).planning_due);
+  EXPECT_EQ(loop.controller->planning_problem()->initial_guess, nullptr);
+}
+
 TEST(RecedingHorizonController, InvalidSettingsThrow) {
   RecedingHorizonSettings s;
   s.replan_interval = 0.21;

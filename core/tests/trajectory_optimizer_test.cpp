@@ -263,6 +263,30 @@ TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan)
   EXPECT_FALSE(r.message.empty());
 }
 
+TEST(TrajectoryOptimizer, AProblemsOwnIterationLimitOverridesTheSettingsForThatSolveOnly) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  TrajectoryOptimizer optimizer(f.model, s);
+  TrajectoryObstacleMap map(1);
+  map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}));  // head-on, 0.5 m above
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.obstacles = &map;
+  p.max_iterations = 4;
+  PlanResult r = optimizer.solve(p);
+  EXPECT_EQ(r.status, SolveStatus::kBudgetExceeded) << to_string(r.status);
+  EXPECT_LE(r.iterations, 4);
+  EXPECT_TRUE(r.plan.empty());
+  p.max_iterations = 0;  // the settings' limit again
+  r = optimizer.solve(p);
+  EXPECT_TRUE(r.usable()) << to_string(r.status);
+  EXPECT_GT(r.iterations, 4);
+  p.max_iterations = -1;
+  r = optimizer.solve(p);
+  EXPECT_EQ(r.status, SolveStatus::kFailed);
+  EXPECT_NE(r.message.find("max_iterations"), std::string::npos) << r.message;
+}
+
 TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {
   Fixture f;
   const auto dir = std::filesystem::temp_directory_path();

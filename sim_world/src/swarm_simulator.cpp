@@ -164,6 +164,9 @@ void SimConfig::validate() const {
   if (!(retry_separation >= 0.0) || !(goal_clearance_margin >= 0.0) || !(retry_goal_box >= 0.0)) {
     fail("retry_separation, retry_goal_box and goal_clearance_margin must be >= 0");
   }
+  if (warm_max_iterations < 0 || cold_max_iterations < 0 || relaxed_max_iterations < 0) {
+    fail("warm_, cold_ and relaxed_max_iterations must be >= 0 (0: the planner's limit)");
+  }
   if (world.position_noise < 0 || world.attitude_noise < 0 || world.model_error < 0 ||
       world.model_error >= 0.5 || world.gust_sigma < 0 || !(world.gust_time_constant > 0)) {
     fail("noise, gust and model-error settings must be >= 0 (model_error < 0.5)");
@@ -238,7 +241,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  goal_clearance: " << r.goal_clearance
     << "\n  goal_clearance_window: " << r.goal_clearance_window
     << "\n  goal_lateral_step: " << r.goal_lateral_step
-    << "\n  goal_vertical_step: " << r.goal_vertical_step << "\n";
+    << "\n  goal_vertical_step: " << r.goal_vertical_step
+    << "\n  guess_from_fallback: " << (r.guess_from_fallback ? "true" : "false") << "\n";
   o << "replan_phases: " << c.replan_phases << "  # 0: one per plane\nfallback_to_pattern_altitude: "
     << (c.fallback_to_pattern_altitude ? "true" : "false") << "\n";
   const core::PlannerSettings& p = c.planner;
@@ -273,7 +277,10 @@ std::string to_yaml(const SimConfig& c) {
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
     << "\nretry_separation: " << c.retry_separation
     << "  # [m]\nretry_goal_box: " << c.retry_goal_box
-    << "  # [m]\ngoal_clearance_margin: " << c.goal_clearance_margin
+    << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
+    << "\ncold_max_iterations: " << c.cold_max_iterations
+    << "\nrelaxed_max_iterations: " << c.relaxed_max_iterations
+    << "\ngoal_clearance_margin: " << c.goal_clearance_margin
     << "  # [m]\nrepublish_on_failure: " << (c.republish_on_failure ? "true" : "false")
     << "\nfallback_return_margin: " << c.fallback_return_margin
     << "\n";
@@ -400,7 +407,7 @@ SimResult run_simulation(const SimConfig& config) {
     pl.controller = std::make_unique<core::RecedingHorizonController>(nominal, pl.id, cs,
                                                                       std::move(pattern));
     pl.optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
-    if (config.retry_separation > 0.0 && config.retry_separation < config.planner.separation) {
+    if (config.retry_separation > 0.0 && config.retry_separation <= config.planner.separation) {
       core::PlannerSettings relaxed = config.planner;
       relaxed.separation = config.retry_separation;
       for (int a = 0; a < 3; ++a) {
@@ -501,7 +508,12 @@ SimResult run_simulation(const SimConfig& config) {
         if (out.planning_due) {
           const core::PlanningProblem* problem = pl.controller->planning_problem();
           const double w0 = wall_seconds();
-          core::PlanResult r = pl.optimizer->solve(*problem);
+          core::PlanResult r;
+          {
+            core::PlanningProblem first = *problem;
+            if (problem->initial_guess != nullptr) first.max_iterations = config.warm_max_iterations;
+            r = pl.optimizer->solve(first);
+          }
           int attempts = 1;
           bool relaxed_used = false;
           if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
@@ -511,6 +523,7 @@ SimResult run_simulation(const SimConfig& config) {
             core::PlanningProblem cold = *problem;
             cold.initial_guess = nullptr;
             cold.warm_start_multipliers = false;
+            cold.max_iterations = config.cold_max_iterations;
             r = pl.optimizer->solve(cold);
             ++attempts;
             ++pl.summary.retries;
@@ -519,6 +532,7 @@ SimResult run_simulation(const SimConfig& config) {
             pl.iterations_sum += r.iterations;
             core::PlanningProblem relaxed = *problem;
             relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
+            relaxed.max_iterations = config.relaxed_max_iterations;
             r = pl.retry_optimizer->solve(relaxed);
             ++attempts;
             relaxed_used = true;

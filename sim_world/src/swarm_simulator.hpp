@@ -75,11 +75,19 @@ struct SimConfig {
   bool retry_cold = true;
   /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
-  /// stale plan running out and a fallback flying blind. 0: no such retry. [m]
+  /// stale plan running out and a fallback flying blind. Equal to the planner's separation: the
+  /// retry only widens the goal box. 0 (or above the planner's separation): no such retry. [m]
   double retry_separation = 0.7;
   /// ... and with the goal box's position half-widths widened to at least this [m] (a goal one
   /// horizon ahead on the pattern, behind a peer, is what many encounters cannot reach).
   double retry_goal_box = 0.5;
+  /// Iteration limits of the three attempts (warm, cold retry, retry at retry_separation); 0: the
+  /// planner's max_iterations. For experiments: attempts that ran to the full limit took two
+  /// thirds of a 3-plane box's solve time, but a warm limit of 40 turned encounters that needed
+  /// more into failure streaks and collisions (5 in 15 runs against 3; docs/controller.md).
+  int warm_max_iterations = 0;
+  int cold_max_iterations = 0;
+  int relaxed_max_iterations = 0;
   /// Goals are moved off peers' plans that pass within separation + this of them (the goal
   /// deconfliction's clearance, never below the controller's goal_clearance) [m].
   double goal_clearance_margin = 0.4;

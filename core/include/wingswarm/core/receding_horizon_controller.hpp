@@ -67,6 +67,12 @@ struct RecedingHorizonSettings {
   Eigen::Vector2d return_center = Eigen::Vector2d::Zero();  ///< [m]
   Eigen::Vector2d return_half_extent = Eigen::Vector2d::Constant(1e9);  ///< [m]
   double fallback_heading_error_limit = 1.0;  ///< [rad]
+  /// With no plan covering the next plan's start (the plan ran out, or the first plan after
+  /// activation), the initial guess is the fallback law flown from x_hat_0 over one horizon on the
+  /// nominal model (dynamically consistent, starting exactly at x_hat_0) instead of the planner's
+  /// straight line between start and goal. Off by default: over the 15 scenario runs of
+  /// docs/controller.md it did not lower the collisions (the 4-plane boxes had 5 against 2).
+  bool guess_from_fallback = false;
   /// Goal deconfliction: when a peer's plan passes within goal_clearance of the goal around the
   /// plan's end (t0 + horizon +- goal_clearance_window), the goal moves sideways or vertically to
   /// the first candidate offset that clears it (or the one that clears most). A goal inside a
@@ -159,6 +165,10 @@ class RecedingHorizonController {
   /// Flies the closed loop (law, saturated inputs, RK4 on the nominal model) from *x at t for
   /// `duration`, in control cycles; false (and *x unspecified) if the state became non-finite.
   bool fly_closed_loop(Law law, double t, double duration, StateVector* x) const;
+  /// The fallback law flown from x at swarm time t_law over about one horizon, as a trajectory of
+  /// 10 knots of whole control cycles starting at t_start; nullopt if it became non-finite.
+  std::optional<HermiteTrajectory> fallback_flight(double t_law, double t_start,
+                                                   StateVector x) const;
   void pose_problem(Law law, double t, const StateVector& x);
   StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;

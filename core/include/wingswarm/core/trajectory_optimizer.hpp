@@ -114,6 +114,9 @@ struct PlanningProblem {
   /// Also reuse the last solve's multipliers (Ipopt warm start), shifted by this many seconds.
   bool warm_start_multipliers = false;
   double multiplier_shift = 0.0;
+  /// Iteration limit of this solve; 0: the settings' max_iterations. A caller with a second
+  /// attempt in reserve can let the first fail fast.
+  int max_iterations = 0;
 };
 
 enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
