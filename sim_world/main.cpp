@@ -124,6 +124,11 @@ int main(int argc, char** argv) {
   app.add_option("--separation", separation,
                  "planner separation d between plan centres [m] (default: the planner's)")
       ->check(CLI::Range(0.0, 5.0));
+  double recovery_acceleration = -1.0;
+  app.add_option("--recovery-acceleration", recovery_acceleration,
+                 "opening acceleration asked of a plan that starts inside the separation "
+                 "[m/s^2] (0: refuse such a plan; default: the planner's)")
+      ->check(CLI::Range(0.0, 100.0));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -137,6 +142,9 @@ int main(int argc, char** argv) {
     config.messages = sim.messages;
     config.out_dir = out_dir;
     if (separation >= 0.0) config.planner.separation = separation;
+    if (recovery_acceleration >= 0.0) {
+      config.planner.separation_recovery_acceleration = recovery_acceleration;
+    }
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;

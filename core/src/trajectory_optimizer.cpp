@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <array>
+#include <optional>
 #include <random>
 #include <cmath>
 #include <set>
@@ -35,6 +36,12 @@ struct CollisionRow {
   AgentId peer = 0;
   int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // kHalfSpace: unit normal, from the guess
+  bool recovery = false;    // the peer is inside the separation: the row asks for an opening gap
+};
+
+// The opening gap asked of a peer inside the separation: c0 + c1 t + c2 t^2, t = k h.
+struct Recovery {
+  double c0 = 0.0, c1 = 0.0, c2 = 0.0;
 };
 
 // Structural nonzeros of the model's Jacobian [A B] and of the Hessian of w'f, found by
@@ -122,6 +129,9 @@ void PlannerSettings::validate() const {
     fail("a lower bound exceeds its upper bound");
   }
   if (!(separation >= 0.0)) fail("separation must not be negative");
+  if (!(separation_recovery_acceleration >= 0.0)) {
+    fail("separation_recovery_acceleration must not be negative");
+  }
   if (!(pairing_window > 0.0)) fail("pairing_window must be positive");
   if (max_iterations < 1) fail("max_iterations must be >= 1");
   if (!(cpu_time_budget > 0.0) || wall_time_budget < 0.0) fail("budgets must be positive");
@@ -131,7 +141,8 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   const ConfigNode root = ConfigNode::load_file(path);
   PlannerSettings s = PlannerSettings::defaults(aircraft);
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
-                    "x_min", "x_max", "u_min", "u_max", "separation", "pairing", "pairing_window",
+                    "x_min", "x_max", "u_min", "u_max", "separation", "separation_recovery_acceleration",
+                    "pairing", "pairing_window",
                     "collision_form",
                     "own_speed_bound", "acceleration_bound", "broad_phase_slack",
                     "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
@@ -156,6 +167,8 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   vec4("u_min", &s.u_min);
   vec4("u_max", &s.u_max);
   s.separation = root.number_in_or("separation", 0.0, 100.0, s.separation);
+  s.separation_recovery_acceleration = root.number_in_or(
+      "separation_recovery_acceleration", 0.0, 100.0, s.separation_recovery_acceleration);
   // An enumerated setting: one of `names`, mapped to the value at the same place in `values`.
   auto choice = [&](const char* key, std::initializer_list<const char*> names, auto values,
                     auto* out) {
@@ -231,6 +244,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   }
 
   int peers_considered() const { return static_cast<int>(peers_.size()); }
+  int recovering_peers() const { return static_cast<int>(recovery_.size()); }
   /// The final multipliers of the trajectory-obstacle rows, by (own knot, peer).
   std::map<std::pair<int, AgentId>, double> collision_multipliers() const {
     std::map<std::pair<int, AgentId>, double> out;
@@ -673,7 +687,20 @@ class TrajectoryNlp : public Ipopt::TNLP {
       if (!near) continue;
       peers_.push_back(peer);
       if (interpolated()) {
-        for (int k = 0; k <= s_.intervals; ++k) add_row({k, peer, -1, {}}, h);
+        peer_speed_[peer] = map.max_speed(peer);
+        const std::optional<Recovery> rec = recovery_for(peer);
+        if (rec) recovery_[peer] = *rec;
+        for (int k = 0; k <= s_.intervals; ++k) {
+          CollisionRow row{k, peer, -1, {}};
+          if (rec) {
+            if (k == 0) continue;  // the start box decides knot 0
+            double d, dd, ddd;
+            required_distance(row, h, &d, &dd, &ddd);
+            const double t = k * h;
+            row.recovery = rec->c0 + rec->c1 * t + rec->c2 * t * t < d;
+          }
+          add_row(row, h);
+        }
       } else {
         const SharedPlan& plan = *map.plan(peer);
         for (int k = 0; k <= s_.intervals; ++k) {
@@ -687,6 +714,25 @@ class TrajectoryNlp : public Ipopt::TNLP {
       peer_speed_[peer] = map.max_speed(peer);
     }
     (void)horizon;
+  }
+
+  // The opening gap asked of a peer already inside the separation at the start, if any.
+  std::optional<Recovery> recovery_for(AgentId peer) const {
+    const double a = s_.separation_recovery_acceleration;
+    if (a <= 0.0) return std::nullopt;
+    const PeerSample q = *p_.obstacles->sample(peer, p_.t0);
+    const Eigen::Vector3d p = p_.x_start.segment<3>(ix::kPx);
+    const double slack = s_.initial_box.head<3>().norm();
+    const Eigen::Vector3d delta = p - q.p_W;
+    const double gap = delta.norm();
+    if (gap + slack >= s_.separation) return std::nullopt;
+    const Eigen::Vector3d v_own =
+        rotation_matrix(p_.x_start.segment<3>(ix::kRoll)) * p_.x_start.segment<3>(ix::kVx);
+    Recovery r;
+    r.c0 = gap - slack;
+    r.c1 = gap > 1e-6 ? delta.dot(v_own - q.v_W) / gap : 0.0;
+    r.c2 = 0.5 * a;
+    return r;
   }
 
   // Adds a row; for the half-space form its normal points from the peer to the guess's knot (if
@@ -713,6 +759,14 @@ class TrajectoryNlp : public Ipopt::TNLP {
   // Required distance D and its first two derivatives in h: the inflated separation for
   // interpolated rows, the plain separation for window rows.
   void required_distance(const CollisionRow& row, double h, double* d, double* dd, double* ddd) const {
+    if (row.recovery) {
+      const Recovery& r = recovery_.at(row.peer);
+      const double k = row.knot;
+      *d = r.c0 + r.c1 * k * h + r.c2 * k * k * h * h;
+      *dd = r.c1 * k + 2.0 * r.c2 * k * k * h;
+      *ddd = 2.0 * r.c2 * k * k;
+      return;
+    }
     if (!interpolated()) {
       *d = s_.separation;
       *dd = 0.0;
@@ -739,6 +793,22 @@ class TrajectoryNlp : public Ipopt::TNLP {
     tf.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis / length)
                       .toRotationMatrix();
     return std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Capsuled>(radius, length), tf);
+  }
+
+  // The sphere form's D^2 and its first two derivatives in h: the inflated separation's
+  // (interpolated pairing), or a recovery row's D |D| (signed, so that a negative requirement is
+  // met by any distance and the row stays smooth).
+  void required_squared(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
+    if (!row.recovery) {
+      inflated_separation(row.peer, h, d2, dd2, ddd2);
+      return;
+    }
+    double d, dd, ddd;
+    required_distance(row, h, &d, &dd, &ddd);
+    const double sign = d >= 0.0 ? 1.0 : -1.0;
+    *d2 = d * std::abs(d);
+    *dd2 = 2.0 * std::abs(d) * dd;
+    *ddd2 = 2.0 * (sign * dd * dd + std::abs(d) * ddd);
   }
 
   // Squared inflated separation D(h)^2 and its first two derivatives in h (interpolated pairing).
@@ -770,7 +840,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     if (interpolated()) {
       double d2, dd2, ddd2;
-      inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+      required_squared(row, h, &d2, &dd2, &ddd2);
       return (p - q.p_W).squaredNorm() - d2;
     }
     return (p - q.p_W).squaredNorm() - s_.separation * s_.separation;
@@ -793,7 +863,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     *dh = 0.0;
     if (interpolated()) {
       double d2, dd2, ddd2;
-      inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+      required_squared(row, h, &d2, &dd2, &ddd2);
       *dh = -2.0 * row.knot * delta.dot(q.v_W) - dd2;
     }
   }
@@ -820,7 +890,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     const double k = row.knot;
     for (int c = 0; c < 3; ++c) values[hess_index(h_index_, base + c)] += mu * (-2.0 * k * q.v_W(c));
     double d2, dd2, ddd2;
-    inflated_separation(row.peer, h, &d2, &dd2, &ddd2);
+    required_squared(row, h, &d2, &dd2, &ddd2);
     values[hess_index(h_index_, h_index_)] +=
         mu * (2.0 * k * k * q.v_W.squaredNorm() - 2.0 * k * k * delta.dot(q.a_W) - ddd2);
   }
@@ -1017,6 +1087,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::vector<AgentId> peers_;
   int peers_total_ = 0;
   std::map<AgentId, double> peer_speed_;
+  std::map<AgentId, Recovery> recovery_;
   std::vector<int> hess_rows_, hess_cols_;
   std::map<std::pair<int, int>, int> hess_index_;
   std::vector<int> interval_index_;
@@ -1132,8 +1203,11 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     return result;
   }
 
-  // A peer already within the separation of the start box cannot be avoided by any plan.
-  if (problem.obstacles != nullptr && settings_.separation > 0.0) {
+  // A peer already within the separation of the start box cannot be avoided by any plan; unless
+  // recovery rows ask for the gap to open instead.
+  const bool recovers = settings_.separation_recovery_acceleration > 0.0 &&
+                        settings_.pairing == CollisionPairing::kInterpolated;
+  if (problem.obstacles != nullptr && settings_.separation > 0.0 && !recovers) {
     const double slack = settings_.initial_box.head<3>().norm();
     for (AgentId peer : problem.obstacles->peers()) {
       const double gap =
@@ -1189,6 +1263,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   result.collision_constraints = nlp->collision_rows();
   result.peers_considered = nlp->peers_considered();
   result.peers_total = nlp->peers_total();
+  result.recovering_peers = nlp->recovering_peers();
 
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
   try {

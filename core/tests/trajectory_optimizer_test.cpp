@@ -79,13 +79,15 @@ std::string derivative_check_name(
   return form + (param.param.second == CollisionPairing::kInterpolated ? "Interpolated" : "Window");
 }
 
-TEST_P(DerivativeCheck, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDerivatives) {
+// Runs Ipopt's derivative checker (first and second order) on a 5-interval problem against `peer`
+// and expects no error; returns the solve's result.
+PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer) {
   Fixture f;
   TrajectoryObstacleMap map(1);
-  map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}));
+  map.update(peer);
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
-  s.collision_form = GetParam().first;
-  s.pairing = GetParam().second;
+  s.collision_form = form;
+  s.pairing = pairing;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
@@ -131,6 +133,22 @@ TEST_P(DerivativeCheck, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDeriva
   EXPECT_NE(log.find("Starting derivative checker for first derivatives"), std::string::npos);
   EXPECT_NE(log.find("Starting derivative checker for second derivatives"), std::string::npos);
   EXPECT_NE(log.find("No errors detected by derivative checker"), std::string::npos) << log.substr(0, 4000);
+  return r;
+}
+
+TEST_P(DerivativeCheck, IpoptDerivativeCheckerFindsNoErrorInFirstAndSecondDerivatives) {
+  check_derivatives(GetParam().first, GetParam().second,
+                    straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}));
+}
+
+// A peer 0.5 m to the side (inside the 0.7 m separation), closing slowly: the early knots get
+// recovery rows (an opening gap, quadratic in t_k = k h), the later ones the usual rows.
+TEST(DerivativeCheckRecovery, RecoveryRowsHaveExactDerivativesInBothForms) {
+  for (CollisionForm form : {CollisionForm::kHalfSpace, CollisionForm::kSphere}) {
+    const PlanResult r = check_derivatives(form, CollisionPairing::kInterpolated,
+                                           straight_peer(2, 0.0, {0.0, 0.5, 2.1}, {4.0, -0.3, 0.0}));
+    EXPECT_EQ(r.recovering_peers, 1);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -235,6 +253,7 @@ TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
 TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan) {
   Fixture f;
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.separation_recovery_acceleration = 0.0;  // no recovery: refused at once
   TrajectoryOptimizer optimizer(f.model, s);
   TrajectoryObstacleMap map(1);
   // The peer flies exactly our path, at our position, at our speed: no plan can start.
@@ -261,6 +280,50 @@ TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan)
   EXPECT_LE(r.iterations, 60);
   EXPECT_TRUE(r.plan.empty());
   EXPECT_FALSE(r.message.empty());
+}
+
+// A peer already inside the separation (its plan came late, or both planes' solves failed): the
+// plan must open the gap, never keep closing it, and say that it recovers.
+TEST(TrajectoryOptimizer, APeerInsideTheSeparationGetsAPlanThatOpensTheGap) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  TrajectoryObstacleMap map(1);
+  // 0.45 m to the left and 0.1 m above, converging at 0.3 m/s.
+  map.update(straight_peer(2, 0.0, {0.0, 0.45, 2.1}, {4.0, -0.3, 0.0}));
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.obstacles = &map;
+  TrajectoryOptimizer optimizer(f.model, s);
+  const PlanResult r = optimizer.solve(p);
+  ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+  EXPECT_EQ(r.recovering_peers, 1);
+  EXPECT_GE(r.min_clearance_margin, -1e-6);
+  const double gap0 = (p.x_start.segment<3>(ix::kPx) - map.sample(2, 0.0)->p_W).norm();
+  const double slack = s.initial_box.head<3>().norm();
+  const double a = s.separation_recovery_acceleration;
+  double closest = 1e9;
+  for (int k = 1; k <= r.plan.intervals(); ++k) {
+    const double t = r.plan.knot_time(k);
+    const double gap = (r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, t)->p_W).norm();
+    // Sphere rows (a cold solve): at least the asked-for opening, capped by the separation.
+    const double closing = 0.3 * 0.45 / std::hypot(0.45, 0.1);  // the start's closing speed
+    EXPECT_GE(gap, std::min(s.separation, gap0 - slack - closing * t + 0.5 * a * t * t) - 1e-6)
+        << "knot " << k;
+    closest = std::min(closest, gap);
+  }
+  const double t_end = r.plan.end_time();
+  const double gap_end =
+      (r.plan.knot_states().back().segment<3>(ix::kPx) - map.sample(2, t_end)->p_W).norm();
+  EXPECT_GE(gap_end, s.separation) << "the gap is open again by the end of the horizon";
+  std::printf("  peer %.3f m away at the start: closest knot %.3f m, %.3f m at the end (%d its)\n",
+              gap0, closest, gap_end, r.iterations);
+
+  // Without recovery the same problem is refused at once.
+  s.separation_recovery_acceleration = 0.0;
+  TrajectoryOptimizer refusing(f.model, s);
+  const PlanResult no = refusing.solve(p);
+  EXPECT_EQ(no.status, SolveStatus::kInfeasible);
+  EXPECT_NE(no.message.find("peer 2"), std::string::npos) << no.message;
 }
 
 TEST(TrajectoryOptimizer, AProblemsOwnIterationLimitOverridesTheSettingsForThatSolveOnly) {

@@ -265,7 +265,8 @@ std::string to_yaml(const SimConfig& c) {
   vec(p.u_min);
   o << "\n  u_max: ";
   vec(p.u_max);
-  o << "\n  separation: " << p.separation << "\n  pairing: "
+  o << "\n  separation: " << p.separation
+    << "\n  separation_recovery_acceleration: " << p.separation_recovery_acceleration << "\n  pairing: "
     << (p.pairing == core::CollisionPairing::kInterpolated ? "interpolated" : "window")
     << "\n  max_iterations: " << p.max_iterations << "\n  cpu_time_budget: " << p.cpu_time_budget
     << "\n  tolerance: " << p.tolerance << "\n  acceptable_tolerance: " << p.acceptable_tolerance
@@ -317,7 +318,8 @@ SimResult run_simulation(const SimConfig& config) {
   run.open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
                          "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
                          "min_clearance_margin", "collision_constraints", "peers_considered",
-                         "peers_total", "h", "sequence", "attempts", "relaxed"});
+                         "peers_total", "h", "sequence", "attempts", "relaxed",
+                         "recovering_peers"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -570,7 +572,8 @@ SimResult run_simulation(const SimConfig& config) {
                             static_cast<double>(r.peers_considered),
                             static_cast<double>(r.peers_total),
                             r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq),
-                            static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0});
+                            static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0,
+                            static_cast<double>(r.recovering_peers)});
           if (fresh) {
             const auto& xs = r.plan.knot_states();
             const auto& us = r.plan.knot_inputs();

@@ -69,6 +69,14 @@ struct PlannerSettings {
   StateVector x_min, x_max;    ///< state bounds (x_0 is bounded by its box only)
   InputVector u_min, u_max;    ///< input bounds
   double separation = 0.7;     ///< d between plan centres [m]
+  /// Recovery from inside the separation [m/s^2] (kInterpolated pairing). A peer already closer
+  /// than d to the start (its plan arrived late or was lost, both planes' solves failed, a gust)
+  /// makes every plan violate d. With a > 0 that peer's rows ask instead for the gap to open:
+  /// at t = t_k - t0, D_k >= g_0 - |delta_i,p| + g'_0 t + a t^2 / 2 (g_0 the gap at the start,
+  /// g'_0 its rate there, the start box's position radius taken off), until that reaches the
+  /// knot's usual bound; knot 0 gets no row (the start box decides it). 0 (or kWindow): such a
+  /// problem is refused as infeasible at once, as no plan can keep d.
+  double separation_recovery_acceleration = 4.0;
   CollisionPairing pairing = CollisionPairing::kInterpolated;
   CollisionForm collision_form = CollisionForm::kAuto;
   double pairing_window = std::numeric_limits<double>::infinity();  ///< kWindow only [s]
@@ -134,6 +142,9 @@ struct PlanResult {
   int collision_constraints = 0;
   int peers_considered = 0;       ///< peers kept by the broad phase
   int peers_total = 0;
+  /// Peers that were inside the separation at the start, whose rows asked for a growing gap
+  /// (PlannerSettings::separation_recovery_rate).
+  int recovering_peers = 0;
   double cost = 0.0;
   std::string message;
   bool usable() const {
