@@ -686,8 +686,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
       }
       if (!near) continue;
       peers_.push_back(peer);
+      peer_speed_[peer] = map.max_speed(peer);
       if (interpolated()) {
-        peer_speed_[peer] = map.max_speed(peer);
         const std::optional<Recovery> rec = recovery_for(peer);
         if (rec) recovery_[peer] = *rec;
         for (int k = 0; k <= s_.intervals; ++k) {
@@ -711,7 +711,6 @@ class TrajectoryNlp : public Ipopt::TNLP {
           }
         }
       }
-      peer_speed_[peer] = map.max_speed(peer);
     }
     (void)horizon;
   }
