@@ -755,8 +755,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
     return s_.collision_form == CollisionForm::kHalfSpace;
   }
 
-  // Required distance D and its first two derivatives in h: the inflated separation for
-  // interpolated rows, the plain separation for window rows.
+  // Required distance D and its first two derivatives in h: the opening gap for recovery rows,
+  // the inflated separation for other interpolated rows, the plain separation for window rows.
   void required_distance(const CollisionRow& row, double h, double* d, double* dd, double* ddd) const {
     if (row.recovery) {
       const Recovery& r = recovery_.at(row.peer);
