@@ -106,6 +106,18 @@ int main(int argc, char** argv) {
   app.add_option("--relaxed-iterations", attempt_iterations[2],
                  "iteration limit of the retry at --retry-separation (0: --max-iterations)")
       ->check(CLI::Range(0, 10000));
+  int stall_iterations[2] = {-1, -1};
+  app.add_option("--warm-stall", stall_iterations[0],
+                 "the warm attempt gives way to the cold retry when still infeasible after this "
+                 "many iterations (0: never; default: the simulator's)")
+      ->check(CLI::Range(0, 10000));
+  app.add_option("--cold-stall", stall_iterations[1],
+                 "the same for the cold retry, before the retry at --retry-separation")
+      ->check(CLI::Range(0, 10000));
+  double stall_fraction = -1.0;
+  app.add_option("--stall-fraction", stall_fraction,
+                 "still infeasible: above this fraction of the guess's infeasibility")
+      ->check(CLI::Range(1e-6, 1.0));
   bool fallback_guess = false;
   app.add_flag("--fallback-guess", fallback_guess,
                "with no plan to shift, start the solver from the fallback flown from the "
@@ -129,6 +141,11 @@ int main(int argc, char** argv) {
                  "opening acceleration asked of a plan that starts inside the separation "
                  "[m/s^2] (0: refuse such a plan; default: the planner's)")
       ->check(CLI::Range(0.0, 100.0));
+  std::string midpoint_rows;
+  app.add_option("--midpoint-rows", midpoint_rows,
+                 "trajectory-obstacle rows at interval midpoints too: on or off (default: the "
+                 "planner's)")
+      ->check(CLI::IsMember({"on", "off"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -145,11 +162,15 @@ int main(int argc, char** argv) {
     if (recovery_acceleration >= 0.0) {
       config.planner.separation_recovery_acceleration = recovery_acceleration;
     }
+    if (!midpoint_rows.empty()) config.planner.midpoint_collision_rows = midpoint_rows == "on";
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;
     if (max_iterations > 0) config.planner.max_iterations = max_iterations;
     if (fallback_guess) config.controller.guess_from_fallback = true;
+    if (stall_iterations[0] >= 0) config.warm_stall_iterations = stall_iterations[0];
+    if (stall_iterations[1] >= 0) config.cold_stall_iterations = stall_iterations[1];
+    if (stall_fraction > 0.0) config.stall_fraction = stall_fraction;
     if (attempt_iterations[0] >= 0) config.warm_max_iterations = attempt_iterations[0];
     if (attempt_iterations[1] >= 0) config.cold_max_iterations = attempt_iterations[1];
     if (attempt_iterations[2] >= 0) config.relaxed_max_iterations = attempt_iterations[2];

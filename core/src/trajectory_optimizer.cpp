@@ -37,6 +37,12 @@ struct CollisionRow {
   int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // kHalfSpace: unit normal, from the guess
   bool recovery = false;    // the peer is inside the separation: the row asks for an opening gap
+  // A midpoint row (kInterpolated with midpoint_collision_rows): the chord midpoint
+  // (p_k + p_{k+1}) / 2 against the peer at t0 + (k + 1/2) h.
+  bool midpoint = false;
+  double weight() const { return midpoint ? 0.5 : 0.0; }  // of p_{k+1} in the row's position
+  double tau() const { return knot + weight(); }           // the row's time is t0 + tau h
+  int slot() const { return 2 * knot + (midpoint ? 1 : 0); }  // warm-start key
 };
 
 // The opening gap asked of a peer inside the separation: c0 + c1 t + c2 t^2, t = k h.
@@ -143,7 +149,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
                     "x_min", "x_max", "u_min", "u_max", "separation", "separation_recovery_acceleration",
                     "pairing", "pairing_window",
-                    "collision_form",
+                    "collision_form", "midpoint_collision_rows",
                     "own_speed_bound", "acceleration_bound", "broad_phase_slack",
                     "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
                     "constraint_tolerance", "acceptable_tolerance", "acceptable_objective_change",
@@ -191,6 +197,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   choice("collision_form", {"auto", "half_space", "sphere"},
          std::array{CollisionForm::kAuto, CollisionForm::kHalfSpace, CollisionForm::kSphere},
          &s.collision_form);
+  s.midpoint_collision_rows = root.boolean_or("midpoint_collision_rows", s.midpoint_collision_rows);
   s.own_speed_bound = root.number_in_or("own_speed_bound", 0.0, 100.0, s.own_speed_bound);
   s.acceleration_bound = root.number_in_or("acceleration_bound", 0.0, 1000.0, s.acceleration_bound);
   s.broad_phase_slack = root.number_in_or("broad_phase_slack", 0.0, 100.0, s.broad_phase_slack);
@@ -245,12 +252,12 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   int peers_considered() const { return static_cast<int>(peers_.size()); }
   int recovering_peers() const { return static_cast<int>(recovery_.size()); }
-  /// The final multipliers of the trajectory-obstacle rows, by (own knot, peer).
+  /// The final multipliers of the trajectory-obstacle rows, by (CollisionRow::slot, peer).
   std::map<std::pair<int, AgentId>, double> collision_multipliers() const {
     std::map<std::pair<int, AgentId>, double> out;
     if (!interpolated() || lambda_.size() == 0) return out;
     for (std::size_t r = 0; r < rows_.size(); ++r) {
-      out[{rows_[r].knot, rows_[r].peer}] = lambda_(kNx * s_.intervals + static_cast<Eigen::Index>(r));
+      out[{rows_[r].slot(), rows_[r].peer}] = lambda_(kNx * s_.intervals + static_cast<Eigen::Index>(r));
     }
     return out;
   }
@@ -260,6 +267,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   const Eigen::VectorXd& z_lower() const { return zl_; }
   const Eigen::VectorXd& z_upper() const { return zu_; }
   bool stopped_by_budget() const { return stopped_by_budget_; }
+  bool stalled() const { return stalled_; }
   double final_cost() const { return final_cost_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
@@ -347,8 +355,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
         // Trajectory-obstacle rows: the multiplier of the same peer `shift` knots later.
         if (interpolated()) {
           for (std::size_t r = 0; r < rows_.size(); ++r) {
-            const int src = std::min(rows_[r].knot + shift, s_.intervals);
-            if (auto it = warm_->lambda_collision.find({src, rows_[r].peer});
+            const CollisionRow& row = rows_[r];
+            CollisionRow source = row;
+            source.knot = std::min(row.knot + shift, row.midpoint ? s_.intervals - 1 : s_.intervals);
+            if (auto it = warm_->lambda_collision.find({source.slot(), row.peer});
                 it != warm_->lambda_collision.end()) {
               lambda[kNx * s_.intervals + static_cast<int>(r)] = it->second;
             }
@@ -426,6 +436,11 @@ class TrajectoryNlp : public Ipopt::TNLP {
           jcol[e] = kNz * rows_[r].knot + ix::kPx + c;
           ++e;
         }
+        for (int c = 0; c < 3 && rows_[r].midpoint; ++c) {
+          irow[e] = row;
+          jcol[e] = kNz * (rows_[r].knot + 1) + ix::kPx + c;
+          ++e;
+        }
         if (interpolated()) {
           irow[e] = row;
           jcol[e] = h_index_;
@@ -447,7 +462,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
       Eigen::Vector3d dp;
       double dh = 0.0;
       collision_gradient(row, x, &dp, &dh);
-      for (int c = 0; c < 3; ++c) values[e++] = dp(c);
+      const double w = row.weight();
+      for (int c = 0; c < 3; ++c) values[e++] = (1.0 - w) * dp(c);
+      for (int c = 0; c < 3 && row.midpoint; ++c) values[e++] = w * dp(c);
       if (interpolated()) values[e++] = dh;
     }
     return true;
@@ -539,13 +556,22 @@ class TrajectoryNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Index,
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Ipopt::Index iteration, Ipopt::Number,
+                             Ipopt::Number inf_pr, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     if (clock_ && s_.wall_time_budget > 0.0 && clock_() - start_time_ > s_.wall_time_budget) {
       stopped_by_budget_ = true;
       return false;
+    }
+    if (iteration == 0 && mode == Ipopt::RegularMode) initial_infeasibility_ = inf_pr;
+    if (p_.stall_iterations > 0 && iteration >= p_.stall_iterations && !stall_checked_) {
+      stall_checked_ = true;
+      if (mode == Ipopt::RestorationPhaseMode ||
+          (inf_pr > p_.stall_fraction * initial_infeasibility_ && inf_pr > s_.constraint_tolerance)) {
+        stopped_by_budget_ = stalled_ = true;
+        return false;
+      }
     }
     return true;
   }
@@ -588,7 +614,18 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
  private:
   bool interpolated() const { return s_.pairing == CollisionPairing::kInterpolated; }
-  int jac_collision_nnz() const { return static_cast<int>(rows_.size()) * (interpolated() ? 4 : 3); }
+  int jac_collision_nnz() const {
+    int n = 0;
+    for (const CollisionRow& row : rows_) n += (row.midpoint ? 6 : 3) + (interpolated() ? 1 : 0);
+    return n;
+  }
+  // A row's own position: knot k's, or the chord midpoint of interval k.
+  Eigen::Vector3d row_position(const CollisionRow& row, const Ipopt::Number* x) const {
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    if (!row.midpoint) return p;
+    const Eigen::Map<const Eigen::Vector3d> p1(x + kNz * (row.knot + 1) + ix::kPx);
+    return 0.5 * (p + p1);
+  }
   int interval_var(int k, int c) const { return c < 2 * kNz ? kNz * k + c : h_index_; }
   int multiplier_shift_knots() const {
     if (warm_ == nullptr || !(warm_->h > 0.0)) return 0;
@@ -690,13 +727,16 @@ class TrajectoryNlp : public Ipopt::TNLP {
       if (interpolated()) {
         const std::optional<Recovery> rec = recovery_for(peer);
         if (rec) recovery_[peer] = *rec;
-        for (int k = 0; k <= s_.intervals; ++k) {
-          CollisionRow row{k, peer, -1, {}};
+        // Knot rows k = 0..N, then (if enabled) the midpoint rows of intervals 0..N-1.
+        const int midpoints = s_.midpoint_collision_rows ? s_.intervals : 0;
+        for (int j = 0; j <= s_.intervals + midpoints; ++j) {
+          CollisionRow row{j <= s_.intervals ? j : j - s_.intervals - 1, peer, -1, {}};
+          row.midpoint = j > s_.intervals;
           if (rec) {
-            if (k == 0) continue;  // the start box decides knot 0
+            if (row.knot == 0 && !row.midpoint) continue;  // the start box decides knot 0
             double d, dd, ddd;
             required_distance(row, h, &d, &dd, &ddd);
-            const double t = k * h;
+            const double t = row.tau() * h;
             row.recovery = rec->c0 + rec->c1 * t + rec->c2 * t * t < d;
           }
           add_row(row, h);
@@ -737,7 +777,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   // Adds a row; for the half-space form its normal points from the peer to the guess's knot (if
   // they coincide: straight up when the guess is not below the peer, else straight down).
   void add_row(CollisionRow row, double h_guess) {
-    const Eigen::Vector3d p = guess_.segment<3>(kNz * row.knot + ix::kPx);
+    const Eigen::Vector3d p = row_position(row, guess_.data());
     const Eigen::Vector3d q = peer_at(row, h_guess).p_W;
     const Eigen::Vector3d delta = p - q;
     if (delta.norm() > 1e-6) {
@@ -760,7 +800,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   void required_distance(const CollisionRow& row, double h, double* d, double* dd, double* ddd) const {
     if (row.recovery) {
       const Recovery& r = recovery_.at(row.peer);
-      const double k = row.knot;
+      const double k = row.tau();
       *d = r.c0 + r.c1 * k * h + r.c2 * k * k * h * h;
       *dd = r.c1 * k + 2.0 * r.c2 * k * k * h;
       *ddd = 2.0 * r.c2 * k * k;
@@ -773,7 +813,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
       return;
     }
     double e, de, dde;
-    inflated_separation(row.peer, h, &e, &de, &dde);
+    inflated_separation(row, h, &e, &de, &dde);
     *d = std::sqrt(e);
     *dd = de / (2.0 * *d);
     *ddd = dde / (2.0 * *d) - de * de / (4.0 * e * *d);
@@ -799,7 +839,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   // met by any distance and the row stays smooth).
   void required_squared(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
     if (!row.recovery) {
-      inflated_separation(row.peer, h, d2, dd2, ddd2);
+      inflated_separation(row, h, d2, dd2, ddd2);
       return;
     }
     double d, dd, ddd;
@@ -811,17 +851,31 @@ class TrajectoryNlp : public Ipopt::TNLP {
   }
 
   // Squared inflated separation D(h)^2 and its first two derivatives in h (interpolated pairing).
-  void inflated_separation(AgentId peer, double h, double* d2, double* dd2, double* ddd2) const {
-    const double v = s_.own_speed_bound + peer_speed_.at(peer);
+  // Rows at the knots alone, over intervals of length h: D^2 = (d + a h^2/8)^2 + (V h/2)^2. With
+  // midpoint rows the pieces are h/2 long: D_1^2 = (d + a h^2/32)^2 + (V h/4)^2 at the knots,
+  // and at the chord midpoint, which lies within a h^2/8 of the curve's, D_1 + a h^2/8.
+  void inflated_separation(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
+    const double v = s_.own_speed_bound + peer_speed_.at(row.peer);
     const double a = s_.acceleration_bound;
-    const double base = s_.separation + a * h * h / 8.0;
-    *d2 = base * base + 0.25 * v * v * h * h;
-    *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
-    *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
+    const double piece = s_.midpoint_collision_rows ? 0.5 : 1.0;  // piece length / h
+    const double ap = a * piece * piece / 8.0, vp = 0.5 * v * piece;
+    const double base = s_.separation + ap * h * h;
+    *d2 = base * base + vp * vp * h * h;
+    *dd2 = 4.0 * base * ap * h + 2.0 * vp * vp * h;
+    *ddd2 = 8.0 * ap * ap * h * h + 4.0 * base * ap + 2.0 * vp * vp;
+    if (!row.midpoint) return;
+    // (D_1 + c h^2)^2 with c = a / 8, from D_1^2 = e(h).
+    const double e = *d2, de = *dd2, dde = *ddd2;
+    const double d1 = std::sqrt(e), dd1 = de / (2.0 * d1), ddd1 = dde / (2.0 * d1) - de * de / (4.0 * e * d1);
+    const double c = a / 8.0;
+    const double m = d1 + c * h * h, dm = dd1 + 2.0 * c * h, ddm = ddd1 + 2.0 * c;
+    *d2 = m * m;
+    *dd2 = 2.0 * m * dm;
+    *ddd2 = 2.0 * (dm * dm + m * ddm);
   }
 
   PeerSample peer_at(const CollisionRow& row, double h) const {
-    if (interpolated()) return *p_.obstacles->sample(row.peer, p_.t0 + h * row.knot);
+    if (interpolated()) return *p_.obstacles->sample(row.peer, p_.t0 + h * row.tau());
     const PlanKnot& k = p_.obstacles->plan(row.peer)->knots[static_cast<std::size_t>(row.peer_knot)];
     PeerSample s;
     s.p_W = k.p_W;
@@ -830,7 +884,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   double collision_value(const CollisionRow& row, const Ipopt::Number* x) const {
     const double h = x[h_index_];
-    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const Eigen::Vector3d p = row_position(row, x);
     const PeerSample q = peer_at(row, h);
     if (half_space()) {
       double d, dd, ddd;
@@ -845,16 +899,18 @@ class TrajectoryNlp : public Ipopt::TNLP {
     return (p - q.p_W).squaredNorm() - s_.separation * s_.separation;
   }
 
+  // Gradient over the row's position (row_position; its knots take (1 - w) and w of it) and h.
   void collision_gradient(const CollisionRow& row, const Ipopt::Number* x, Eigen::Vector3d* dp,
                           double* dh) const {
     const double h = x[h_index_];
-    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const Eigen::Vector3d p = row_position(row, x);
     const PeerSample q = peer_at(row, h);
+    const double tau = row.tau();
     if (half_space()) {
       double d, dd, ddd;
       required_distance(row, h, &d, &dd, &ddd);
       *dp = row.normal;
-      *dh = (interpolated() ? -row.knot * row.normal.dot(q.v_W) : 0.0) - dd;
+      *dh = (interpolated() ? -tau * row.normal.dot(q.v_W) : 0.0) - dd;
       return;
     }
     const Eigen::Vector3d delta = p - q.p_W;
@@ -863,35 +919,45 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (interpolated()) {
       double d2, dd2, ddd2;
       required_squared(row, h, &d2, &dd2, &ddd2);
-      *dh = -2.0 * row.knot * delta.dot(q.v_W) - dd2;
+      *dh = -2.0 * tau * delta.dot(q.v_W) - dd2;
     }
   }
 
   void collision_hessian(const CollisionRow& row, const Ipopt::Number* x, double mu,
                          Ipopt::Number* values) const {
-    const int base = kNz * row.knot + ix::kPx;
+    const double tau = row.tau();
     if (half_space()) {
       if (!interpolated()) return;  // linear in p, no h
       const double h = x[h_index_];
       const PeerSample q = peer_at(row, h);
       double d, dd, ddd;
       required_distance(row, h, &d, &dd, &ddd);
-      const double k = row.knot;
-      values[hess_index(h_index_, h_index_)] += mu * (-k * k * row.normal.dot(q.a_W) - ddd);
+      values[hess_index(h_index_, h_index_)] += mu * (-tau * tau * row.normal.dot(q.a_W) - ddd);
       return;
     }
-    for (int c = 0; c < 3; ++c) values[hess_index(base + c, base + c)] += 2.0 * mu;
+    // |P - q|^2 with P = (1 - w) p_k + w p_{k+1}: 2 (dP/dp)' (dP/dp) over the knots' positions.
+    const double w = row.weight();
+    const int base = kNz * row.knot + ix::kPx, next = base + kNz;
+    for (int c = 0; c < 3; ++c) {
+      values[hess_index(base + c, base + c)] += 2.0 * mu * (1.0 - w) * (1.0 - w);
+      if (row.midpoint) {
+        values[hess_index(next + c, next + c)] += 2.0 * mu * w * w;
+        values[hess_index(next + c, base + c)] += 2.0 * mu * w * (1.0 - w);
+      }
+    }
     if (!interpolated()) return;
     const double h = x[h_index_];
-    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
+    const Eigen::Vector3d p = row_position(row, x);
     const PeerSample q = peer_at(row, h);
     const Eigen::Vector3d delta = p - q.p_W;
-    const double k = row.knot;
-    for (int c = 0; c < 3; ++c) values[hess_index(h_index_, base + c)] += mu * (-2.0 * k * q.v_W(c));
+    for (int c = 0; c < 3; ++c) {
+      values[hess_index(h_index_, base + c)] += mu * (1.0 - w) * (-2.0 * tau * q.v_W(c));
+      if (row.midpoint) values[hess_index(h_index_, next + c)] += mu * w * (-2.0 * tau * q.v_W(c));
+    }
     double d2, dd2, ddd2;
     required_squared(row, h, &d2, &dd2, &ddd2);
     values[hess_index(h_index_, h_index_)] +=
-        mu * (2.0 * k * k * q.v_W.squaredNorm() - 2.0 * k * k * delta.dot(q.a_W) - ddd2);
+        mu * (2.0 * tau * tau * q.v_W.squaredNorm() - 2.0 * tau * tau * delta.dot(q.a_W) - ddd2);
   }
 
   // Derivative of z_c = (x_c, u_c) over the interval's variables.
@@ -1002,6 +1068,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
     hp.block<kNz, kNz>(0, 0) = hp.block<kNz, kNz>(0, 0).cwiseMax(pattern_.hess);
     hp.block<kNz, kNz>(kNz, kNz) = hp.block<kNz, kNz>(kNz, kNz).cwiseMax(pattern_.hess);
     hp.diagonal().setOnes();   // cost and trajectory-obstacle rows
+    if (s_.midpoint_collision_rows && interpolated()) {
+      for (int c = 0; c < 3; ++c) hp(kNz + ix::kPx + c, ix::kPx + c) = 1;  // chord midpoints
+    }
     hp.row(kNv - 1).setOnes(); // h couples with everything
     hp.col(kNv - 1).setOnes();
     hess_pattern_ = hp;
@@ -1104,6 +1173,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
   Eigen::VectorXd solution_, zl_, zu_, lambda_;
   double final_cost_ = 0.0;
   bool stopped_by_budget_ = false;
+  bool stalled_ = false, stall_checked_ = false;
+  double initial_infeasibility_ = 0.0;
 
  public:
   int peers_total() const { return peers_total_; }
@@ -1226,6 +1297,11 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     result.message = "max_iterations must be >= 0 (0: the settings' limit)";
     return result;
   }
+  if (problem.stall_iterations < 0 || !(problem.stall_fraction > 0.0 && problem.stall_fraction <= 1.0)) {
+    result.status = SolveStatus::kFailed;
+    result.message = "stall_iterations must be >= 0 and stall_fraction in (0, 1]";
+    return result;
+  }
   Ipopt::OptionsList& o = *impl_->app->Options();
   o.SetIntegerValue("max_iter",
                     problem.max_iterations > 0 ? problem.max_iterations : settings_.max_iterations);
@@ -1291,6 +1367,10 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     default: result.status = SolveStatus::kFailed; break;
   }
   result.message = "Ipopt status " + std::to_string(static_cast<int>(status));
+  if (nlp->stalled()) {
+    result.message += "; stalled: still infeasible after " + std::to_string(problem.stall_iterations) +
+                      " iterations";
+  }
 
   HermiteTrajectory plan;
   double max_defect = 0.0, margin = std::numeric_limits<double>::infinity();

@@ -81,13 +81,15 @@ std::string derivative_check_name(
 
 // Runs Ipopt's derivative checker (first and second order) on a 5-interval problem against `peer`
 // and expects no error; returns the solve's result.
-PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer) {
+PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer,
+                             bool midpoints = false) {
   Fixture f;
   TrajectoryObstacleMap map(1);
   map.update(peer);
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
   s.collision_form = form;
   s.pairing = pairing;
+  s.midpoint_collision_rows = midpoints;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
@@ -151,6 +153,21 @@ TEST(DerivativeCheckRecovery, RecoveryRowsHaveExactDerivativesInBothForms) {
   }
 }
 
+// Rows at the chord midpoints (two knots' positions, the peer at t0 + (k + 1/2) h, their own
+// inflation), with and without recovery rows among them.
+TEST(DerivativeCheckMidpoints, MidpointRowsHaveExactDerivativesInBothForms) {
+  for (CollisionForm form : {CollisionForm::kHalfSpace, CollisionForm::kSphere}) {
+    const PlanResult plain = check_derivatives(
+        form, CollisionPairing::kInterpolated,
+        straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}), true);
+    EXPECT_EQ(plain.collision_constraints, 6 + 5) << "5 intervals: 6 knots and 5 midpoints";
+    const PlanResult recovering = check_derivatives(
+        form, CollisionPairing::kInterpolated,
+        straight_peer(2, 0.0, {0.0, 0.5, 2.1}, {4.0, -0.3, 0.0}), true);
+    EXPECT_EQ(recovering.recovering_peers, 1);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(
     CollisionForms, DerivativeCheck,
     ::testing::Values(std::make_pair(CollisionForm::kHalfSpace, CollisionPairing::kInterpolated),
@@ -198,35 +215,38 @@ class EncounterTest : public ::testing::TestWithParam<Encounter> {};
 TEST_P(EncounterTest, ConstraintKeepsSeparationAtAndBetweenKnotsWhereTheFreePlanWouldConflict) {
   Fixture f;
   const Encounter e = GetParam();
-  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
-  settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
-  TrajectoryObstacleMap map(1);
-  ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
-  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  for (const bool midpoints : {false, true}) {
+    PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+    settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+    settings.midpoint_collision_rows = midpoints;
+    TrajectoryObstacleMap map(1);
+    ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
+    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
 
-  // Without the peer: the plan runs through the conflict.
-  TrajectoryOptimizer free_optimizer(f.model, settings);
-  const PlanResult free = free_optimizer.solve(p);
-  ASSERT_TRUE(free.usable()) << to_string(free.status);
-  const double free_sep = min_separation(free.plan, map, 2);
-  EXPECT_LT(free_sep, settings.separation) << "test premise: the encounter is a conflict";
+    // Without the peer: the plan runs through the conflict.
+    TrajectoryOptimizer free_optimizer(f.model, settings);
+    const PlanResult free = free_optimizer.solve(p);
+    ASSERT_TRUE(free.usable()) << to_string(free.status);
+    const double free_sep = min_separation(free.plan, map, 2);
+    EXPECT_LT(free_sep, settings.separation) << "test premise: the encounter is a conflict";
 
-  TrajectoryOptimizer optimizer(f.model, settings);
-  p.obstacles = &map;
-  const PlanResult r = optimizer.solve(p);
-  ASSERT_TRUE(r.usable()) << e.name << ": " << to_string(r.status) << " " << r.message;
-  EXPECT_EQ(r.peers_considered, 1);
-  EXPECT_LT(r.max_defect, 1e-6);
-  for (int k = 0; k <= r.plan.intervals(); ++k) {
-    const double tk = r.plan.knot_time(k);
-    EXPECT_GE((r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, tk)->p_W).norm(),
-              settings.separation - 1e-6);
+    TrajectoryOptimizer optimizer(f.model, settings);
+    p.obstacles = &map;
+    const PlanResult r = optimizer.solve(p);
+    ASSERT_TRUE(r.usable()) << e.name << ": " << to_string(r.status) << " " << r.message;
+    EXPECT_EQ(r.peers_considered, 1);
+    EXPECT_LT(r.max_defect, 1e-6);
+    for (int k = 0; k <= r.plan.intervals(); ++k) {
+      const double tk = r.plan.knot_time(k);
+      EXPECT_GE((r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, tk)->p_W).norm(),
+                settings.separation - 1e-6);
+    }
+    double at = 0.0;
+    const double sep = min_separation(r.plan, map, 2, &at);
+    EXPECT_GE(sep, settings.separation - 1e-6) << "between knots, at t = " << at;
+    std::printf("  %s%s: free plan passes %.3f m from the peer; constrained plan %.3f m (%d its, %.1f ms)\n",
+                e.name, midpoints ? ", midpoint rows" : "", free_sep, sep, r.iterations, 1e3 * r.solve_time);
   }
-  double at = 0.0;
-  const double sep = min_separation(r.plan, map, 2, &at);
-  EXPECT_GE(sep, settings.separation - 1e-6) << "between knots, at t = " << at;
-  std::printf("  %s: free plan passes %.3f m from the peer; constrained plan %.3f m (%d its, %.1f ms)\n",
-              e.name, free_sep, sep, r.iterations, 1e3 * r.solve_time);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -348,6 +368,50 @@ TEST(TrajectoryOptimizer, AProblemsOwnIterationLimitOverridesTheSettingsForThatS
   r = optimizer.solve(p);
   EXPECT_EQ(r.status, SolveStatus::kFailed);
   EXPECT_NE(r.message.find("max_iterations"), std::string::npos) << r.message;
+}
+
+// The stall test gives up on a solve that is not getting feasible, early, and only then.
+TEST(TrajectoryOptimizer, AStallingSolveGivesWayAtItsCheckAndAConvergingOneDoesNot) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  TrajectoryOptimizer optimizer(f.model, s);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+
+  // A peer parked in the goal box: no plan exists, and without the test Ipopt takes long to say so.
+  TrajectoryObstacleMap blocking(1);
+  blocking.update(straight_peer(3, 0.0, {4.0, 0.0, 2.0}, {0.0, 0.0, 0.0}));
+  p.obstacles = &blocking;
+  const PlanResult full = optimizer.solve(p);
+  EXPECT_FALSE(full.usable());
+  p.stall_iterations = 10;
+  const PlanResult stalled = optimizer.solve(p);
+  EXPECT_EQ(stalled.status, SolveStatus::kBudgetExceeded) << to_string(stalled.status);
+  EXPECT_EQ(stalled.iterations, 10);
+  EXPECT_TRUE(stalled.plan.empty());
+  EXPECT_NE(stalled.message.find("stalled"), std::string::npos) << stalled.message;
+  EXPECT_GT(full.iterations, 2 * stalled.iterations) << "the test saves the iterations it is for";
+
+  // A head-on encounter that has a plan removes most of its infeasibility well before then.
+  TrajectoryObstacleMap head_on(1);
+  head_on.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}));
+  p.obstacles = &head_on;
+  p.stall_iterations = 0;
+  const PlanResult plain = optimizer.solve(p);
+  ASSERT_TRUE(plain.usable()) << to_string(plain.status);
+  ASSERT_GT(plain.iterations, 10);
+  p.stall_iterations = 10;
+  const PlanResult checked = optimizer.solve(p);
+  EXPECT_TRUE(checked.usable()) << to_string(checked.status) << " " << checked.message;
+  EXPECT_EQ(checked.iterations, plain.iterations) << "the check does not change the solve";
+
+  p.stall_fraction = 0.0;
+  EXPECT_EQ(optimizer.solve(p).status, SolveStatus::kFailed);
+  p.stall_fraction = 0.1;
+  p.stall_iterations = -1;
+  const PlanResult bad = optimizer.solve(p);
+  EXPECT_EQ(bad.status, SolveStatus::kFailed);
+  EXPECT_NE(bad.message.find("stall_iterations"), std::string::npos) << bad.message;
 }
 
 TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {

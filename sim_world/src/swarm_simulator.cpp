@@ -164,6 +164,10 @@ void SimConfig::validate() const {
   if (!(retry_separation >= 0.0) || !(goal_clearance_margin >= 0.0) || !(retry_goal_box >= 0.0)) {
     fail("retry_separation, retry_goal_box and goal_clearance_margin must be >= 0");
   }
+  if (warm_stall_iterations < 0 || cold_stall_iterations < 0 ||
+      !(stall_fraction > 0.0 && stall_fraction <= 1.0)) {
+    fail("warm_ and cold_stall_iterations must be >= 0 and stall_fraction in (0, 1]");
+  }
   if (warm_max_iterations < 0 || cold_max_iterations < 0 || relaxed_max_iterations < 0) {
     fail("warm_, cold_ and relaxed_max_iterations must be >= 0 (0: the planner's limit)");
   }
@@ -268,6 +272,7 @@ std::string to_yaml(const SimConfig& c) {
   o << "\n  separation: " << p.separation
     << "\n  separation_recovery_acceleration: " << p.separation_recovery_acceleration << "\n  pairing: "
     << (p.pairing == core::CollisionPairing::kInterpolated ? "interpolated" : "window")
+    << "\n  midpoint_collision_rows: " << (p.midpoint_collision_rows ? "true" : "false")
     << "\n  max_iterations: " << p.max_iterations << "\n  cpu_time_budget: " << p.cpu_time_budget
     << "\n  tolerance: " << p.tolerance << "\n  acceptable_tolerance: " << p.acceptable_tolerance
     << "\n";
@@ -281,6 +286,8 @@ std::string to_yaml(const SimConfig& c) {
     << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
     << "\ncold_max_iterations: " << c.cold_max_iterations
     << "\nrelaxed_max_iterations: " << c.relaxed_max_iterations
+    << "\nwarm_stall_iterations: " << c.warm_stall_iterations
+    << "\ncold_stall_iterations: " << c.cold_stall_iterations << "\nstall_fraction: " << c.stall_fraction
     << "\ngoal_clearance_margin: " << c.goal_clearance_margin
     << "  # [m]\nrepublish_on_failure: " << (c.republish_on_failure ? "true" : "false")
     << "\nfallback_return_margin: " << c.fallback_return_margin
@@ -319,7 +326,7 @@ SimResult run_simulation(const SimConfig& config) {
                          "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
                          "min_clearance_margin", "collision_constraints", "peers_considered",
                          "peers_total", "h", "sequence", "attempts", "relaxed",
-                         "recovering_peers"});
+                         "recovering_peers", "first_status", "iterations_all"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -513,11 +520,19 @@ SimResult run_simulation(const SimConfig& config) {
           core::PlanResult r;
           {
             core::PlanningProblem first = *problem;
-            if (problem->initial_guess != nullptr) first.max_iterations = config.warm_max_iterations;
+            if (problem->initial_guess != nullptr) {
+              first.max_iterations = config.warm_max_iterations;
+              if (config.retry_cold) {
+                first.stall_iterations = config.warm_stall_iterations;
+                first.stall_fraction = config.stall_fraction;
+              }
+            }
             r = pl.optimizer->solve(first);
           }
           int attempts = 1;
           bool relaxed_used = false;
+          const core::SolveStatus first_status = r.status;
+          int interval_iterations = r.iterations;
           if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
             // A warm start near a previous plan can sit in a poor basin during an encounter; try
             // once more from the straight-line guess, in the same interval.
@@ -526,7 +541,12 @@ SimResult run_simulation(const SimConfig& config) {
             cold.initial_guess = nullptr;
             cold.warm_start_multipliers = false;
             cold.max_iterations = config.cold_max_iterations;
+            if (pl.retry_optimizer) {
+              cold.stall_iterations = config.cold_stall_iterations;
+              cold.stall_fraction = config.stall_fraction;
+            }
             r = pl.optimizer->solve(cold);
+            interval_iterations += r.iterations;
             ++attempts;
             ++pl.summary.retries;
           }
@@ -536,6 +556,7 @@ SimResult run_simulation(const SimConfig& config) {
             relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
             relaxed.max_iterations = config.relaxed_max_iterations;
             r = pl.retry_optimizer->solve(relaxed);
+            interval_iterations += r.iterations;
             ++attempts;
             relaxed_used = true;
             ++pl.summary.separation_retries;
@@ -573,7 +594,9 @@ SimResult run_simulation(const SimConfig& config) {
                             static_cast<double>(r.peers_total),
                             r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq),
                             static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0,
-                            static_cast<double>(r.recovering_peers)});
+                            static_cast<double>(r.recovering_peers),
+                            static_cast<double>(static_cast<int>(first_status)),
+                            static_cast<double>(interval_iterations)});
           if (fresh) {
             const auto& xs = r.plan.knot_states();
             const auto& us = r.plan.knot_inputs();

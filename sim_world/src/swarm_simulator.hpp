@@ -88,6 +88,15 @@ struct SimConfig {
   int warm_max_iterations = 0;
   int cold_max_iterations = 0;
   int relaxed_max_iterations = 0;
+  /// The stall tests of the warm attempt and of the cold retry (PlanningProblem::stall_iterations,
+  /// stall_fraction; 0: none): an attempt that has not removed most of its guess's infeasibility
+  /// after this many iterations gives way to the next attempt. The last attempt never stalls.
+  /// Over seeds 1-5 of box3, box4 and search3 (120 s) the warm test at 20 left the collision count
+  /// as it was (2 in 15 runs) and cut a 3-plane box's CPU by a third; the cold test as well
+  /// doubled it to 4, as more encounters were flown on the 0.7 m retry's plans (docs/controller.md).
+  int warm_stall_iterations = 20;
+  int cold_stall_iterations = 0;
+  double stall_fraction = 0.1;
   /// Goals are moved off peers' plans that pass within separation + this of them (the goal
   /// deconfliction's clearance, never below the controller's goal_clearance) [m].
   double goal_clearance_margin = 0.4;

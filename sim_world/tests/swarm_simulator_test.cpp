@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "wingswarm/core/aircraft.hpp"
 
@@ -109,6 +110,41 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   for (std::string line; std::getline(cfg, line);) text += line + '\n';
   EXPECT_NE(text.find("loss: 0"), std::string::npos);
   EXPECT_NE(text.find("tvlqr_q: [25, 25, 25, 50"), std::string::npos);
+  EXPECT_NE(text.find("warm_stall_iterations: 20"), std::string::npos);
+  EXPECT_NE(text.find("midpoint_collision_rows: false"), std::string::npos);
+  // Every interval's iterations over all its attempts, never fewer than the last attempt's.
+  std::ifstream plans(dir + "/plans.csv");
+  std::string header;
+  std::getline(plans, header);
+  const auto column = [&header](const std::string& name) {
+    int index = 0;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t end = header.find(',', start);
+      if (header.substr(start, end - start) == name) return index;
+      if (end == std::string::npos) return -1;
+      start = end + 1;
+      ++index;
+    }
+  };
+  const int iterations = column("iterations"), all = column("iterations_all");
+  ASSERT_GE(iterations, 0);
+  ASSERT_GE(all, 0);
+  ASSERT_GE(column("first_status"), 0);
+  int rows = 0;
+  for (std::string line; std::getline(plans, line); ++rows) {
+    std::vector<double> v;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t end = line.find(',', start);
+      v.push_back(std::stod(line.substr(start, end - start)));
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+    ASSERT_GT(v.size(), static_cast<std::size_t>(all));
+    EXPECT_GE(v[static_cast<std::size_t>(all)], v[static_cast<std::size_t>(iterations)]) << line;
+  }
+  EXPECT_GT(rows, 0);
   std::filesystem::remove_all(dir);
 }
 
@@ -134,6 +170,17 @@ TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
   EXPECT_THROW(c.validate(), std::invalid_argument);
   c = short_config(1, 1.0);
   c.world.physics_step = 0.003;  // control period not a whole number of steps
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = short_config(1, 1.0);
+  c.stall_fraction = 0.0;
+  try {
+    c.validate();
+    ADD_FAILURE() << "a zero stall fraction passed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("stall_fraction"), std::string::npos) << e.what();
+  }
+  c = short_config(1, 1.0);
+  c.warm_stall_iterations = -1;
   EXPECT_THROW(c.validate(), std::invalid_argument);
 }
 

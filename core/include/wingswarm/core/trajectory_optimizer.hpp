@@ -80,6 +80,11 @@ struct PlannerSettings {
   CollisionPairing pairing = CollisionPairing::kInterpolated;
   CollisionForm collision_form = CollisionForm::kAuto;
   double pairing_window = std::numeric_limits<double>::infinity();  ///< kWindow only [s]
+  /// kInterpolated: rows at the chord midpoint of every interval too, against the peer at
+  /// t0 + (k + 1/2) h. The between-knot inflation then covers pieces of h/2: (V h/4)^2 in place of
+  /// (V h/2)^2, which at d = 0.9 m, h = 0.1 s and a closing speed bound of 12.5 m/s asks 0.96-0.98 m
+  /// of the knots and midpoints instead of 1.11 m of the knots (docs/planner.md).
+  bool midpoint_collision_rows = false;
   double own_speed_bound = 8.0;      ///< for the between-knot margin [m/s]
   double acceleration_bound = 15.0;  ///< relative acceleration bound for the margin [m/s^2]
   double broad_phase_slack = 2.0;    ///< how far a solution may move from its initial guess [m]
@@ -125,6 +130,14 @@ struct PlanningProblem {
   /// Iteration limit of this solve; 0: the settings' max_iterations. A caller with a second
   /// attempt in reserve can let the first fail fast.
   int max_iterations = 0;
+  /// Stall test, for a caller with another attempt in reserve: at iteration `stall_iterations`
+  /// (0: never) the solve stops (status kBudgetExceeded) if Ipopt is in its restoration phase or
+  /// the primal infeasibility is still above `stall_fraction` times its value at the guess (and
+  /// above the constraint tolerance). In the simulator, warm attempts that ended without a plan
+  /// had removed a median of a quarter of their initial infeasibility by iteration 10 and then
+  /// ran 90-200 iterations; those that converged had removed 99.9 % (docs/controller.md).
+  int stall_iterations = 0;
+  double stall_fraction = 0.1;
 };
 
 enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
