@@ -857,12 +857,17 @@ class TrajectoryNlp : public Ipopt::TNLP {
   void inflated_separation(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
     const double v = s_.own_speed_bound + peer_speed_.at(row.peer);
     const double a = s_.acceleration_bound;
-    const double piece = s_.midpoint_collision_rows ? 0.5 : 1.0;  // piece length / h
-    const double ap = a * piece * piece / 8.0, vp = 0.5 * v * piece;
-    const double base = s_.separation + ap * h * h;
-    *d2 = base * base + vp * vp * h * h;
-    *dd2 = 4.0 * base * ap * h + 2.0 * vp * vp * h;
-    *ddd2 = 8.0 * ap * ap * h * h + 4.0 * base * ap + 2.0 * vp * vp;
+    if (!s_.midpoint_collision_rows) {
+      const double base = s_.separation + a * h * h / 8.0;
+      *d2 = base * base + 0.25 * v * v * h * h;
+      *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
+      *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
+      return;
+    }
+    const double base = s_.separation + a * h * h / 32.0;
+    *d2 = base * base + v * v * h * h / 16.0;
+    *dd2 = 2.0 * base * (a * h / 16.0) + v * v * h / 8.0;
+    *ddd2 = 2.0 * (a * h / 16.0) * (a * h / 16.0) + 2.0 * base * (a / 16.0) + v * v / 8.0;
     if (!row.midpoint) return;
     // (D_1 + c h^2)^2 with c = a / 8, from D_1^2 = e(h).
     const double e = *d2, de = *dd2, dde = *ddd2;
