@@ -536,7 +536,6 @@ SimResult run_simulation(const SimConfig& config) {
           if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
             // A warm start near a previous plan can sit in a poor basin during an encounter; try
             // once more from the straight-line guess, in the same interval.
-            pl.iterations_sum += r.iterations;
             core::PlanningProblem cold = *problem;
             cold.initial_guess = nullptr;
             cold.warm_start_multipliers = false;
@@ -551,7 +550,6 @@ SimResult run_simulation(const SimConfig& config) {
             ++pl.summary.retries;
           }
           if (!r.usable() && pl.retry_optimizer) {
-            pl.iterations_sum += r.iterations;
             core::PlanningProblem relaxed = *problem;
             relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
             relaxed.max_iterations = config.relaxed_max_iterations;
@@ -565,7 +563,7 @@ SimResult run_simulation(const SimConfig& config) {
           const double wall = wall_seconds() - w0;
           ++pl.summary.solves;
           pl.solve_wall_sum += wall;
-          pl.iterations_sum += r.iterations;
+          pl.iterations_sum += interval_iterations;
           pl.summary.solve_wall_max = std::max(pl.summary.solve_wall_max, wall);
           const bool overrun = wall > big_t;
           if (overrun) {
