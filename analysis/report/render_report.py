@@ -337,21 +337,24 @@ def build(data, out):
               fmt(s["tracking_p95"]), fmt(s["tracking_max"])] for s in scenarios])
     hw = m["paper_hardware"]
     event_rows = [[s["key"], fmt(s["flown"], 4), f"{s['collisions']} (sim {s['sim_collisions']})",
+                   f"{s['hull_contacts']} (sim {s['sim_hull_contacts']})",
                    s["crossings"], s["altitude_violations"], s["geofence_violations"], s["solves"],
                    s["overruns"]] for s in scenarios]
-    event_rows.append(["paper (hardware, 3+ planes)", fmt(hw["seconds"]), hw["collisions"],
+    event_rows.append(["paper (hardware, 3+ planes)", fmt(hw["seconds"]), hw["collisions"], "-",
                        hw["crossings"], hw["altitude_violations"], "-", "-", "-"])
     r.table("Events",
-            ["Scenario", "Flown [s]", "Collisions", "Crossings", "Altitude violations",
-             "Geofence violations", "Solves", "Solver overruns"], event_rows,
-            f"Collisions: airframe boxes intersecting (truth at 50 Hz; in brackets the "
-            f"simulator's 5 ms check). Crossings: a pair coming within {m['crossing_enter']:g} m "
+            ["Scenario", "Flown [s]", "Collisions", "Hull contacts", "Crossings",
+             "Altitude violations", "Geofence violations", "Solves", "Solver overruns"], event_rows,
+            f"Collisions: parts of two airframes intersecting (the aircraft file's airframe_parts: "
+            f"wing, fuselage, propeller disk, tail; truth at 50 Hz; in brackets the simulator's "
+            f"5 ms check). Hull contacts: the airframes' bounding boxes intersecting, a near miss "
+            f"unless parts touch too. Crossings: a pair coming within {m['crossing_enter']:g} m "
             f"(re-armed beyond {m['crossing_rearm']:g} m). Violations: one per excursion below / "
             "above the altitude band or outside the capture area. Overruns: solves whose wall "
             "time exceeded T (the simulation does not act on them).")
     run_header = ["Run", "Scenario", "Seed", "Flown [s]", "Min. dist. [m]", "Avg. min. dist. [m]",
                   "Avg. AoA [rad]", "SED TA [J/m^3]", "Trials", "Left tube", "Collisions",
-                  "Crossings", "Alt. viol.", "Fence viol.", "Overruns", "Wall [s]"]
+                  "Hull contacts", "Crossings", "Alt. viol.", "Fence viol.", "Overruns", "Wall [s]"]
     run_rows = []
     for s in scenarios:
         mine = [x for x in runs if x["key"] == s["key"]]
@@ -359,12 +362,14 @@ def build(data, out):
             run_rows.append([x["name"], x["key"], x["seed"], fmt(x["flown"], 4),
                              fmt(x["min_distance"]), fmt(x["mean_closest_pair"]),
                              fmt(x["mean_aoa"]), fmt(x["sed_mean"]), x["trials"], x["violations"],
-                             x["collisions"], x["crossings"], x["altitude_violations"],
+                             x["collisions"], x["hull_contacts"], x["crossings"],
+                             x["altitude_violations"],
                              x["geofence_violations"], x["overruns"], fmt(x["wall_time"], 4)])
         run_rows.append([f"total {s['key']}", s["key"], f"{len(mine)} runs", fmt(s["flown"], 4),
                          fmt(s["min_distance"]), fmt(s["mean_closest_pair"]), fmt(s["mean_aoa"]),
                          fmt(s["sed_mean"]), sum(x["trials"] for x in mine),
-                         sum(x["violations"] for x in mine), s["collisions"], s["crossings"],
+                         sum(x["violations"] for x in mine), s["collisions"],
+                         s["hull_contacts"], s["crossings"],
                          s["altitude_violations"], s["geofence_violations"], s["overruns"],
                          fmt(s["wall_time"], 4)])
     r.table("Runs", run_header, run_rows, "One row per run folder, then the totals per scenario.")

@@ -61,7 +61,8 @@ RunAnalysis analyse_run(const RunFolder& run, const AnalysisSettings& settings) 
   a.distances = metrics::distance_stats(flight);
   a.pair_distances = metrics::pairwise_distances(flight);
   a.crossings = metrics::pair_crossings(flight, settings.crossing_enter, settings.crossing_rearm);
-  a.contacts = metrics::collisions(flight, box);
+  a.contacts = metrics::collisions(flight, core::AirframeShape::of(run.aircraft));
+  a.hull_contacts = metrics::collisions(flight, box).size();
   for (const metrics::ViolationCounts& v : metrics::violations(flight, run.config.geofence)) {
     a.violations.altitude += v.altitude;
     a.violations.geofence += v.geofence;
@@ -162,6 +163,8 @@ std::vector<ScenarioSummary> summarise(const std::vector<RunAnalysis>& runs,
       s.mass_max = std::max(s.mass_max, r.mass_stats.max);
       s.collisions += r.contacts.size();
       s.sim_collisions += r.counts.sim_collisions;
+      s.hull_contacts += r.hull_contacts;
+      s.sim_hull_contacts += r.counts.sim_hull_contacts;
       s.crossings += r.crossings;
       s.altitude += r.violations.altitude;
       s.geofence += r.violations.geofence;

@@ -39,7 +39,8 @@ struct RunAnalysis {
   core::metrics::DistanceStats distances;
   std::vector<core::metrics::PairDistances> pair_distances;
   std::uint64_t crossings = 0;
-  std::vector<core::metrics::Contact> contacts;
+  std::vector<core::metrics::Contact> contacts;  ///< airframe parts intersecting
+  std::uint64_t hull_contacts = 0;               ///< airframe boxes intersecting (near misses)
   core::metrics::ViolationCounts violations;  ///< summed over planes
   double mean_aoa = 0.0;                      ///< [rad]
   std::vector<double> tracking_errors;        ///< all planes [m]
@@ -88,6 +89,7 @@ struct ScenarioSummary {
   double sed_mean = 0.0, sed_max = 0.0;    ///< [J/m^3]
   double mass_mean = 0.0, mass_max = 0.0;  ///< [kg/m^3]
   std::uint64_t collisions = 0, sim_collisions = 0, crossings = 0, altitude = 0, geofence = 0;
+  std::uint64_t hull_contacts = 0, sim_hull_contacts = 0;
   std::uint64_t solves = 0, overruns = 0, failed = 0;
   double wall_time = 0.0;  ///< simulation wall time, summed [s]
   std::uint64_t tracking_samples = 0;

@@ -68,6 +68,7 @@ RunCounts read_counts(const std::string& dir) {
   const CsvTable events = read_csv(require_file(dir, "events.csv"), {{}, {"t", "plane", "event"}});
   for (double e : events.column("event")) {
     if (e == 2.0) ++counts.sim_collisions;
+    if (e == 8.0) ++counts.sim_hull_contacts;
     if (e == 3.0) ++counts.sim_altitude;
     if (e == 4.0) ++counts.sim_geofence;
   }

@@ -41,6 +41,7 @@ struct RunCounts {
   std::uint64_t overruns = 0;        ///< solve wall time > T
   std::uint64_t failed = 0;          ///< not usable
   std::uint64_t sim_collisions = 0;  ///< events 2 (the simulator's 5 ms check)
+  std::uint64_t sim_hull_contacts = 0;  ///< events 8 (airframe boxes, the same check)
   std::uint64_t sim_altitude = 0;    ///< events 3
   std::uint64_t sim_geofence = 0;    ///< events 4
   double wall_time = 0.0;            ///< summary.yaml [s]; 0 if the run has no summary

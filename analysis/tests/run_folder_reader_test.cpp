@@ -44,7 +44,8 @@ class RunFolderReader : public ::testing::Test {
     write("plans.csv",
           "t_request,plane,t0,status,usable,overrun\n0,1,0.02,0,1,0\n0,2,0.02,4,0,1\n");
     write("events.csv",
-          "t,plane,other,event,value\n0.02,1,0,1,0\n0.04,1,2,2,0.5\n0.06,2,0,3,0.4\n");
+          "t,plane,other,event,value\n0.02,1,0,1,0\n0.03,1,2,8,0.7\n0.04,1,2,2,0.5\n"
+          "0.06,2,0,3,0.4\n");
     std::ostringstream knots;
     knots << "plane,sequence,t0,k,t," << join(state_columns())
           << ",u_aileron_rate,u_elevator_rate,u_rudder_rate,u_throttle\n";
@@ -118,6 +119,7 @@ TEST_F(RunFolderReader, CountsSolvesOverrunsAndSimulatorEvents) {
   EXPECT_EQ(run.counts.failed, 1u);
   EXPECT_EQ(run.counts.overruns, 1u);
   EXPECT_EQ(run.counts.sim_collisions, 1u);
+  EXPECT_EQ(run.counts.sim_hull_contacts, 1u);
   EXPECT_EQ(run.counts.sim_altitude, 1u);
   EXPECT_EQ(run.counts.wall_time, 0.0);  // no summary.yaml: an interrupted run
 }

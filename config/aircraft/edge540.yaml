@@ -25,6 +25,18 @@ airframe_box:                                           # oriented box for colli
   span: {value: 0.610, source: published}
   length: {value: 0.60, source: estimated}
   height: {value: 0.15, source: estimated}
+# The collision shape: boxes inside airframe_box (which bounds them), centre and size in B [m].
+# A collision is parts of two planes intersecting; the boxes touching is a near miss (reported
+# too). Estimates for the 24-inch Edge 540, each cut generously: the wing at its root chord over
+# the whole span, tall enough for the ailerons' full 0.75 rad throw; the profile fuselage with
+# fin and rudder at the hull's full height; the 7-inch propeller disk; the tailplane with the
+# elevator's throw. Replace with measurements of your airframe.
+airframe_parts:
+  - {name: wing, centre: [-0.01, 0.0, 0.0], size: [0.24, 0.61, 0.09], source: estimated}
+  - {name: fuselage, centre: [0.0, 0.0, 0.0], size: [0.60, 0.05, 0.15], source: estimated}
+  - {name: propeller, centre: [0.275, 0.0, 0.0], size: [0.05, 0.18, 0.15], source: estimated}
+  - {name: tailplane, centre: [-0.24, 0.0, 0.0], size: [0.12, 0.25, 0.08], source: estimated}
+  - {name: fin_and_rudder, centre: [-0.25, 0.0, 0.0], size: [0.10, 0.08, 0.15], source: estimated}
 smoothing:
   airspeed: 1.0e-3                                      # [m/s] in |v| = sqrt(|v|^2 + eps^2)
   thrust: 1.0e-4                                        # [N] in the backwash's max(delta_t, 0)

@@ -81,7 +81,8 @@ void AircraftParameters::validate(const std::string& origin) const {
 AircraftParameters parse_aircraft(const std::string& yaml_text, const std::string& origin) {
   const ConfigNode root = ConfigNode::parse(yaml_text, origin);
   root.expect_only({"name", "description", "frame", "mass", "inertia", "gravity", "air_density",
-                    "thrust", "propeller", "limits", "airframe_box", "smoothing", "surfaces"});
+                    "thrust", "propeller", "limits", "airframe_box", "airframe_parts", "smoothing",
+                    "surfaces"});
   AircraftParameters p;
   p.name = root.string_or("name", origin);
   p.mass = root.number("mass");
@@ -134,6 +135,29 @@ AircraftParameters parse_aircraft(const std::string& yaml_text, const std::strin
     p.span = box.number_in("span", 0.01, 10.0);
     p.length = box.number_in("length", 0.01, 10.0);
     p.height = box.number_in("height", 0.001, 10.0);
+  }
+  if (root.has("airframe_parts")) {
+    const ConfigNode parts = root["airframe_parts"];
+    if (!parts.is_sequence() || parts.size() == 0) parts.fail("expected a list of boxes");
+    const Eigen::Vector3d half_box = 0.5 * Eigen::Vector3d(p.length, p.span, p.height);
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      const ConfigNode node = parts.at(i);
+      node.expect_only({"name", "centre", "size", "source"});
+      node.source();  // validates the tag when present
+      AirframePart part;
+      part.name = node.string("name");
+      part.centre_B = node.vector("centre", 3);
+      part.size = node.vector("size", 3);
+      if (!part.centre_B.allFinite() || !part.size.allFinite() || part.size.minCoeff() <= 0.0) {
+        node["size"].fail("part " + part.name + ": centre must be finite and every size positive");
+      }
+      // Inside the airframe box: the box stays a bound of the shape (its hull).
+      const Eigen::Vector3d reach = part.centre_B.cwiseAbs() + 0.5 * part.size;
+      if ((reach - half_box).maxCoeff() > 1e-9) {
+        node["size"].fail("part " + part.name + " reaches outside airframe_box");
+      }
+      p.airframe_parts.push_back(part);
+    }
   }
   if (root.has("smoothing")) {
     const ConfigNode sm = root["smoothing"];

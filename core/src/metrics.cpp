@@ -192,6 +192,10 @@ std::uint64_t pair_crossings(const FlightRecord& flight, double enter, double re
 }
 
 std::vector<Contact> collisions(const FlightRecord& flight, const AirframeBox& box) {
+  return collisions(flight, AirframeShape::box_only(box));
+}
+
+std::vector<Contact> collisions(const FlightRecord& flight, const AirframeShape& shape) {
   flight.validate();
   const std::size_t n = flight.planes.size();
   std::vector<Contact> out;
@@ -202,7 +206,7 @@ std::vector<Contact> collisions(const FlightRecord& flight, const AirframeBox& b
       const AirframePose pa = pose_of(xa);
       for (std::size_t b = a + 1; b < n; ++b) {
         const StateVector& xb = flight.planes[b].x[k];
-        const bool now = airframes_intersect(box, pa, box, pose_of(xb));
+        const bool now = airframes_intersect(shape, pa, shape, pose_of(xb));
         char& was = touching[a * n + b];
         if (now && was == 0) {
           out.push_back({flight.planes[a].t[k], static_cast<int>(a), static_cast<int>(b),

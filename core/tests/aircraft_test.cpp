@@ -96,5 +96,28 @@ TEST(Aircraft, SurfaceErrorsNameTheSurfaceEntry) {
   EXPECT_NE(e.find("sideways"), std::string::npos) << e;
 }
 
+TEST(Aircraft, AirframePartsLoadAndMustLieInsideTheAirframeBox) {
+  const AircraftParameters p = parse_aircraft(default_text(), "edge540.yaml");
+  ASSERT_EQ(p.airframe_parts.size(), 5u);
+  EXPECT_EQ(p.airframe_parts[0].name, "wing");
+  EXPECT_DOUBLE_EQ(p.airframe_parts[0].size.y(), p.span);
+
+  // A 0.25 m tailplane centred 0.2 m off the axis reaches 0.325 m, past the 0.305 m half span.
+  std::string e = error_of(edited("name: tailplane, centre: \\[-0.24, 0.0, 0.0\\]",
+                                  "name: tailplane, centre: [-0.24, 0.2, 0.0]"));
+  EXPECT_NE(e.find("airframe_parts[3]"), std::string::npos) << e;
+  EXPECT_NE(e.find("tailplane reaches outside airframe_box"), std::string::npos) << e;
+
+  e = error_of(edited("size: \\[0.05, 0.18, 0.15\\]", "size: [0.05, -0.18, 0.15]"));
+  EXPECT_NE(e.find("airframe_parts[2]"), std::string::npos) << e;
+  EXPECT_NE(e.find("every size positive"), std::string::npos) << e;
+
+  e = error_of(edited("name: wing, centre:", "name: wing, colour: red, centre:"));
+  EXPECT_NE(e.find("colour"), std::string::npos) << e;
+
+  e = error_of(edited("airframe_parts:\n(  - .*\n)+", "airframe_parts: []\n"));
+  EXPECT_NE(e.find("airframe_parts: expected a list of boxes"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace wingswarm::core

@@ -5,8 +5,11 @@
 #include <Eigen/Geometry>
 
 #include <numbers>
+#include <random>
 
 #include "test_support.hpp"
+#include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/frames.hpp"
 
 namespace wingswarm::core {
 namespace {
@@ -40,6 +43,79 @@ TEST(AirframeContact, FarApartBoxesNeverIntersect) {
   b.p_W = {3.0, 0.0, 0.0};
   EXPECT_FALSE(airframes_intersect(box, a, box, b));
   EXPECT_NEAR(airframe_distance(box, a, box, b), 3.0 - box.length, 1e-6);
+}
+
+TEST(AirframeShape, TheEdge540PartsLieInsideTheirHull) {
+  const AircraftParameters aircraft = testing::edge540();
+  const AirframeShape shape = AirframeShape::of(aircraft);
+  ASSERT_EQ(shape.parts.size(), aircraft.airframe_parts.size());
+  const Eigen::Vector3d half(0.5 * shape.hull.length, 0.5 * shape.hull.span,
+                             0.5 * shape.hull.height);
+  for (const AirframeShape::Part& p : shape.parts) {
+    const Eigen::Vector3d reach =
+        p.centre_B.cwiseAbs() + 0.5 * Eigen::Vector3d(p.box.length, p.box.span, p.box.height);
+    EXPECT_LE((reach - half).maxCoeff(), 1e-12);
+  }
+  // Without parts the shape is the box.
+  AircraftParameters plain = aircraft;
+  plain.airframe_parts.clear();
+  const AirframeShape box_shape = AirframeShape::of(plain);
+  ASSERT_EQ(box_shape.parts.size(), 1u);
+  EXPECT_EQ(box_shape.parts[0].box.span, aircraft.span);
+}
+
+TEST(AirframeShape, BoxCornersThatOverlapAreANearMissNotACollision) {
+  const AircraftParameters aircraft = testing::edge540();
+  const AirframeBox box = AirframeBox::of(aircraft);
+  const AirframeShape shape = AirframeShape::of(aircraft);
+  AirframePose a, b;
+  // Offset diagonally in the level plane: the boxes' corners overlap (0.55 < 0.60 in x and
+  // 0.58 < 0.61 in y), but the wing's chord (0.24 m) ends well before the other's wing, and a
+  // fuselage is 0.05 m wide.
+  b.p_W = {0.55, 0.58, 0.0};
+  EXPECT_TRUE(airframes_intersect(box, a, box, b));
+  EXPECT_FALSE(airframes_intersect(shape, a, shape, b));
+  const double gap = airframe_distance(shape, a, shape, b);
+  EXPECT_GT(gap, 0.2);
+  EXPECT_EQ(airframe_distance(box, a, box, b), 0.0);
+}
+
+TEST(AirframeShape, WingtipsThatOverlapCollide) {
+  const AirframeShape shape = AirframeShape::of(testing::edge540());
+  AirframePose a, b;
+  b.p_W = {0.0, 0.60, 0.0};  // wingtips overlap by 1 cm
+  EXPECT_TRUE(airframes_intersect(shape, a, shape, b));
+  EXPECT_EQ(airframe_distance(shape, a, shape, b), 0.0);
+  b.p_W = {0.0, 0.62, 0.0};  // 1 cm apart
+  EXPECT_FALSE(airframes_intersect(shape, a, shape, b));
+  EXPECT_NEAR(airframe_distance(shape, a, shape, b), 0.01, 1e-6);
+}
+
+TEST(AirframeShape, PartsFollowTheAttitudeAndTheHullBoundsTheirDistance) {
+  const AircraftParameters aircraft = testing::edge540();
+  const AirframeBox box = AirframeBox::of(aircraft);
+  const AirframeShape shape = AirframeShape::of(aircraft);
+  // b flies 0.35 m above a; rolled 90 degrees its wing reaches down 0.305 m: parts touch.
+  AirframePose a, b;
+  b.p_W = {0.0, 0.0, 0.35};
+  EXPECT_FALSE(airframes_intersect(shape, a, shape, b));
+  b.r_WB = Eigen::AngleAxisd(0.5 * std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_TRUE(airframes_intersect(shape, a, shape, b));
+  // Seeded random poses: the parts are never closer than their hulls.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    a.p_W = 0.5 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    b.p_W = 0.5 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    a.r_WB = rotation_matrix(Eigen::Vector3d(3.0 * u(rng), 1.5 * u(rng), 3.0 * u(rng)));
+    b.r_WB = rotation_matrix(Eigen::Vector3d(3.0 * u(rng), 1.5 * u(rng), 3.0 * u(rng)));
+    const bool parts = airframes_intersect(shape, a, shape, b);
+    if (parts) {
+      EXPECT_TRUE(airframes_intersect(box, a, box, b)) << i;
+    }
+    EXPECT_GE(airframe_distance(shape, a, shape, b) + 1e-9, airframe_distance(box, a, box, b)) << i;
+    EXPECT_EQ(parts, airframe_distance(shape, a, shape, b) == 0.0) << i;
+  }
 }
 
 }  // namespace

@@ -187,6 +187,26 @@ TEST(Collisions, TwoBoxesOnACollisionCourseTouchOnceAtTheExpectedTime) {
   EXPECT_NEAR(contacts[0].centre_distance, box.length, 8.0 * kDt + 1e-9);
 }
 
+TEST(Collisions, AirframePartsTouchLaterThanTheirBoxesHeadOnWithAnOffset) {
+  // Head on with a 0.5 m lateral offset: the boxes (span 0.61) overlap, so they touch when the
+  // centres are one box length apart; of the parts, only the wings (0.61 span, 0.24 chord) can
+  // reach each other, once the centres are a chord apart in x.
+  const AirframeShape shape = AirframeShape::of(testing::edge540());
+  FlightRecord flight;
+  flight.planes.push_back(straight_track(1, 301, {-5.0, 0.0, 2.0}, {4.0, 0.0, 0.0}));
+  flight.planes.push_back(straight_track(2, 301, {5.0, 0.5, 2.0}, {-4.0, 0.0, 0.0}));
+  const std::vector<Contact> hull = collisions(flight, shape.hull);
+  const std::vector<Contact> parts = collisions(flight, shape);
+  ASSERT_EQ(hull.size(), 1u);
+  ASSERT_EQ(parts.size(), 1u);
+  EXPECT_NEAR(hull[0].t, (10.0 - shape.hull.length) / 8.0, kDt + 1e-9);
+  EXPECT_NEAR(parts[0].t, (10.0 - 0.24) / 8.0, kDt + 1e-9);
+  // 0.1 m higher still, wing boxes 0.09 m tall no longer meet: only the hulls (0.15) do.
+  flight.planes[1] = straight_track(2, 301, {5.0, 0.5, 2.1}, {-4.0, 0.0, 0.0});
+  EXPECT_EQ(collisions(flight, shape.hull).size(), 1u);
+  EXPECT_TRUE(collisions(flight, shape).empty());
+}
+
 TEST(Collisions, ParallelPlanesOneMetreApartNeverTouch) {
   FlightRecord flight;
   flight.planes.push_back(straight_track(1, 301, {-5.0, 0.0, 2.0}, {4.0, 0.0, 0.0}));

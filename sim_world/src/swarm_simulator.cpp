@@ -300,7 +300,8 @@ SimResult run_simulation(const SimConfig& config) {
   const double wall_start = wall_seconds();
   const core::AircraftParameters nominal_params = core::load_aircraft(config.aircraft_file);
   const core::FlightModel nominal(nominal_params);
-  const core::AirframeBox box = core::AirframeBox::of(nominal_params);
+  const core::AirframeBox box = core::AirframeBox::of(nominal_params);  // the shape's hull
+  const core::AirframeShape airframe = core::AirframeShape::of(nominal_params);
   const WorldSettings& ws = config.world;
   const double dt = ws.physics_step;
   const int mocap_every = static_cast<int>(std::lround(1.0 / (ws.mocap_rate * dt)));
@@ -334,10 +335,10 @@ SimResult run_simulation(const SimConfig& config) {
   }
   run.open_csv("plan_knots", cols);
   run.open_csv("distances", {"t", "closest_pair_distance", "plane_a", "plane_b",
-                             "min_box_distance"});
+                             "min_box_distance", "min_part_distance"});
   run.open_csv("events", {"t", "plane", "other", "event", "value"});
   // Event codes (docs/run-folder.md): 1 activation, 2 collision start, 3 altitude violation,
-  // 4 geofence violation, 5 fallback start, 6 solve failed, 7 overrun.
+  // 4 geofence violation, 5 fallback start, 6 solve failed, 7 overrun, 8 hull contact start.
 
   // Planes: pattern, launch, truth model with model error, controller, optimizer.
   const core::TrimResult trim = core::trim_level_flight(nominal, config.controller.cruise_speed);
@@ -452,7 +453,8 @@ SimResult run_simulation(const SimConfig& config) {
   SimResult result;
   result.min_distance = std::numeric_limits<double>::infinity();
   result.min_box_distance = std::numeric_limits<double>::infinity();
-  std::map<std::pair<int, int>, bool> in_contact, in_crossing;
+  result.min_part_distance = std::numeric_limits<double>::infinity();
+  std::map<std::pair<int, int>, bool> in_contact, in_hull_contact, in_crossing;
   double closest_sum = 0.0;
   std::uint64_t closest_samples = 0;
   std::vector<core::CommandMode> last_mode(static_cast<std::size_t>(n), core::CommandMode::kPassive);
@@ -670,7 +672,8 @@ SimResult run_simulation(const SimConfig& config) {
     }
 
     // 4. Collisions, distances and the geofence, on the truth, every physics step.
-    double closest = std::numeric_limits<double>::infinity(), closest_box = closest;
+    double closest = std::numeric_limits<double>::infinity(), closest_box = closest,
+           closest_part = closest;
     int ca = 0, cb = 0;
     for (int a = 0; a < n; ++a) {
       for (int b = a + 1; b < n; ++b) {
@@ -686,7 +689,16 @@ SimResult run_simulation(const SimConfig& config) {
                                     core::rotation_matrix(pa.x.segment<3>(core::ix::kRoll))};
         const core::AirframePose qb{pb.x.segment<3>(kPx),
                                     core::rotation_matrix(pb.x.segment<3>(core::ix::kRoll))};
-        const bool contact = core::airframes_intersect(box, qa, box, qb);
+        // A collision: parts of the two airframes intersect. A hull contact: their bounding
+        // boxes do (a near miss unless parts touch too).
+        const bool hull_contact = core::airframes_intersect(box, qa, box, qb);
+        const bool contact = hull_contact && core::airframes_intersect(airframe, qa, airframe, qb);
+        bool& was_hull = in_hull_contact[{a, b}];
+        if (hull_contact && !was_hull) {
+          ++result.hull_contacts;
+          run.row("events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 8, d});
+        }
+        was_hull = hull_contact;
         bool& was = in_contact[{a, b}];
         if (contact && !was) {
           ++result.collisions;
@@ -699,17 +711,22 @@ SimResult run_simulation(const SimConfig& config) {
         crossing = d < core::metrics::kCrossingEnter
                        ? true
                        : (d > core::metrics::kCrossingRearm ? false : crossing);
-        if (d < 1.5) closest_box = std::min(closest_box, core::airframe_distance(box, qa, box, qb));
+        if (d < 1.5) {
+          closest_box = std::min(closest_box, core::airframe_distance(box, qa, box, qb));
+          closest_part = std::min(closest_part, core::airframe_distance(airframe, qa, airframe, qb));
+        }
       }
     }
     if (n > 1) {
       result.min_distance = std::min(result.min_distance, closest);
       result.min_box_distance = std::min(result.min_box_distance, closest_box);
+      result.min_part_distance = std::min(result.min_part_distance, closest_part);
       if (control_tick) {
         closest_sum += closest;
         ++closest_samples;
         run.row("distances", {t, closest, static_cast<double>(ca + 1), static_cast<double>(cb + 1),
-                              std::isfinite(closest_box) ? closest_box : -1.0});
+                              std::isfinite(closest_box) ? closest_box : -1.0,
+                              std::isfinite(closest_part) ? closest_part : -1.0});
       }
     }
     for (std::size_t i = 0; i < planes.size(); ++i) {
@@ -828,9 +845,10 @@ std::string summary_text(const SimConfig& config, const SimResult& r) {
                   has ? paper_text(pa, 2).c_str() : "");
     o << line;
     std::snprintf(line, sizeof line,
-                  "  collisions %llu (airframe boxes), closest box gap %.3f m, pair crossings "
-                  "within 1 m %llu\n",
-                  static_cast<unsigned long long>(r.collisions), r.min_box_distance,
+                  "  collisions %llu (airframe parts), closest gap %.3f m; hull contacts %llu "
+                  "(airframe boxes), closest box gap %.3f m; pair crossings within 1 m %llu\n",
+                  static_cast<unsigned long long>(r.collisions), r.min_part_distance,
+                  static_cast<unsigned long long>(r.hull_contacts), r.min_box_distance,
                   static_cast<unsigned long long>(r.pair_crossings));
     o << line;
   }
@@ -854,7 +872,10 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
     << "\nmin_distance: " << (std::isfinite(r.min_distance) ? r.min_distance : -1.0)
     << "\nmean_closest_pair: " << r.mean_closest_pair
     << "\nmin_box_distance: " << (std::isfinite(r.min_box_distance) ? r.min_box_distance : -1.0)
-    << "\ncollisions: " << r.collisions << "\npair_crossings: " << r.pair_crossings
+    << "\nmin_part_distance: "
+    << (std::isfinite(r.min_part_distance) ? r.min_part_distance : -1.0)
+    << "\ncollisions: " << r.collisions << "\nhull_contacts: " << r.hull_contacts
+    << "\npair_crossings: " << r.pair_crossings
     << "\naltitude_violations: " << r.altitude_violations()
     << "\ngeofence_violations: " << r.geofence_violations() << "\noverruns: " << r.overruns()
     << "\nplanes_detail:\n";

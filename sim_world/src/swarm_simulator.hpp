@@ -156,8 +156,12 @@ struct SimResult {
   double wall_time = 0.0;                ///< [s]
   double min_distance = 0.0;             ///< smallest centre distance of any pair [m] (inf: 1 plane)
   double mean_closest_pair = 0.0;        ///< time mean of the closest pair's centre distance [m]
-  double min_box_distance = 0.0;         ///< smallest airframe-box distance [m]
-  std::uint64_t collisions = 0;          ///< pair contacts (rising edges of box intersection)
+  double min_box_distance = 0.0;         ///< smallest airframe-box (hull) distance [m]
+  double min_part_distance = 0.0;        ///< smallest distance between airframe parts [m]
+  /// Pair contacts: rising edges of the intersection of airframe parts (the aircraft's
+  /// airframe_parts; its airframe box when it names none).
+  std::uint64_t collisions = 0;
+  std::uint64_t hull_contacts = 0;       ///< rising edges of airframe-box intersection
   std::uint64_t pair_crossings = 0;      ///< pairs coming within 1 m (rising edges)
   double real_time_factor() const { return wall_time > 0.0 ? duration / wall_time : 0.0; }
   std::uint64_t altitude_violations() const;

@@ -145,6 +145,25 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
     EXPECT_GE(v[static_cast<std::size_t>(all)], v[static_cast<std::size_t>(iterations)]) << line;
   }
   EXPECT_GT(rows, 0);
+  // Gaps of airframe boxes and parts, both measured or neither (-1), parts never the closer.
+  std::ifstream distances(dir + "/distances.csv");
+  std::getline(distances, header);
+  EXPECT_EQ(header, "t,closest_pair_distance,plane_a,plane_b,min_box_distance,min_part_distance");
+  for (std::string line; std::getline(distances, line);) {
+    const std::size_t part_at = line.rfind(',');
+    const std::size_t box_at = line.rfind(',', part_at - 1);
+    const double box_gap = std::stod(line.substr(box_at + 1, part_at - box_at - 1));
+    const double part_gap = std::stod(line.substr(part_at + 1));
+    EXPECT_EQ(box_gap < 0.0, part_gap < 0.0) << line;
+    if (box_gap >= 0.0) {
+      EXPECT_GE(part_gap + 1e-9, box_gap) << line;
+    }
+  }
+  std::ifstream summary(dir + "/summary.yaml");
+  text.clear();
+  for (std::string line; std::getline(summary, line);) text += line + '\n';
+  EXPECT_NE(text.find("\nhull_contacts: "), std::string::npos);
+  EXPECT_NE(text.find("\nmin_part_distance: "), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -36,6 +36,13 @@ struct Surface {
   double effective_area() const { return area * area_factor; }
 };
 
+/// One convex part of the airframe's collision shape: a box with edges along the body axes.
+struct AirframePart {
+  std::string name;
+  Eigen::Vector3d centre_B = Eigen::Vector3d::Zero();  ///< box centre in B [m]
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();      ///< edge lengths along x_B, y_B, z_B [m]
+};
+
 /// Everything the flight model needs.
 struct AircraftParameters {
   std::string name = "unnamed";
@@ -53,6 +60,9 @@ struct AircraftParameters {
   double span = 0.61;                ///< airframe box for collision checks [m]
   double length = 0.60;              ///< [m]
   double height = 0.15;              ///< [m]
+  /// The finer collision shape: boxes inside the airframe box (wing, fuselage, propeller disk,
+  /// tail); empty: the airframe box is the shape.
+  std::vector<AirframePart> airframe_parts;
   /// Smoothing speed in the norms |v|_eps = sqrt(|v|^2 + eps^2) [m/s], keeps the model
   /// differentiable at zero airspeed; it changes forces by O(rho S v eps).
   double airspeed_epsilon = 1e-3;

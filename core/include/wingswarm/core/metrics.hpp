@@ -62,7 +62,8 @@ inline constexpr double kCrossingRearm = 1.2;  ///< and counts again once beyond
 std::uint64_t pair_crossings(const FlightRecord& flight, double enter = kCrossingEnter,
                              double rearm = kCrossingRearm);
 
-/// One contact: the airframe boxes of planes a and b start to intersect at t.
+/// One contact: the airframes (boxes, or the parts of shapes) of planes a and b start to
+/// intersect at t.
 struct Contact {
   double t = 0.0;                 ///< [s]
   int a = 0, b = 0;               ///< indices into FlightRecord::planes
@@ -71,6 +72,8 @@ struct Contact {
 /// Contacts between oriented airframe boxes (counted once per contact, rising edges), in order
 /// of time; boxes posed from each state's position and R_WB (frames.hpp rotation_matrix).
 std::vector<Contact> collisions(const FlightRecord& flight, const AirframeBox& box);
+/// The same for airframe shapes: parts intersecting (airframe_contact.hpp).
+std::vector<Contact> collisions(const FlightRecord& flight, const AirframeShape& shape);
 
 /// Altitude and geofence violations per plane (one per excursion, GeofenceMonitor); each sample
 /// stands for the interval since the previous one in time_outside.
