@@ -79,8 +79,11 @@ struct SimConfig {
   /// retry only widens the goal box. 0 (or above the planner's separation): no such retry. [m]
   double retry_separation = 0.7;
   /// ... and with the goal box's position half-widths widened to at least this [m] (a goal one
-  /// horizon ahead on the pattern, behind a peer, is what many encounters cannot reach).
-  double retry_goal_box = 0.5;
+  /// horizon ahead on the pattern, behind a peer, is what many encounters cannot reach). At 2 m
+  /// the terminal position is held by the terminal cost alone, within the geofence: over seeds
+  /// 1-5 of box3, box4 and search3 (120 s) 94 % of these retries gave a plan, against 63 % at
+  /// 0.5 m, and no collision was left (docs/controller.md).
+  double retry_goal_box = 2.0;
   /// Iteration limits of the three attempts (warm, cold retry, retry at retry_separation); 0: the
   /// planner's max_iterations. For experiments: attempts that ran to the full limit took two
   /// thirds of a 3-plane box's solve time, but a warm limit of 40 turned encounters that needed
