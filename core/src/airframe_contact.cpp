@@ -73,6 +73,12 @@ AirframeShape AirframeShape::box_only(const AirframeBox& box) {
   return shape;
 }
 
+double AirframeShape::bounding_radius() const {
+  double r = 0.0;
+  for (const Part& p : parts) r = std::max(r, p.centre_B.norm() + p.box.circumradius());
+  return r;
+}
+
 bool airframes_intersect(const AirframeBox& box_a, const AirframePose& a, const AirframeBox& box_b,
                          const AirframePose& b) {
   return boxes_intersect(box_a, a.p_W, a.r_WB, box_b, b.p_W, b.r_WB);
@@ -85,10 +91,7 @@ double airframe_distance(const AirframeBox& box_a, const AirframePose& a, const 
 
 bool airframes_intersect(const AirframeShape& shape_a, const AirframePose& a,
                          const AirframeShape& shape_b, const AirframePose& b) {
-  // Parts lie inside the hulls: hulls whose spheres are apart have no parts that touch.
-  if ((a.p_W - b.p_W).norm() > shape_a.hull.circumradius() + shape_b.hull.circumradius()) {
-    return false;
-  }
+  if ((a.p_W - b.p_W).norm() > shape_a.bounding_radius() + shape_b.bounding_radius()) return false;
   for (const AirframeShape::Part& pa : shape_a.parts) {
     const Eigen::Vector3d ca = a.p_W + a.r_WB * pa.centre_B;
     for (const AirframeShape::Part& pb : shape_b.parts) {

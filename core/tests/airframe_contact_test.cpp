@@ -80,6 +80,19 @@ TEST(AirframeShape, BoxCornersThatOverlapAreANearMissNotACollision) {
   EXPECT_EQ(airframe_distance(box, a, box, b), 0.0);
 }
 
+TEST(AirframeShape, APartOutsideTheHullIsStillChecked) {
+  // Built in code, not loaded (the loader refuses such a part): a boom 1 m ahead of the hull.
+  AirframeShape shape = AirframeShape::box_only(AirframeBox{0.2, 0.2, 0.1});
+  shape.parts.push_back({Eigen::Vector3d(1.0, 0.0, 0.0), AirframeBox{0.2, 0.2, 0.1}});
+  EXPECT_NEAR(shape.bounding_radius(), 1.0 + shape.hull.circumradius(), 1e-12);
+  AirframePose a, b;
+  // Nose to nose: b turned round, 2.1 m ahead. The booms overlap by 0.1 m, the hulls 1.9 m apart.
+  b.p_W = {2.1, 0.0, 0.0};
+  b.r_WB = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_TRUE(airframes_intersect(shape, a, shape, b));
+  EXPECT_FALSE(airframes_intersect(shape.hull, a, shape.hull, b));
+}
+
 TEST(AirframeShape, WingtipsThatOverlapCollide) {
   const AirframeShape shape = AirframeShape::of(testing::edge540());
   AirframePose a, b;

@@ -692,7 +692,7 @@ SimResult run_simulation(const SimConfig& config) {
         // A collision: parts of the two airframes intersect. A hull contact: their bounding
         // boxes do (a near miss unless parts touch too).
         const bool hull_contact = core::airframes_intersect(box, qa, box, qb);
-        const bool contact = hull_contact && core::airframes_intersect(airframe, qa, airframe, qb);
+        const bool contact = core::airframes_intersect(airframe, qa, airframe, qb);
         bool& was_hull = in_hull_contact[{a, b}];
         if (hull_contact && !was_hull) {
           ++result.hull_contacts;

@@ -30,7 +30,8 @@ struct AirframeBox {
 };
 
 /// The collision shape: parts, each a box with edges along the body axes centred at centre_B,
-/// all inside the hull (the airframe box, centred on the centre of mass).
+/// and the hull (the airframe box, centred on the centre of mass). The aircraft loader keeps the
+/// parts inside the hull; the checks below do not rely on it.
 struct AirframeShape {
   struct Part {
     Eigen::Vector3d centre_B = Eigen::Vector3d::Zero();
@@ -43,6 +44,8 @@ struct AirframeShape {
   static AirframeShape of(const AircraftParameters& aircraft);
   /// A shape of one part, the box itself.
   static AirframeShape box_only(const AirframeBox& box);
+  /// Radius of a sphere about the centre of mass that holds every part [m].
+  double bounding_radius() const;
 };
 
 /// True when the two oriented boxes intersect (touching counts).
