@@ -9,6 +9,7 @@ add_library(wingswarm_core STATIC
   src/geofence.cpp
   src/hoeffding.cpp
   src/integrator.cpp
+  src/kkt_ldl.cpp
   src/metrics.cpp
   src/receding_horizon_controller.cpp
   src/scenario.cpp
@@ -27,6 +28,9 @@ target_link_libraries(wingswarm_core
 target_compile_definitions(wingswarm_core PRIVATE
   WINGSWARM_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 set_target_properties(wingswarm_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The factorization's kernels have an AVX2 clone; without contraction into fused multiply-adds
+# both clones round alike, so results do not depend on the processor (src/kkt_ldl.cpp).
+set_source_files_properties(src/kkt_ldl.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # One unit-test program per core unit: tests/<unit>_test.cpp.
 foreach(unit IN ITEMS
@@ -42,7 +46,8 @@ foreach(unit IN ITEMS
     airframe_contact
     receding_horizon_controller
     metrics
-    hoeffding)
+    hoeffding
+    kkt_ldl)
   wingswarm_add_gtest(NAME core_${unit}_test LABEL unit
     SOURCES tests/${unit}_test.cpp LIBS wingswarm::core)
 endforeach()

@@ -146,6 +146,11 @@ int main(int argc, char** argv) {
                  "trajectory-obstacle rows at interval midpoints too: on or off (default: the "
                  "planner's)")
       ->check(CLI::IsMember({"on", "off"}));
+  std::string linear_solver;
+  app.add_option("--linear-solver", linear_solver,
+                 "factorization of the planner's KKT systems: structured (ours) or mumps "
+                 "(default: the planner's)")
+      ->check(CLI::IsMember({"structured", "mumps"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -163,6 +168,10 @@ int main(int argc, char** argv) {
       config.planner.separation_recovery_acceleration = recovery_acceleration;
     }
     if (!midpoint_rows.empty()) config.planner.midpoint_collision_rows = midpoint_rows == "on";
+    if (!linear_solver.empty()) {
+      config.planner.linear_solver = linear_solver == "mumps" ? wingswarm::core::LinearSolver::kMumps
+                                                              : wingswarm::core::LinearSolver::kStructured;
+    }
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;

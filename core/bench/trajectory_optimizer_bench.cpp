@@ -89,6 +89,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
   const bool warm = state.range(2) != 0;          // 1: plan + multipliers, 2: plan only
   const bool multipliers = state.range(2) == 1;
   const int pairing = static_cast<int>(state.range(3));
+  const bool mumps = state.range(4) == 1;
   const int steps = 50;
   static const FlightModel model(load_aircraft(default_aircraft_file()));
   static const TrimResult trim = trim_level_flight(model, kSpeed);
@@ -100,6 +101,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     settings.pairing = CollisionPairing::kWindow;
     settings.pairing_window = 0.15;
   }
+  if (mumps) settings.linear_solver = LinearSolver::kMumps;
   apply_environment(&settings);
   double min_separation = 1e9;
   std::vector<double> times;
@@ -187,11 +189,13 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
 }
 
 // Arguments: intervals N, peers, start (0 cold, 1 warm: previous plan and multipliers, 2 warm:
-// previous plan only), pairing (0 interpolated, 1 every pair, 2 window 0.15 s).
+// previous plan only), pairing (0 interpolated, 1 every pair, 2 window 0.15 s), linear solver (0
+// ours, 1 MUMPS).
 BENCHMARK(BM_RecedingHorizonSolve)
-    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1, 2}, {0}})
-    ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}})
-    ->ArgsProduct({{10}, {3}, {1}, {1, 2}})
+    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1, 2}, {0}, {0}})
+    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1}, {0}, {1}})
+    ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}, {0}})
+    ->ArgsProduct({{10}, {3}, {1}, {1, 2}, {0}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

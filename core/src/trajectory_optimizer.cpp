@@ -20,6 +20,7 @@
 
 #include "wingswarm/core/frames.hpp"
 #include "wingswarm/core/integrator.hpp"
+#include "wingswarm/core/kkt_ldl.hpp"
 #include "wingswarm/core/yaml_config.hpp"
 
 namespace wingswarm::core {
@@ -153,7 +154,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
                     "own_speed_bound", "acceleration_bound", "broad_phase_slack",
                     "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
                     "constraint_tolerance", "acceptable_tolerance", "acceptable_objective_change",
-                    "warm_start_mu_init"});
+                    "warm_start_mu_init", "linear_solver"});
   s.intervals = root.integer_in_or("intervals", 1, static_cast<int>(kMaxPlanKnots) - 1, s.intervals);
   s.h_min = root.number_in_or("h_min", 1e-5, 1.0, s.h_min);
   s.h_max = root.number_in_or("h_max", 1e-5, 1.0, s.h_max);
@@ -210,6 +211,8 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   s.acceptable_objective_change =
       root.number_in_or("acceptable_objective_change", 1e-12, 1.0, s.acceptable_objective_change);
   s.warm_start_mu_init = root.number_in_or("warm_start_mu_init", 1e-12, 1.0, s.warm_start_mu_init);
+  choice("linear_solver", {"structured", "mumps"},
+         std::array{LinearSolver::kStructured, LinearSolver::kMumps}, &s.linear_solver);
   try {
     s.validate();
   } catch (const std::invalid_argument& e) {
@@ -1204,7 +1207,6 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
   o.SetIntegerValue("print_level", 0);
   o.SetStringValue("sb", "yes");  // no banner
   o.SetStringValue("hessian_approximation", "exact");
-  o.SetStringValue("linear_solver", "mumps");
   o.SetStringValue("mu_strategy", "adaptive");
   o.SetNumericValue("tol", settings_.tolerance);
   o.SetNumericValue("constr_viol_tol", settings_.constraint_tolerance);
@@ -1214,12 +1216,24 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
   o.SetNumericValue("acceptable_obj_change_tol", settings_.acceptable_objective_change);
   o.SetIntegerValue("max_iter", settings_.max_iterations);
   o.SetNumericValue("max_cpu_time", settings_.cpu_time_budget);
-  // Linear algebra (docs/performance.md, callgrind on 50 warm replans): MUMPS's matching and
-  // scaling of the KKT matrix cost about 6 % of the instructions and change no iteration count
-  // at this size; Ipopt's default of one iterative-refinement solve per step even when the first
-  // solve's residual is already small another 7 % (it still refines when the residual is large).
-  o.SetIntegerValue("mumps_permuting_scaling", 0);
-  o.SetIntegerValue("mumps_scaling", 0);
+  // Linear algebra (docs/performance.md). Ours: registered as Ipopt's MA27, whose pivot
+  // tolerance is our threshold u, with Ipopt's MA27 defaults (1e-8, raised towards 1e-4 when a
+  // solution is not accurate enough; u = 0.01 made a 3-plane box's planning 15 % slower for the
+  // same iteration count). MUMPS: its matching and scaling of the KKT matrix cost about
+  // 6 % of the instructions and changed no iteration count at this size (callgrind on 50 warm
+  // replans). Ipopt's default of one iterative-refinement solve per step even when the first
+  // solve's residual is already small cost another 7 % (it still refines when the residual is large).
+  if (settings_.linear_solver == LinearSolver::kStructured) {
+    kkt_ldl::register_with_ipopt();
+    o.SetStringValue("linear_solver", "ma27");
+    o.SetStringValue("linear_system_scaling", "none");
+    o.SetNumericValue("ma27_pivtol", 1e-8);
+    o.SetNumericValue("ma27_pivtolmax", 1e-4);
+  } else {
+    o.SetStringValue("linear_solver", "mumps");
+    o.SetIntegerValue("mumps_permuting_scaling", 0);
+    o.SetIntegerValue("mumps_scaling", 0);
+  }
   o.SetIntegerValue("min_refinement_steps", 0);
   // Mehrotra's affine-scaling corrector in the adaptive barrier update's free mode: one more
   // back-solve per iteration, no more factorizations, and fewer iterations (50 replans with 3
@@ -1403,3 +1417,14 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
 }
 
 }  // namespace wingswarm::core
+
+// Ipopt 3.11 times every function evaluation and linear solve, each start and stop reading the
+// process's CPU time and its system time with getrusage (3.12 added an option to stop this).
+// The system time feeds only the timing statistics Ipopt can print, which we never ask for; here
+// it is 0. Ipopt calls the function through its procedure linkage table, so this definition, in
+// the program, is the one it gets. It halves the getrusage calls: about 8 % of a swarm
+// simulation's time on these virtual machines, where each call costs a couple of microseconds in
+// the kernel (docs/performance.md). CpuTime, which Ipopt's max_cpu_time needs, stays Ipopt's.
+namespace Ipopt {
+Number SysTime() { return 0.0; }
+}  // namespace Ipopt

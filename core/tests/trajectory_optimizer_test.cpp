@@ -257,6 +257,52 @@ INSTANTIATE_TEST_SUITE_P(
       return param.index == 0 ? std::string("HeadOn") : std::string("Crossing");
     });
 
+TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncounter) {
+  // The same problems (a cold solve, then warm replans with multipliers) with each linear solver:
+  // the same local optimum to the solver's tolerance, in a similar number of iterations.
+  Fixture f;
+  TrajectoryObstacleMap map(1);
+  ASSERT_EQ(map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0})), PlanRejection::kAccepted);
+  std::vector<PlanResult> results[2];
+  for (const LinearSolver solver : {LinearSolver::kStructured, LinearSolver::kMumps}) {
+    PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+    settings.cpu_time_budget = 60.0;
+    settings.linear_solver = solver;
+    TrajectoryOptimizer optimizer(f.model, settings);
+    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+    p.obstacles = &map;
+    HermiteTrajectory previous;
+    for (int i = 0; i < 4; ++i) {
+      p.t0 = 0.2 * i;
+      if (!previous.empty()) {
+        p.x_start = previous.state(p.t0);
+        p.initial_guess = &previous;
+        p.warm_start_multipliers = true;
+        p.multiplier_shift = 0.2;
+      }
+      const PlanResult r = optimizer.solve(p);
+      ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+      results[solver == LinearSolver::kMumps ? 1 : 0].push_back(r);
+      previous = r.plan;
+    }
+  }
+  for (std::size_t i = 0; i < results[0].size(); ++i) {
+    const PlanResult& ours = results[0][i];
+    const PlanResult& mumps = results[1][i];
+    EXPECT_NEAR(ours.cost, mumps.cost, 1e-3 * std::abs(mumps.cost)) << "solve " << i;
+    EXPECT_NEAR(ours.plan.time_step(), mumps.plan.time_step(), 1e-3) << "solve " << i;
+    double worst = 0.0;
+    for (int k = 0; k <= ours.plan.intervals(); ++k) {
+      worst = std::max(worst, (ours.plan.knot_states()[k].segment<3>(ix::kPx) -
+                               mumps.plan.knot_states()[k].segment<3>(ix::kPx)).norm());
+    }
+    EXPECT_LT(worst, 0.01) << "solve " << i;
+    EXPECT_LE(std::abs(ours.iterations - mumps.iterations), 2 + mumps.iterations / 4) << "solve " << i;
+    std::printf("  solve %zu: ours %d iterations, MUMPS %d; knots at most %.2e m apart\n", i,
+                ours.iterations, mumps.iterations, worst);
+  }
+}
+
 TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
   Fixture f;
   TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()), now_seconds);
@@ -418,8 +464,11 @@ TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {
   Fixture f;
   const auto dir = std::filesystem::temp_directory_path();
   const std::string good = (dir / ("wingswarm_planner_" + std::to_string(::getpid()) + ".yaml")).string();
-  std::ofstream(good) << "intervals: 12\npairing: window\npairing_window: 0.3\ncollision_form: sphere\n";
+  EXPECT_EQ(PlannerSettings::defaults(f.model.parameters()).linear_solver, LinearSolver::kStructured);
+  std::ofstream(good) << "intervals: 12\npairing: window\npairing_window: 0.3\ncollision_form: sphere\n"
+                         "linear_solver: mumps\n";
   const PlannerSettings s = load_planner_settings(good, f.model.parameters());
+  EXPECT_EQ(s.linear_solver, LinearSolver::kMumps);
   EXPECT_EQ(s.intervals, 12);
   EXPECT_EQ(s.pairing, CollisionPairing::kWindow);
   EXPECT_DOUBLE_EQ(s.pairing_window, 0.3);

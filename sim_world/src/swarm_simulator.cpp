@@ -273,6 +273,8 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  separation_recovery_acceleration: " << p.separation_recovery_acceleration << "\n  pairing: "
     << (p.pairing == core::CollisionPairing::kInterpolated ? "interpolated" : "window")
     << "\n  midpoint_collision_rows: " << (p.midpoint_collision_rows ? "true" : "false")
+    << "\n  linear_solver: "
+    << (p.linear_solver == core::LinearSolver::kStructured ? "structured" : "mumps")
     << "\n  max_iterations: " << p.max_iterations << "\n  cpu_time_budget: " << p.cpu_time_budget
     << "\n  tolerance: " << p.tolerance << "\n  acceptable_tolerance: " << p.acceptable_tolerance
     << "\n";

@@ -57,6 +57,9 @@ enum class CollisionForm {
 };
 
 /// Everything the transcription and the solver need, with units. Defaults: shared/reference.
+/// Ipopt's linear solver (PlannerSettings::linear_solver).
+enum class LinearSolver { kStructured, kMumps };
+
 struct PlannerSettings {
   int intervals = 10;          ///< N (knots x_0..x_N)
   double h_min = 0.001;        ///< [s]
@@ -100,6 +103,9 @@ struct PlannerSettings {
   double acceptable_tolerance = 5e-2;
   double acceptable_objective_change = 1e-3;
   double warm_start_mu_init = 1e-6;  ///< Ipopt mu_init when warm-starting multipliers
+  /// The factorization of Ipopt's KKT systems: kStructured, our frontal LDL' along the
+  /// transcription's stages (core/kkt_ldl.hpp, behind Ipopt's MA27 interface), or kMumps.
+  LinearSolver linear_solver = LinearSolver::kStructured;
   /// Extra Ipopt options (name -> value as text), e.g. {"derivative_test", "second-order"}.
   std::map<std::string, std::string> ipopt_options;
 
