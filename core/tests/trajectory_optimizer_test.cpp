@@ -1,5 +1,10 @@
 #include "wingswarm/core/trajectory_optimizer.hpp"
 
+#include <coin/IpIpoptApplication.hpp>
+#include <coin/IpIpoptData.hpp>
+#include <coin/IpTNLP.hpp>
+#include <coin/IpTimingStatistics.hpp>
+#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -11,6 +16,7 @@
 
 #include "test_support.hpp"
 #include "wingswarm/core/integrator.hpp"
+#include "wingswarm/core/kkt_ldl.hpp"
 #include "wingswarm/core/trim.hpp"
 #include "wingswarm/core/yaml_config.hpp"
 
@@ -300,6 +306,108 @@ TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncoun
     EXPECT_LE(std::abs(ours.iterations - mumps.iterations), 2 + mumps.iterations / 4) << "solve " << i;
     std::printf("  solve %zu: ours %d iterations, MUMPS %d; knots at most %.2e m apart\n", i,
                 ours.iterations, mumps.iterations, worst);
+  }
+}
+
+// min sum (x_i - i)^2 subject to sum x_i = 1: a few Newton steps through Ipopt's timed tasks.
+class QuadraticNlp : public Ipopt::TNLP {
+ public:
+  static constexpr int kN = 50;
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = kN;
+    m = 1;
+    nnz_jac = kN;
+    nnz_h = kN;
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index,
+                       Ipopt::Number* gl, Ipopt::Number* gu) override {
+    for (int i = 0; i < n; ++i) {
+      xl[i] = -1e3;
+      xu[i] = 1e3;
+    }
+    gl[0] = gu[0] = 1.0;
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool, Ipopt::Number* x, bool, Ipopt::Number*,
+                          Ipopt::Number*, Ipopt::Index, bool, Ipopt::Number*) override {
+    for (int i = 0; i < n; ++i) x[i] = 0.0;
+    return true;
+  }
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    f = 0.0;
+    for (int i = 0; i < n; ++i) f += (x[i] - i) * (x[i] - i);
+    return true;
+  }
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* g) override {
+    for (int i = 0; i < n; ++i) g[i] = 2.0 * (x[i] - i);
+    return true;
+  }
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Number* g) override {
+    g[0] = 0.0;
+    for (int i = 0; i < n; ++i) g[0] += x[i];
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number*, bool, Ipopt::Index, Ipopt::Index,
+                  Ipopt::Index* row, Ipopt::Index* col, Ipopt::Number* v) override {
+    for (int i = 0; i < n; ++i) {
+      if (v == nullptr) {
+        row[i] = 0;
+        col[i] = i;
+      } else {
+        v[i] = 1.0;
+      }
+    }
+    return true;
+  }
+  bool eval_h(Ipopt::Index n, const Ipopt::Number*, bool, Ipopt::Number obj, Ipopt::Index,
+              const Ipopt::Number*, bool, Ipopt::Index, Ipopt::Index* row, Ipopt::Index* col,
+              Ipopt::Number* v) override {
+    for (int i = 0; i < n; ++i) {
+      if (v == nullptr) {
+        row[i] = col[i] = i;
+      } else {
+        v[i] = 2.0 * obj;
+      }
+    }
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number*, const Ipopt::Number*, Ipopt::Index,
+                         const Ipopt::Number*, const Ipopt::Number*, Ipopt::Number,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    solution.assign(x, x + n);
+  }
+  std::vector<double> solution;
+};
+
+TEST(TrajectoryOptimizer, IpoptsTimersReadNoSystemTimeAndStillCountWallClockTime) {
+  // Our Ipopt::SysTime (trajectory_optimizer.cpp) is the one the dynamic linker hands to
+  // libipopt's calls, so its timed tasks skip half of their getrusage calls.
+  EXPECT_EQ(dlsym(RTLD_DEFAULT, "_ZN5Ipopt7SysTimeEv"), reinterpret_cast<void*>(&Ipopt::SysTime));
+  EXPECT_EQ(Ipopt::SysTime(), 0.0);
+  for (const LinearSolver solver : {LinearSolver::kStructured, LinearSolver::kMumps}) {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+    app->Options()->SetIntegerValue("print_level", 0);
+    app->Options()->SetStringValue("sb", "yes");
+    if (solver == LinearSolver::kStructured) {
+      kkt_ldl::register_with_ipopt();
+      app->Options()->SetStringValue("linear_solver", "ma27");
+      app->Options()->SetStringValue("linear_system_scaling", "none");
+    } else {
+      app->Options()->SetStringValue("linear_solver", "mumps");
+    }
+    ASSERT_EQ(app->Initialize(), Ipopt::Solve_Succeeded);
+    Ipopt::SmartPtr<QuadraticNlp> nlp = new QuadraticNlp();
+    ASSERT_EQ(app->OptimizeTNLP(nlp), Ipopt::Solve_Succeeded);
+    // The solution: x_i = i + (1 - sum i) / n.
+    const double shift = (1.0 - 0.5 * QuadraticNlp::kN * (QuadraticNlp::kN - 1)) / QuadraticNlp::kN;
+    for (int i = 0; i < QuadraticNlp::kN; ++i) EXPECT_NEAR(nlp->solution[i], i + shift, 1e-6);
+    const Ipopt::TimedTask& overall = app->IpoptDataObject()->TimingStats().OverallAlgorithm();
+    EXPECT_EQ(overall.TotalSysTime(), 0.0);
+    EXPECT_GT(overall.TotalWallclockTime(), 0.0);
   }
 }
 
