@@ -103,7 +103,8 @@ void bfs(const Graph& g, int root, const std::vector<char>& excluded, std::vecto
 // Thread-local working memory of the factorization and the solve.
 struct Scratch {
   std::vector<int> block_start, entry_step, bucket_start, bucket, idx, new_idx, types, step_offset;
-  std::vector<double> front, next_front, l1, l2, y;
+  std::vector<double> front, next_front, l1, l2, y, inv, coefficients;
+  std::vector<const double*> terms;
   std::vector<int> out_int;
   std::vector<double> out_double;
 };
@@ -125,6 +126,29 @@ __attribute__((target_clones("avx2", "default"))) void sub_scaled2(double* y, co
                                                                    double a1, const double* x2,
                                                                    double a2, int n) {
   for (int i = 0; i < n; ++i) y[i] -= a1 * x1[i] + a2 * x2[i];
+}
+
+// y -= sum over s (in order) of c[s] x[s], eight rows at a time held in registers: per entry
+// the same sequence of subtractions as sub_scaled once per term.
+__attribute__((target_clones("avx2", "default"))) void sub_products(double* y, int n,
+                                                                    const double* const* x,
+                                                                    const double* c, int terms) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    double acc[8];
+    for (int q = 0; q < 8; ++q) acc[q] = y[i + q];
+    for (int t = 0; t < terms; ++t) {
+      const double ct = c[t];
+      const double* xt = x[t] + i;
+      for (int q = 0; q < 8; ++q) acc[q] -= ct * xt[q];
+    }
+    for (int q = 0; q < 8; ++q) y[i + q] = acc[q];
+  }
+  for (; i < n; ++i) {
+    double acc = y[i];
+    for (int t = 0; t < terms; ++t) acc -= c[t] * x[t][i];
+    y[i] = acc;
+  }
 }
 
 __attribute__((target_clones("avx2", "default"))) double abs_max(const double* x, int n) {
@@ -185,17 +209,39 @@ class Front {
     return m;
   }
 
-  // Eliminates the 1x1 pivot at position k; column k becomes L's, the trailing block its Schur
-  // complement. Returns 1 / d.
-  double pivot1(int k) {
+  // Eliminates the 1x1 pivot at position k for the columns before `cols` (f: all): they get
+  // their Schur complement updates and column k its L entries in their rows. The rest waits for
+  // update_trailing(). Returns 1 / d.
+  double pivot1(int k, int cols) {
     const double inv = 1.0 / at(k, k);
-    for (int j = k + 1; j < f_; ++j) {
+    for (int j = k + 1; j < cols; ++j) {
       const double ljk = at(j, k) * inv;
       if (ljk == 0.0) continue;
       sub_scaled(&at(j, j), &at(j, k), ljk, f_ - j);
     }
-    for (int j = k + 1; j < f_; ++j) at(j, k) *= inv;
+    for (int j = k + 1; j < cols; ++j) at(j, k) *= inv;
     return inv;
+  }
+
+  // After 1x1 pivots at positions [0, p) with inverses inv, made by pivot1(k, cols): the columns
+  // [cols, f) get the updates of all p pivots, in pivot order (so every entry sees the same
+  // operations as with pivot1(k, f)), then the pivots' columns their L entries in those rows.
+  void update_trailing(int p, int cols, const double* inv, std::vector<const double*>* x,
+                       std::vector<double>* c) {
+    for (int j = cols; j < f_; ++j) {
+      x->clear();
+      c->clear();
+      for (int t = 0; t < p; ++t) {
+        const double ljt = at(j, t) * inv[t];
+        if (ljt == 0.0) continue;
+        x->push_back(&at(j, t));
+        c->push_back(ljt);
+      }
+      sub_products(&at(j, j), f_ - j, x->data(), c->data(), static_cast<int>(c->size()));
+    }
+    for (int t = 0; t < p; ++t) {
+      for (int i = cols; i < f_; ++i) at(i, t) *= inv[t];
+    }
   }
 
   // Eliminates the 2x2 pivot at positions k, k + 1; writes the pivot's inverse to inv[3]
@@ -250,10 +296,13 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
                       std::vector<int>* types, std::vector<double>* dinv, Scratch& s) {
   Elimination out;
   int next = 0;
+  const int cols = final ? f : fully_summed;  // columns updated pivot by pivot
+  s.inv.clear();
   auto take1 = [&](int k) {
     fr.swap(next, k);
     const double d = fr.at(next, next);
-    const double inv = fr.pivot1(next);
+    const double inv = fr.pivot1(next, cols);
+    s.inv.push_back(inv);
     types->push_back(1);
     dinv->insert(dinv->end(), {inv, 0.0, 0.0});
     if (d < 0.0) ++out.negative;
@@ -301,6 +350,7 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
     if (!progress) break;
   }
   if (!final) {
+    fr.update_trailing(next, cols, s.inv.data(), &s.terms, &s.coefficients);
     out.pivots = next;
     return out;
   }
@@ -573,7 +623,12 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
       for (int q = f_old - nb; q < f_old; ++q) s.new_idx.push_back(s.idx[q]);
     }
     const int f = static_cast<int>(s.new_idx.size());
-    s.next_front.assign(static_cast<std::size_t>(f) * f, 0.0);
+    // Only the lower triangle is ever read.
+    s.next_front.resize(static_cast<std::size_t>(f) * f);
+    for (int k = 0; k < f; ++k) {
+      std::fill(s.next_front.begin() + static_cast<std::ptrdiff_t>(k) * f + k,
+                s.next_front.begin() + static_cast<std::ptrdiff_t>(k + 1) * f, 0.0);
+    }
     if (j > 0) {
       // The Schur complement of the previous front, positions [p_old, f_old).
       auto to_new = [&](int q) { return q < f_old - nb ? q - p_old : c + m + (q - (f_old - nb)); };

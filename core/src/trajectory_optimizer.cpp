@@ -1084,24 +1084,32 @@ class TrajectoryNlp : public Ipopt::TNLP {
     hess_pattern_ = hp;
   }
 
-  // Hessian structure: the structural lower triangle of every interval's (z_k, z_{k+1}, h) block.
+  // Hessian structure: the structural lower triangle of every interval's (z_k, z_{k+1}, h) block,
+  // its entries numbered in (row, column) order.
+  static std::size_t lower(int r, int c) {
+    return static_cast<std::size_t>(r) * (static_cast<std::size_t>(r) + 1) / 2 + static_cast<std::size_t>(c);
+  }
   void build_hessian_structure() {
-    std::map<std::pair<int, int>, int> index;
+    hess_lookup_.assign(lower(n_, 0), -1);
     for (int k = 0; k < s_.intervals; ++k) {
       for (int a = 0; a < kNv; ++a) {
         for (int b = 0; b <= a; ++b) {
           if (hess_pattern_(a, b) == 0) continue;
           int r = interval_var(k, a), c = interval_var(k, b);
           if (r < c) std::swap(r, c);
-          index.emplace(std::make_pair(r, c), 0);
+          hess_lookup_[lower(r, c)] = 0;
         }
       }
     }
     int e = 0;
-    for (auto& kv : index) {
-      kv.second = e++;
-      hess_rows_.push_back(kv.first.first);
-      hess_cols_.push_back(kv.first.second);
+    for (int r = 0; r < n_; ++r) {
+      for (int c = 0; c <= r; ++c) {
+        int& entry = hess_lookup_[lower(r, c)];
+        if (entry < 0) continue;
+        entry = e++;
+        hess_rows_.push_back(r);
+        hess_cols_.push_back(c);
+      }
     }
     // Flat lookup tables for the hot path: lower-triangle index of every interval's (a, b) pair.
     interval_index_.assign(static_cast<std::size_t>(s_.intervals) * kNv * kNv, -1);
@@ -1110,18 +1118,17 @@ class TrajectoryNlp : public Ipopt::TNLP {
         for (int b = 0; b <= a; ++b) {
           int r = interval_var(k, a), c = interval_var(k, b);
           if (r < c) std::swap(r, c);
-          if (auto it = index.find({r, c}); it != index.end()) {
-            interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b] = it->second;
-          }
+          interval_index_[(static_cast<std::size_t>(k) * kNv + a) * kNv + b] = hess_lookup_[lower(r, c)];
         }
       }
     }
-    hess_index_ = std::move(index);
   }
 
   int hess_index(int r, int c) const {
     if (r < c) std::swap(r, c);
-    return hess_index_.at({r, c});
+    const int e = hess_lookup_.at(lower(r, c));
+    if (e < 0) throw std::out_of_range("no Hessian entry at (" + std::to_string(r) + ", " + std::to_string(c) + ")");
+    return e;
   }
 
   int interval_entry(int k, int a, int b) const {
@@ -1165,7 +1172,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::map<AgentId, double> peer_speed_;
   std::map<AgentId, Recovery> recovery_;
   std::vector<int> hess_rows_, hess_cols_;
-  std::map<std::pair<int, int>, int> hess_index_;
+  std::vector<int> hess_lookup_;  ///< lower triangle by lower(r, c): entry number, -1 if none
   std::vector<int> interval_index_;
   std::vector<std::pair<int, int>> jac_entries_;  // (defect row, interval column) of one interval
   Eigen::Matrix<int, kNv, kNv> hess_pattern_;
