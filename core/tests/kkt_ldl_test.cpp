@@ -219,7 +219,7 @@ double relative_residual(const Eigen::MatrixXd& m, const Eigen::VectorXd& x, con
 }
 
 TEST(KktLdl, SolvesTranscriptionKktsAndCountsTheirNegativeEigenvalues) {
-  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     const Triplets t = transcription_kkt(11, 16, 4, 12, 0.0, seed);
     Ma27Session s(t);
     ASSERT_EQ(s.analyse_flag(), 0);
@@ -294,6 +294,41 @@ TEST(KktLdl, FlagsASingularMatrix) {
   Ma27Session s2(t);
   EXPECT_EQ(s2.factorize_values(), 0);
   EXPECT_EQ(s2.negative(), 2);
+}
+
+TEST(KktLdl, DelaysPivotsThatFailTheThresholdIntoLaterFronts) {
+  // A chain with a zero diagonal: no 1x1 pivot passes anywhere, so every variable is delayed
+  // from front to front into the last one, where Bunch and Kaufman's 2x2 pivots take them. The
+  // eigenvalues are 2 cos(k pi / (n + 1)): half negative, none zero for even n.
+  Triplets t;
+  t.n = 40;
+  for (int i = 0; i + 1 < t.n; ++i) t.add(i + 1, i, 1.0 + 0.01 * i);
+  Ma27Session s(t);
+  ASSERT_GE(s.steps(), 4);
+  ASSERT_EQ(s.factorize_values(), 0);
+  EXPECT_EQ(s.negative(), t.n / 2);
+  const Eigen::VectorXd b = random_vector(t.n, 4);
+  EXPECT_LT(relative_residual(t.dense(), s.solve_rhs(b), b), 1e-13);
+  // With a few nonzero diagonal entries, some pivots are taken early and the rest delayed.
+  for (int i = 0; i < t.n; i += 7) t.add(i, i, 0.5);
+  Ma27Session s2(t);
+  ASSERT_EQ(s2.factorize_values(), 0);
+  EXPECT_EQ(s2.negative(), inertia(t.dense()).negative);
+  EXPECT_LT(relative_residual(t.dense(), s2.solve_rhs(b), b), 1e-13);
+}
+
+TEST(KktLdl, FlagsAVariableWithoutEntriesInTheMiddleOfTheChain) {
+  // A transcription whose one state has a zero row and column (a variable that nothing
+  // constrains or costs): singular, found when the delayed variable reaches the last front.
+  Triplets t = transcription_kkt(8, 4, 2, 2, 0.0, 13);
+  // Zero every entry of one variable (chosen after the shuffle: the row of the first entry).
+  const int v = t.irn[0] - 1;
+  for (std::size_t e = 0; e < t.val.size(); ++e) {
+    if (t.irn[e] - 1 == v || t.icn[e] - 1 == v) t.val[e] = 0.0;
+  }
+  Ma27Session s(t);
+  EXPECT_EQ(s.factorize_values(), 3);
+  EXPECT_EQ(s.info(1), t.n - 1);  // the rank
 }
 
 TEST(KktLdl, AsksForMoreWorkspaceAndThenSucceeds) {

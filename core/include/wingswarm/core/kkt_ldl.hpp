@@ -19,7 +19,7 @@
 // analysis and the factorization); the factorization stores its fronts in A and IW, sized by the
 // analysis' estimates INFO(5) and INFO(6) and enlarged on request (IFLAG -4 / -3, as MA27).
 // Status codes as MA27's: IFLAG 0 success, 1 indices out of range (ignored), 3 singular (INFO(2)
-// the rank), -3 / -4 workspace too small (INFO(2) the size needed), -1 N out of range, -2 NZ out of
+// the pivots found before a zero one), -3 / -4 workspace too small (INFO(2) the size needed), -1 N out of range, -2 NZ out of
 // range, -6 an entry that does not fit the analysed structure. All entry points are reentrant: state
 // lives in the caller's arrays and in thread-local scratch.
 
