@@ -190,22 +190,19 @@ class Front {
     return m;
   }
 
-  // Largest |entry| of column k over rows from `first` on, other than k, r1 and r2; *arg gets the
-  // row of the largest among rows [first, fully_summed) other than k (or -1).
-  double column_max(int k, int first, int fully_summed, int r1, int r2, int* arg) {
+  // Largest |entry| of column k over rows from `first` on, other than k; *arg gets its row.
+  double column_max(int k, int first, int* arg) {
     double m = 0.0;
-    double m_fs = 0.0;
     int a = -1;
     for (int i = first; i < f_; ++i) {
-      if (i == k || i == r1 || i == r2) continue;
+      if (i == k) continue;
       const double v = std::abs(sym(i, k));
-      m = std::max(m, v);
-      if (i < fully_summed && v > m_fs) {
-        m_fs = v;
+      if (v > m) {
+        m = v;
         a = i;
       }
     }
-    if (arg != nullptr) *arg = a;
+    *arg = a;
     return m;
   }
 
@@ -358,7 +355,7 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
   while (next < f) {
     const int k = next;
     int r = -1;
-    const double lambda = fr.column_max(k, next, f, -1, -1, &r);
+    const double lambda = fr.column_max(k, next, &r);
     const double akk = std::abs(fr.at(k, k));
     if (lambda == 0.0) {
       if (akk == 0.0) {
@@ -372,7 +369,8 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
       take1(k);
       continue;
     }
-    const double sigma = fr.column_max(r, next, f, -1, -1, nullptr);
+    int r2 = -1;
+    const double sigma = fr.column_max(r, next, &r2);
     if (akk * sigma >= kAlpha * lambda * lambda) {
       take1(k);
     } else if (std::abs(fr.at(r, r)) >= kAlpha * sigma) {
