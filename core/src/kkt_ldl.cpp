@@ -535,6 +535,11 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
     info[1] = nz;
     return;
   }
+  if (nblocks < 1 || nblocks > n) {  // not what analyse() returned
+    info[0] = -6;
+    info[1] = nblocks;
+    return;
+  }
   const int* perm = ikeep;
   const int* block_at = ikeep + n;
   const int* position = ikeep + 2 * n;
