@@ -24,6 +24,13 @@ constexpr int kMaxBorder = 8;
 // Bunch and Kaufman's constant, for the final front when no pivot passes the threshold test.
 const double kAlpha = (1.0 + std::sqrt(17.0)) / 8.0;
 
+// Entry e's 0-based row and column; false if either is out of range.
+bool entry(int e, int n, const int* irn, const int* icn, int* i, int* j) {
+  *i = irn[e] - 1;
+  *j = icn[e] - 1;
+  return *i >= 0 && *i < n && *j >= 0 && *j < n;
+}
+
 // Symmetric adjacency (0-based, no diagonal, no duplicates) in compressed rows.
 struct Graph {
   std::vector<int> start;
@@ -36,10 +43,10 @@ int build_graph(int n, int nz, const int* irn, const int* icn, Graph* g) {
   std::vector<int>& start = g->start;
   start.assign(static_cast<std::size_t>(n) + 1, 0);
   int bad = 0;
+  int i = 0;
+  int j = 0;
   for (int e = 0; e < nz; ++e) {
-    const int i = irn[e] - 1;
-    const int j = icn[e] - 1;
-    if (i < 0 || i >= n || j < 0 || j >= n) {
+    if (!entry(e, n, irn, icn, &i, &j)) {
       ++bad;
       continue;
     }
@@ -47,25 +54,23 @@ int build_graph(int n, int nz, const int* irn, const int* icn, Graph* g) {
     ++start[i + 1];
     ++start[j + 1];
   }
-  for (int i = 0; i < n; ++i) start[i + 1] += start[i];
+  for (int r = 0; r < n; ++r) start[r + 1] += start[r];
   std::vector<int> fill(start.begin(), start.end() - 1);
   g->adj.assign(static_cast<std::size_t>(start[n]), 0);
   for (int e = 0; e < nz; ++e) {
-    const int i = irn[e] - 1;
-    const int j = icn[e] - 1;
-    if (i < 0 || i >= n || j < 0 || j >= n || i == j) continue;
+    if (!entry(e, n, irn, icn, &i, &j) || i == j) continue;
     g->adj[fill[i]++] = j;
     g->adj[fill[j]++] = i;
   }
   // Sort and drop duplicates row by row, compacting in place (the write position never passes the
   // read position).
   int w = 0;
-  for (int i = 0; i < n; ++i) {
-    const auto b = g->adj.begin() + start[i];
-    const auto e = g->adj.begin() + start[i + 1];
+  for (int r = 0; r < n; ++r) {
+    const auto b = g->adj.begin() + start[r];
+    const auto e = g->adj.begin() + start[r + 1];
     std::sort(b, e);
     const auto u = std::unique(b, e);
-    start[i] = w;
+    start[r] = w;
     for (auto it = b; it != u; ++it) g->adj[w++] = *it;
   }
   start[n] = w;
@@ -568,9 +573,9 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
   s.bucket_start.assign(static_cast<std::size_t>(steps) + 1, 0);
   int bad = 0;
   for (int e = 0; e < nz; ++e) {
-    const int i = irn[e] - 1;
-    const int j = icn[e] - 1;
-    if (i < 0 || i >= n || j < 0 || j >= n) {
+    int i = 0;
+    int j = 0;
+    if (!entry(e, n, irn, icn, &i, &j)) {
       ++bad;
       continue;
     }
