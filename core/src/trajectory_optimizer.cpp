@@ -1225,11 +1225,12 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
   o.SetNumericValue("max_cpu_time", settings_.cpu_time_budget);
   // Linear algebra (docs/performance.md). Ours: registered as Ipopt's MA27, whose pivot
   // tolerance is our threshold u, with Ipopt's MA27 defaults (1e-8, raised towards 1e-4 when a
-  // solution is not accurate enough; u = 0.01 made a 3-plane box's planning 15 % slower for the
-  // same iteration count). MUMPS: its matching and scaling of the KKT matrix cost about
-  // 6 % of the instructions and changed no iteration count at this size (callgrind on 50 warm
-  // replans). Ipopt's default of one iterative-refinement solve per step even when the first
-  // solve's residual is already small cost another 7 % (it still refines when the residual is large).
+  // solution is not accurate enough; u = 0.01 took 17.5 s against 14.3 s for 20 s of a 3-plane
+  // box, in the same iterations, with an earlier version). MUMPS: its matching and scaling of
+  // the KKT matrix cost about 6 % of the instructions and changed no iteration count at this size
+  // (callgrind on 50 warm replans). Ipopt's default of one iterative-refinement solve per step
+  // even when the first solve's residual is already small cost another 7 % (it still refines
+  // when the residual is large).
   if (settings_.linear_solver == LinearSolver::kStructured) {
     kkt_ldl::register_with_ipopt();
     o.SetStringValue("linear_solver", "ma27");
