@@ -108,7 +108,7 @@ void bfs(const Graph& g, int root, const std::vector<char>& excluded, std::vecto
 // Thread-local working memory of the factorization and the solve.
 struct Scratch {
   std::vector<int> block_start, entry_step, bucket_start, bucket, idx, new_idx, types, step_offset;
-  std::vector<double> front, next_front, l1, l2, y, inv, coefficients;
+  std::vector<double> front, next_front, l1, l2, y, inv, coefficients, dinv;
   std::vector<const double*> terms;
   std::vector<int> out_int;
   std::vector<double> out_double;
@@ -292,10 +292,9 @@ struct Elimination {
 // every position is fully summed and the pivots that fail the test are taken by Bunch and
 // Kaufman's rule instead, with 1x1 and 2x2 pivots (stable for a front with nothing left to delay
 // into).
-// types gets 1 for a 1x1 pivot, 2 and 0 for the two columns of a 2x2; dinv three numbers per
+// s.types gets 1 for a 1x1 pivot, 2 and 0 for the two columns of a 2x2; s.dinv three numbers per
 // column.
-Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
-                      std::vector<int>* types, std::vector<double>* dinv, Scratch& s) {
+Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final, Scratch& s) {
   Elimination out;
   int next = 0;
   const int cols = final ? f : fully_summed;  // columns updated pivot by pivot
@@ -305,8 +304,8 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
     const double d = fr.at(next, next);
     const double inv = fr.pivot1(next, cols);
     s.inv.push_back(inv);
-    types->push_back(1);
-    dinv->insert(dinv->end(), {inv, 0.0, 0.0});
+    s.types.push_back(1);
+    s.dinv.insert(s.dinv.end(), {inv, 0.0, 0.0});
     if (d < 0.0) ++out.negative;
     ++next;
   };
@@ -319,9 +318,9 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final,
     const double det = a * fr.at(next + 1, next + 1) - fr.at(next + 1, next) * fr.at(next + 1, next);
     double inv[3];
     fr.pivot2(next, inv, &s.l1, &s.l2);
-    types->push_back(2);
-    types->push_back(0);
-    dinv->insert(dinv->end(), {inv[0], inv[1], inv[2], 0.0, 0.0, 0.0});
+    s.types.push_back(2);
+    s.types.push_back(0);
+    s.dinv.insert(s.dinv.end(), {inv[0], inv[1], inv[2], 0.0, 0.0, 0.0});
     if (det < 0.0) {
       out.negative += 1;
     } else if (a < 0.0) {
@@ -660,12 +659,11 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
       s.front[r + static_cast<std::size_t>(col) * f] += a[e];
     }
     s.types.clear();
+    s.dinv.clear();
     Front fr(s.front.data(), f, s.idx.data(), pos);
     s.l1.resize(static_cast<std::size_t>(f));
     s.l2.resize(static_cast<std::size_t>(f));
-    std::vector<double> dinv;
-    dinv.reserve(3 * static_cast<std::size_t>(f));
-    const Elimination el = eliminate(fr, f, last ? f : c, u, last, &s.types, &dinv, s);
+    const Elimination el = eliminate(fr, f, last ? f : c, u, last, s);
     negative += el.negative;
     rank += el.pivots;
     const int p = el.pivots;
@@ -675,7 +673,7 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
     s.out_int.push_back(p);
     s.out_int.insert(s.out_int.end(), s.idx.begin(), s.idx.end());
     s.out_int.insert(s.out_int.end(), s.types.begin(), s.types.end());
-    s.out_double.insert(s.out_double.end(), dinv.begin(), dinv.end());
+    s.out_double.insert(s.out_double.end(), s.dinv.begin(), s.dinv.end());
     for (int col = 0; col < p; ++col) {
       const double* src = &s.front[static_cast<std::size_t>(col) * f];
       const std::size_t at = s.out_double.size();
