@@ -9,6 +9,7 @@
 #include <fcl/narrowphase/collision_object.h>
 
 #include <Eigen/Geometry>
+#include <time.h>
 
 #include <algorithm>
 #include <array>
@@ -1427,12 +1428,40 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
 }  // namespace wingswarm::core
 
 // Ipopt 3.11 times every function evaluation and linear solve, each start and stop reading the
-// process's CPU time and its system time with getrusage (3.12 added an option to stop this).
-// The system time feeds only the timing statistics Ipopt can print, which we never ask for; here
-// it is 0. Ipopt calls the function through its procedure linkage table, so this definition, in
-// the program, is the one it gets. It halves the getrusage calls: about 8 % of a swarm
-// simulation's time on these virtual machines, where each call costs a couple of microseconds in
-// the kernel (docs/performance.md). CpuTime, which Ipopt's max_cpu_time needs, stays Ipopt's.
+// process's CPU time and its system time with getrusage (3.12 added an option to stop this):
+// about 40 000 system calls per second of solving, each a microsecond or two in the kernel on
+// these virtual machines, 10 % of a swarm simulation's time (docs/performance.md). Ipopt calls
+// both functions through its procedure linkage table, so these definitions, in the program, are
+// the ones it gets (a unit test checks).
+// - The system time feeds only the timing statistics Ipopt can print, which we never ask for:
+//   here it is 0.
+// - The CPU time is what max_cpu_time (PlannerSettings::cpu_time_budget) is checked against, once
+//   per iteration, and what the timing statistics add up. Here it is the calling thread's CPU time
+//   (CLOCK_THREAD_CPUTIME_ID: the solve's own, user and system, to the nanosecond; Ipopt's is
+//   getrusage's user time of every thread of the process, which the kernel apportions from
+//   scheduler ticks and so advances in steps of up to tens of milliseconds), read from the kernel
+//   only when at least a millisecond of the monotonic clock (a vDSO read,
+//   no system call) has passed since this thread last read it, and the last reading otherwise.
+//   It never runs ahead of the thread's CPU time and lags it by at most a millisecond, so a
+//   budget is kept to within a millisecond; tasks shorter than that add up to less than they
+//   took in the statistics, which only the total of a solve is read from.
 namespace Ipopt {
 Number SysTime() { return 0.0; }
+
+Number CpuTime() {
+  thread_local double last_read = -1.0;  // monotonic clock at the last kernel reading [s]
+  thread_local double cpu = 0.0;         // that reading [s]
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  const double t = static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
+  if (last_read < 0.0 || t - last_read >= 1e-3) {
+    timespec used{};
+    if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &used) == 0) {
+      cpu = std::max(cpu, static_cast<double>(used.tv_sec) +
+                              1e-9 * static_cast<double>(used.tv_nsec));
+    }
+    last_read = t;
+  }
+  return cpu;
+}
 }  // namespace Ipopt

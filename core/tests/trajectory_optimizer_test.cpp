@@ -6,6 +6,7 @@
 #include <coin/IpTimingStatistics.hpp>
 #include <dlfcn.h>
 #include <gtest/gtest.h>
+#include <time.h>
 
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "test_support.hpp"
 #include "wingswarm/core/integrator.hpp"
@@ -383,9 +385,43 @@ class QuadraticNlp : public Ipopt::TNLP {
   std::vector<double> solution;
 };
 
+TEST(TrajectoryOptimizer, IpoptsCpuClockFollowsTheThreadsCpuTimeWithinAMillisecond) {
+  // Our Ipopt::CpuTime (trajectory_optimizer.cpp) is the one the dynamic linker hands to
+  // libipopt's calls.
+  EXPECT_EQ(dlsym(RTLD_DEFAULT, "_ZN5Ipopt7CpuTimeEv"), reinterpret_cast<void*>(&Ipopt::CpuTime));
+  const auto thread_cpu = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  // Spin for 30 ms of this thread's CPU time, reading the clock all along: it never decreases,
+  // never runs ahead of the thread's CPU time, and never lags it by more than the millisecond of
+  // staleness plus the clocks' resolutions.
+  double previous = Ipopt::CpuTime();
+  const double start = thread_cpu();
+  double max_lag = 0.0;
+  long reads = 0;
+  for (double now = start; now - start < 0.03; now = thread_cpu()) {
+    const double c = Ipopt::CpuTime();
+    ++reads;
+    EXPECT_GE(c, previous);
+    EXPECT_LE(c, thread_cpu() + 1e-5);
+    max_lag = std::max(max_lag, now - c);
+    previous = c;
+  }
+  EXPECT_GT(reads, 100);
+  EXPECT_LT(max_lag, 3e-3);
+  EXPECT_GE(Ipopt::CpuTime(), start + 0.025);
+  // Another thread's clock starts from its own CPU time, not this one's.
+  double other = -1.0;
+  std::thread([&other] { other = Ipopt::CpuTime(); }).join();
+  EXPECT_GE(other, 0.0);
+  EXPECT_LT(other, 0.02);
+}
+
 TEST(TrajectoryOptimizer, IpoptsTimersReadNoSystemTimeAndStillCountWallClockTime) {
   // Our Ipopt::SysTime (trajectory_optimizer.cpp) is the one the dynamic linker hands to
-  // libipopt's calls, so its timed tasks skip half of their getrusage calls.
+  // libipopt's calls.
   EXPECT_EQ(dlsym(RTLD_DEFAULT, "_ZN5Ipopt7SysTimeEv"), reinterpret_cast<void*>(&Ipopt::SysTime));
   EXPECT_EQ(Ipopt::SysTime(), 0.0);
   for (const LinearSolver solver : {LinearSolver::kStructured, LinearSolver::kMumps}) {
