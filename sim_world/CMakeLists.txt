@@ -5,7 +5,7 @@ add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/run_folder.cp
   src/demo_flight.cpp)
 add_library(wingswarm::sim_world ALIAS wingswarm_sim_world)
 target_include_directories(wingswarm_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core PRIVATE wingswarm::warnings)
+target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core PRIVATE Threads::Threads wingswarm::warnings)
 
 add_executable(wingswarm-sim main.cpp)
 target_link_libraries(wingswarm-sim PRIVATE wingswarm::sim_world CLI11::CLI11 wingswarm::warnings)

@@ -151,6 +151,12 @@ int main(int argc, char** argv) {
                  "factorization of the planner's KKT systems: structured (ours) or mumps "
                  "(default: the planner's)")
       ->check(CLI::IsMember({"structured", "mumps"}));
+  std::string parallel_attempts;
+  app.add_option("--parallel-attempts", parallel_attempts,
+                 "start the cold retry beside the warm attempt on a second thread, and the retry "
+                 "at --retry-separation beside the cold one: on or off (one after the other); the "
+                 "flight is the same either way (default: on; off with mumps)")
+      ->check(CLI::IsMember({"on", "off"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -172,6 +178,7 @@ int main(int argc, char** argv) {
       config.planner.linear_solver = linear_solver == "mumps" ? wingswarm::core::LinearSolver::kMumps
                                                               : wingswarm::core::LinearSolver::kStructured;
     }
+    if (!parallel_attempts.empty()) config.parallel_attempts = parallel_attempts == "on";
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;

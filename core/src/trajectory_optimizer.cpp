@@ -272,6 +272,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   const Eigen::VectorXd& z_upper() const { return zu_; }
   bool stopped_by_budget() const { return stopped_by_budget_; }
   bool stalled() const { return stalled_; }
+  bool cancelled() const { return cancelled_; }
   double final_cost() const { return final_cost_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
@@ -566,6 +567,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     if (clock_ && s_.wall_time_budget > 0.0 && clock_() - start_time_ > s_.wall_time_budget) {
       stopped_by_budget_ = true;
+      return false;
+    }
+    if (p_.cancel != nullptr && p_.cancel->load(std::memory_order_relaxed)) {
+      cancelled_ = true;
       return false;
     }
     if (iteration == 0 && mode == Ipopt::RegularMode) initial_infeasibility_ = inf_pr;
@@ -1189,7 +1194,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   Eigen::VectorXd solution_, zl_, zu_, lambda_;
   double final_cost_ = 0.0;
   bool stopped_by_budget_ = false;
-  bool stalled_ = false, stall_checked_ = false;
+  bool stalled_ = false, stall_checked_ = false, cancelled_ = false;
   double initial_infeasibility_ = 0.0;
 
  public:
@@ -1395,6 +1400,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     default: result.status = SolveStatus::kFailed; break;
   }
   result.message = "Ipopt status " + std::to_string(static_cast<int>(status));
+  if (nlp->cancelled()) result.message += "; cancelled";
   if (nlp->stalled()) {
     result.message += "; stalled: still infeasible after " + std::to_string(problem.stall_iterations) +
                       " iterations";

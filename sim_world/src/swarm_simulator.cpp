@@ -3,15 +3,18 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "run_folder.hpp"
 #include "wingswarm/core/airframe_contact.hpp"
@@ -85,6 +88,68 @@ struct PendingMessage {
   core::SharedPlan plan;
 };
 
+// One planning attempt on a thread of its own (SimConfig::parallel_attempts). It solves a copy
+// of the problem, with copies of the peers' plans and of the guess it points to, so that the
+// simulation may go on while an attempt whose result is no longer needed winds down.
+class AttemptThread {
+ public:
+  AttemptThread() = default;
+  AttemptThread(const AttemptThread&) = delete;
+  AttemptThread& operator=(const AttemptThread&) = delete;
+  ~AttemptThread() {
+    cancel();
+    join();
+  }
+
+  /// Starts optimizer->solve(problem); waits for the previous attempt first.
+  void start(core::TrajectoryOptimizer* optimizer, const core::PlanningProblem& problem) {
+    join();
+    cancel_.store(false);
+    usable_.store(false);
+    problem_ = problem;
+    obstacles_.reset();
+    guess_.reset();
+    if (problem.obstacles != nullptr) {
+      obstacles_.emplace(*problem.obstacles);
+      problem_.obstacles = &*obstacles_;
+    }
+    if (problem.initial_guess != nullptr) {
+      guess_.emplace(*problem.initial_guess);
+      problem_.initial_guess = &*guess_;
+    }
+    problem_.cancel = &cancel_;
+    thread_ = std::thread([this, optimizer] {
+      try {
+        result_ = optimizer->solve(problem_);
+      } catch (const std::exception& e) {
+        result_ = core::PlanResult{};
+        result_.message = std::string("the attempt threw: ") + e.what();
+      }
+      if (result_.usable()) usable_.store(true);
+    });
+  }
+  /// Asks the running attempt to stop at its next iteration.
+  void cancel() { cancel_.store(true); }
+  /// Set once the attempt has ended with a usable plan (for another attempt's PlanningProblem::cancel).
+  const std::atomic<bool>* usable_flag() const { return &usable_; }
+  /// Waits for the attempt and hands over its result.
+  core::PlanResult result() {
+    join();
+    return std::move(result_);
+  }
+
+ private:
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+  std::thread thread_;
+  std::atomic<bool> cancel_{false}, usable_{false};
+  core::PlanningProblem problem_;
+  std::optional<core::TrajectoryObstacleMap> obstacles_;
+  std::optional<core::HermiteTrajectory> guess_;
+  core::PlanResult result_;
+};
+
 struct Plane {
   core::AgentId id = 0;
   std::unique_ptr<core::FlightModel> truth_model;
@@ -96,6 +161,10 @@ struct Plane {
   std::unique_ptr<core::RecedingHorizonController> controller;
   std::unique_ptr<core::TrajectoryOptimizer> optimizer;
   std::unique_ptr<core::TrajectoryOptimizer> retry_optimizer;  // at retry_separation, or null
+  // SimConfig::parallel_attempts: the cold retry's optimizer (the planner's settings) and its
+  // thread, declared after it so that the thread is joined before the optimizer goes.
+  std::unique_ptr<core::TrajectoryOptimizer> cold_optimizer;
+  std::unique_ptr<AttemptThread> cold_attempt;
   std::unique_ptr<core::GeofenceMonitor> fence;
   PlaneSummary summary;
   double tracking_error_sum = 0.0;
@@ -283,6 +352,7 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  z_min: " << c.geofence.z_min << "\n  z_max: " << c.geofence.z_max
     << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
+    << "\nparallel_attempts: " << (c.parallel_attempts ? "true" : "false")
     << "\nretry_separation: " << c.retry_separation
     << "  # [m]\nretry_goal_box: " << c.retry_goal_box
     << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
@@ -427,6 +497,11 @@ SimResult run_simulation(const SimConfig& config) {
       }
       pl.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, relaxed);
     }
+    if (config.parallel_attempts && config.retry_cold &&
+        config.planner.linear_solver == core::LinearSolver::kStructured) {
+      pl.cold_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
+      pl.cold_attempt = std::make_unique<AttemptThread>();
+    }
     pl.fence = std::make_unique<core::GeofenceMonitor>(config.geofence);
 
     std::mt19937_64 model_rng = stream(config.seed, static_cast<std::uint64_t>(i), kModel);
@@ -521,48 +596,76 @@ SimResult run_simulation(const SimConfig& config) {
         if (out.planning_due) {
           const core::PlanningProblem* problem = pl.controller->planning_problem();
           const double w0 = wall_seconds();
-          core::PlanResult r;
-          {
-            core::PlanningProblem first = *problem;
-            if (problem->initial_guess != nullptr) {
-              first.max_iterations = config.warm_max_iterations;
-              if (config.retry_cold) {
-                first.stall_iterations = config.warm_stall_iterations;
-                first.stall_fraction = config.stall_fraction;
-              }
+          // Up to three attempts, the first usable one taken: warm (from the previous plan and
+          // its multipliers), then, if that fails, cold from the straight-line guess (a warm start
+          // near a previous plan can sit in a poor basin during an encounter), then at the retry
+          // separation. With parallel attempts the cold one starts beside the warm one on a second
+          // thread and its own optimizer, and the last beside the cold one; the one taken, the
+          // multipliers left for the next warm start and the counts are those of one attempt
+          // after the other.
+          core::PlanningProblem first = *problem;
+          if (problem->initial_guess != nullptr) {
+            first.max_iterations = config.warm_max_iterations;
+            if (config.retry_cold) {
+              first.stall_iterations = config.warm_stall_iterations;
+              first.stall_fraction = config.stall_fraction;
             }
-            r = pl.optimizer->solve(first);
           }
+          const bool cold_due = config.retry_cold && problem->initial_guess != nullptr;
+          core::PlanningProblem cold = *problem;
+          cold.initial_guess = nullptr;
+          cold.warm_start_multipliers = false;
+          cold.max_iterations = config.cold_max_iterations;
+          if (pl.retry_optimizer) {
+            cold.stall_iterations = config.cold_stall_iterations;
+            cold.stall_fraction = config.stall_fraction;
+          }
+          core::PlanningProblem relaxed = *problem;
+          relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
+          relaxed.max_iterations = config.relaxed_max_iterations;
+          const bool beside = cold_due && pl.cold_attempt != nullptr;
+          if (beside) pl.cold_attempt->start(pl.cold_optimizer.get(), cold);
+
+          core::PlanResult r = pl.optimizer->solve(first);
           int attempts = 1;
           bool relaxed_used = false;
           const core::SolveStatus first_status = r.status;
           int interval_iterations = r.iterations;
-          if (!r.usable() && config.retry_cold && problem->initial_guess != nullptr) {
-            // A warm start near a previous plan can sit in a poor basin during an encounter; try
-            // once more from the straight-line guess, in the same interval.
-            core::PlanningProblem cold = *problem;
-            cold.initial_guess = nullptr;
-            cold.warm_start_multipliers = false;
-            cold.max_iterations = config.cold_max_iterations;
-            if (pl.retry_optimizer) {
-              cold.stall_iterations = config.cold_stall_iterations;
-              cold.stall_fraction = config.stall_fraction;
-            }
-            r = pl.optimizer->solve(cold);
-            interval_iterations += r.iterations;
-            ++attempts;
-            ++pl.summary.retries;
-          }
-          if (!r.usable() && pl.retry_optimizer) {
-            core::PlanningProblem relaxed = *problem;
-            relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
-            relaxed.max_iterations = config.relaxed_max_iterations;
-            r = pl.retry_optimizer->solve(relaxed);
+          const auto take_relaxed = [&](core::PlanResult&& attempt) {
+            r = std::move(attempt);
             interval_iterations += r.iterations;
             ++attempts;
             relaxed_used = true;
             ++pl.summary.separation_retries;
             if (r.usable()) ++pl.summary.separation_rescues;
+          };
+          if (!r.usable() && cold_due) {
+            std::optional<core::PlanResult> relaxed_result;
+            if (beside && pl.retry_optimizer) {
+              // Beside the cold attempt, stopped as soon as that one has a plan; then its result
+              // is not taken and the optimizer gets back the multipliers it had.
+              const core::TrajectoryOptimizer::Multipliers kept = pl.retry_optimizer->multipliers();
+              core::PlanningProblem p = relaxed;
+              p.cancel = pl.cold_attempt->usable_flag();
+              relaxed_result = pl.retry_optimizer->solve(p);
+              r = pl.cold_attempt->result();
+              if (r.usable()) pl.retry_optimizer->set_multipliers(kept);
+            }
+            if (beside) {
+              if (!relaxed_result) r = pl.cold_attempt->result();
+              if (r.usable()) pl.optimizer->set_multipliers(pl.cold_optimizer->multipliers());
+            } else {
+              r = pl.optimizer->solve(cold);
+            }
+            interval_iterations += r.iterations;
+            ++attempts;
+            ++pl.summary.retries;
+            if (!r.usable() && relaxed_result) take_relaxed(std::move(*relaxed_result));
+          } else if (beside) {
+            pl.cold_attempt->cancel();
+          }
+          if (!r.usable() && pl.retry_optimizer && !relaxed_used) {
+            take_relaxed(pl.retry_optimizer->solve(relaxed));
           }
           const double wall = wall_seconds() - w0;
           ++pl.summary.solves;

@@ -73,6 +73,12 @@ struct SimConfig {
   /// A failed warm-started solve is retried once from the straight-line guess (same interval;
   /// both solves count in the measured wall time).
   bool retry_cold = true;
+  /// The cold retry starts on a second thread (with its own optimizer) beside the warm attempt,
+  /// and the retry at retry_separation beside the cold retry. The attempt taken is the same as
+  /// one after the other (the first usable, in that order), and so are the multipliers left for
+  /// the next warm start and every count: runs are identical bit for bit, only sooner on a
+  /// machine with a second core. Not with MUMPS, which is not reentrant (one after the other).
+  bool parallel_attempts = true;
   /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
   /// stale plan running out and a fallback flying blind. Equal to the planner's separation: the

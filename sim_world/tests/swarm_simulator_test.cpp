@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -165,6 +166,92 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   EXPECT_NE(text.find("\nhull_contacts: "), std::string::npos);
   EXPECT_NE(text.find("\nmin_part_distance: "), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+// A run folder's CSV file as lines, without the given columns (by header name).
+std::vector<std::string> csv_without(const std::string& path, const std::vector<std::string>& drop) {
+  std::ifstream f(path);
+  std::vector<std::string> lines;
+  std::vector<bool> keep;
+  for (std::string line; std::getline(f, line);) {
+    std::vector<std::string> fields;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t end = line.find(',', start);
+      fields.push_back(line.substr(start, end - start));
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+    if (keep.empty()) {
+      for (const std::string& name : fields) {
+        keep.push_back(std::find(drop.begin(), drop.end(), name) == drop.end());
+      }
+    }
+    std::string kept;
+    for (std::size_t i = 0; i < fields.size(); ++i) {
+      if (i >= keep.size() || keep[i]) kept += fields[i] + ',';
+    }
+    lines.push_back(kept);
+  }
+  return lines;
+}
+
+TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
+  // Seed 1's 3-plane box: in its first 4 s warm attempts fail and cold retries give the plan
+  // (the retries at the smaller separation started beside them are stopped), the next warm
+  // attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other intervals
+  // need all three attempts.
+  const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_attempts").string();
+  SimResult results[2];
+  for (int parallel = 0; parallel < 2; ++parallel) {
+    SimConfig c = short_config(3, 4.0);
+    c.messages.loss = 0.1;
+    c.parallel_attempts = parallel == 1;
+    c.out_dir = base + (parallel ? "_beside" : "_after");
+    std::filesystem::remove_all(c.out_dir);
+    results[parallel] = run_simulation(c);
+  }
+  std::uint64_t retries = 0, separation_retries = 0, rescues = 0;
+  for (std::size_t i = 0; i < results[0].planes.size(); ++i) {
+    const PlaneSummary& a = results[0].planes[i];
+    const PlaneSummary& b = results[1].planes[i];
+    EXPECT_EQ(a.solves, b.solves);
+    EXPECT_EQ(a.retries, b.retries);
+    EXPECT_EQ(a.separation_retries, b.separation_retries);
+    EXPECT_EQ(a.separation_rescues, b.separation_rescues);
+    EXPECT_EQ(a.iterations_mean, b.iterations_mean);
+    EXPECT_EQ(a.tracking_error_mean, b.tracking_error_mean);
+    retries += a.retries;
+    separation_retries += a.separation_retries;
+    rescues += a.separation_rescues;
+  }
+  EXPECT_EQ(results[0].min_distance, results[1].min_distance);
+  // Both paths were taken: a cold retry that gave the plan, and the retry after a failed one.
+  EXPECT_GT(retries, separation_retries);
+  EXPECT_GT(separation_retries, 0u);
+  EXPECT_GT(rescues, 0u);
+  // The run folders agree bit for bit but for the wall-clock columns and overrun events.
+  for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
+                        "distances.csv"}) {
+    EXPECT_EQ(csv_without(base + "_after/" + f, {}), csv_without(base + "_beside/" + f, {})) << f;
+  }
+  const std::vector<std::string> clocks = {"solve_wall_time", "solver_time", "overrun"};
+  const std::vector<std::string> plans = csv_without(base + "_after/plans.csv", clocks);
+  EXPECT_EQ(plans, csv_without(base + "_beside/plans.csv", clocks));
+  EXPECT_GT(plans.size(), 20u);
+  std::vector<std::string> events[2];
+  for (int parallel = 0; parallel < 2; ++parallel) {
+    for (const std::string& line :
+         csv_without(base + (parallel ? "_beside" : "_after") + "/events.csv", {})) {
+      // t,plane,other,event,value: event 7 is an overrun of T, measured in wall time.
+      std::size_t at = 0;
+      for (int comma = 0; comma < 3; ++comma) at = line.find(',', at) + 1;
+      if (line.compare(at, 2, "7,") != 0) events[parallel].push_back(line);
+    }
+  }
+  EXPECT_EQ(events[0], events[1]);
+  std::filesystem::remove_all(base + "_after");
+  std::filesystem::remove_all(base + "_beside");
 }
 
 TEST(SwarmSimulator, ModelErrorNeverMakesAnUnphysicalTruthAirframe) {

@@ -25,6 +25,7 @@
 
 #include <Eigen/Core>
 
+#include <atomic>
 #include <functional>
 #include <limits>
 #include <map>
@@ -144,6 +145,10 @@ struct PlanningProblem {
   /// ran 90-200 iterations; those that converged had removed 99.9 % (docs/controller.md).
   int stall_iterations = 0;
   double stall_fraction = 0.1;
+  /// Read once per iteration if set, from the solving thread; true: the solve stops (status
+  /// kFailed, "cancelled"). For a caller running attempts on other threads whose result it may
+  /// no longer need.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
@@ -176,7 +181,11 @@ using Clock = std::function<double()>;
 
 class TrajectoryNlp;
 
-/// Solves PlanningProblems with one reusable Ipopt application. Not thread-safe: one per agent.
+/// Solves PlanningProblems with one reusable Ipopt application. One instance solves one problem
+/// at a time; separate instances may solve at the same time on different threads with
+/// LinearSolver::kStructured (our factorization keeps its state in Ipopt's arrays and thread-local
+/// scratch), not with kMumps (Debian's sequential MUMPS is not reentrant). A solve's result
+/// depends only on the problem, the settings and, for a warm start, multipliers().
 class TrajectoryOptimizer {
  public:
   /// @throws std::invalid_argument for inconsistent settings, std::runtime_error if Ipopt fails
@@ -201,6 +210,11 @@ class TrajectoryOptimizer {
     double h = 0.0;
     bool valid = false;
   };
+  /// What the last usable solve left for warm starts (valid false before one).
+  const Multipliers& multipliers() const { return last_; }
+  /// Takes over multipliers that another optimizer with the same settings left, as if its solve
+  /// had been this one's (for a caller that ran an attempt on a second optimizer).
+  void set_multipliers(const Multipliers& m) { last_ = m; }
 
  private:
   const FlightModel& model_;
