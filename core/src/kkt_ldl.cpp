@@ -107,8 +107,7 @@ void bfs(const Graph& g, int root, const std::vector<char>& excluded, std::vecto
 
 // Thread-local working memory of the factorization and the solve.
 struct Scratch {
-  std::vector<int> block_start, entry_step, bucket_start, bucket, idx, new_idx, types, step_offset,
-      seen;
+  std::vector<int> block_start, entry_step, bucket_start, bucket, idx, new_idx, types, step_offset;
   std::vector<double> front, next_front, l1, l2, y, inv, coefficients, dinv;
   std::vector<const double*> terms;
   std::vector<int> out_int;
@@ -226,29 +225,6 @@ class Front {
     return inv;
   }
 
-  // The threshold passes' form of pivot1, left-looking: column j (not a pivot) gets the updates
-  // of the 1x1 pivots at positions [seen, p) it has not had yet, in pivot order, from their
-  // columns as they were when each was taken (unscaled): per entry the same subtractions as
-  // pivot1 at each pivot, one pass over the column for all of them.
-  void catch_up(int j, int seen, int p, const double* inv, std::vector<const double*>* x,
-                std::vector<double>* c) {
-    x->clear();
-    c->clear();
-    for (int t = seen; t < p; ++t) {
-      const double ljt = at(j, t) * inv[t];
-      if (ljt == 0.0) continue;
-      x->push_back(&at(j, t));
-      c->push_back(ljt);
-    }
-    if (!c->empty()) sub_products(&at(j, j), f_ - j, x->data(), c->data(), static_cast<int>(c->size()));
-  }
-  // Scales the L entries of the 1x1 pivots [0, p), rows before `cols`, as pivot1 does at once.
-  void scale_pivot_columns(int p, int cols, const double* inv) {
-    for (int t = 0; t < p; ++t) {
-      for (int j = t + 1; j < cols; ++j) at(j, t) *= inv[t];
-    }
-  }
-
   // After 1x1 pivots at positions [0, p) with inverses inv, made by pivot1(k, cols): the columns
   // [cols, f) get the updates of all p pivots, in pivot order (so every entry sees the same
   // operations as with pivot1(k, f)), then the pivots' columns their L entries in those rows.
@@ -357,52 +333,23 @@ Elimination eliminate(Front& fr, int f, int fully_summed, double u, bool final, 
   // delayed into the next front, where more of their neighbours are fully summed (in a KKT
   // matrix, a multiplier's diagonal fills in once its primal neighbours are eliminated). 2x2
   // pivots are left to the last front: testing them in every front cost more than the delays.
-  //
-  // The passes update lazily: a candidate's column gets the pivots taken since it was last
-  // brought up to date (catch_up) just before it is read, and the pivots' L entries are scaled
-  // after the passes. Every entry sees the same operations, in the same order, as with
-  // pivot1(k, cols) at each pivot (so the same bits), but a column that waits for its test takes
-  // all its pivots in one pass over its memory: in a front whose candidates pass in order, the
-  // whole panel is updated left-looking.
-  s.seen.assign(static_cast<std::size_t>(f), 0);
-  const auto current = [&](int j) {
-    if (s.seen[j] < next) {
-      fr.catch_up(j, s.seen[j], next, s.inv.data(), &s.terms, &s.coefficients);
-      s.seen[j] = next;
-    }
-  };
-  const auto take1_lazy = [&](int k) {  // columns [next, k] are current
-    fr.swap(next, k);
-    std::swap(s.seen[next], s.seen[k]);
-    const double d = fr.at(next, next);
-    const double inv = 1.0 / d;
-    s.inv.push_back(inv);
-    s.types.push_back(1);
-    s.dinv.insert(s.dinv.end(), {inv, 0.0, 0.0});
-    if (d < 0.0) ++out.negative;
-    ++next;
-  };
   while (next < fully_summed) {
     bool progress = false;
     for (int k = next; k < fully_summed; ++k) {
-      current(k);
       const double akk = fr.at(k, k);
       if (akk == 0.0) continue;
       // The rows below k first (contiguous): if they already fail the test, the rows above
       // (other candidates, a strided scan) cannot make it pass.
       const double below = fr.column_max(k, k);
       if (!(std::abs(akk) >= u * below)) continue;
-      for (int i = next; i < k; ++i) current(i);
       const double gamma = std::max(below, fr.column_max_above(k, next));
       if (std::abs(akk) >= u * gamma) {
-        take1_lazy(k);  // the candidate that was at `next` moves to k; retried in the next pass
+        take1(k);  // the candidate that was at `next` moves to k; it is retried in the next pass
         progress = true;
       }
     }
     if (!progress) break;
   }
-  for (int j = next; j < fully_summed; ++j) current(j);
-  fr.scale_pivot_columns(next, cols, s.inv.data());
   if (!final) {
     fr.update_trailing(next, cols, s.inv.data(), &s.terms, &s.coefficients);
     out.pivots = next;
