@@ -1,6 +1,7 @@
 #include "swarm_simulator.hpp"
 
 #include <Eigen/Geometry>
+#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +16,8 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+
+#include <time.h>
 
 #include "run_folder.hpp"
 #include "wingswarm/core/airframe_contact.hpp"
@@ -32,6 +35,12 @@ using core::InputVector;
 
 double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double process_cpu_seconds() {
+  timespec t{};
+  if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t) != 0) return 0.0;
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 // One random stream per (seed, plane, purpose), so that changing one plane or one noise source
@@ -370,6 +379,7 @@ std::string to_yaml(const SimConfig& c) {
 SimResult run_simulation(const SimConfig& config) {
   config.validate();
   const double wall_start = wall_seconds();
+  const double cpu_start = process_cpu_seconds();
   const core::AircraftParameters nominal_params = core::load_aircraft(config.aircraft_file);
   const core::FlightModel nominal(nominal_params);
   const core::AirframeBox box = core::AirframeBox::of(nominal_params);  // the shape's hull
@@ -881,6 +891,7 @@ SimResult run_simulation(const SimConfig& config) {
   }
   run.flush();
   result.wall_time = wall_seconds() - wall_start;
+  result.cpu_time = process_cpu_seconds() - cpu_start;
   run.write_file("summary.yaml", summary_yaml(config, result));
   return result;
 }
@@ -959,10 +970,11 @@ std::string summary_text(const SimConfig& config, const SimResult& r) {
   }
   std::snprintf(line, sizeof line,
                 "  altitude violations %llu, geofence violations %llu, solver overruns (> T) "
-                "%llu\n  wall time %.1f s, real-time factor %.2f\n",
+                "%llu\n  wall time %.1f s, real-time factor %.2f (CPU time %.1f s, all threads)\n",
                 static_cast<unsigned long long>(r.altitude_violations()),
                 static_cast<unsigned long long>(r.geofence_violations()),
-                static_cast<unsigned long long>(r.overruns()), r.wall_time, r.real_time_factor());
+                static_cast<unsigned long long>(r.overruns()), r.wall_time, r.real_time_factor(),
+                r.cpu_time);
   o << line;
   return o.str();
 }
@@ -972,7 +984,7 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
   o.precision(8);
   o << "scenario: " << config.scenario.name << "\nplanes: " << config.scenario.planes
     << "\nseed: " << config.seed << "\nduration: " << r.duration << "\nwall_time: " << r.wall_time
-    << "\nreal_time_factor: " << r.real_time_factor()
+    << "\nreal_time_factor: " << r.real_time_factor() << "\ncpu_time: " << r.cpu_time
     << "\ntracking_fraction: " << r.tracking_fraction()
     << "\nmin_distance: " << (std::isfinite(r.min_distance) ? r.min_distance : -1.0)
     << "\nmean_closest_pair: " << r.mean_closest_pair

@@ -163,6 +163,7 @@ struct SimResult {
   std::vector<PlaneSummary> planes;
   double duration = 0.0;                 ///< virtual [s]
   double wall_time = 0.0;                ///< [s]
+  double cpu_time = 0.0;                 ///< the process's CPU time over the run, all threads [s]
   double min_distance = 0.0;             ///< smallest centre distance of any pair [m] (inf: 1 plane)
   double mean_closest_pair = 0.0;        ///< time mean of the closest pair's centre distance [m]
   double min_box_distance = 0.0;         ///< smallest airframe-box (hull) distance [m]

@@ -165,6 +165,8 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   for (std::string line; std::getline(summary, line);) text += line + '\n';
   EXPECT_NE(text.find("\nhull_contacts: "), std::string::npos);
   EXPECT_NE(text.find("\nmin_part_distance: "), std::string::npos);
+  EXPECT_NE(text.find("\ncpu_time: "), std::string::npos);
+  EXPECT_GT(r.cpu_time, 0.0);
   std::filesystem::remove_all(dir);
 }
 
