@@ -650,20 +650,22 @@ SimResult run_simulation(const SimConfig& config) {
             if (r.usable()) ++pl.summary.separation_rescues;
           };
           if (!r.usable() && cold_due) {
-            std::optional<core::PlanResult> relaxed_result;
-            if (beside && pl.retry_optimizer) {
-              // Beside the cold attempt, stopped as soon as that one has a plan; then its result
-              // is not taken and the optimizer gets back the multipliers it had.
-              const core::TrajectoryOptimizer::Multipliers kept = pl.retry_optimizer->multipliers();
-              core::PlanningProblem p = relaxed;
-              p.cancel = pl.cold_attempt->usable_flag();
-              relaxed_result = pl.retry_optimizer->solve(p);
-              r = pl.cold_attempt->result();
-              if (r.usable()) pl.retry_optimizer->set_multipliers(kept);
-            }
+            std::optional<core::PlanResult> relaxed_result;  // run beside the cold attempt
             if (beside) {
-              if (!relaxed_result) r = pl.cold_attempt->result();
-              if (r.usable()) pl.optimizer->set_multipliers(pl.cold_optimizer->multipliers());
+              // The last attempt beside the cold one, stopped as soon as that one has a plan.
+              std::optional<core::TrajectoryOptimizer::Multipliers> kept;
+              if (pl.retry_optimizer) {
+                kept = pl.retry_optimizer->multipliers();
+                core::PlanningProblem p = relaxed;
+                p.cancel = pl.cold_attempt->usable_flag();
+                relaxed_result = pl.retry_optimizer->solve(p);
+              }
+              r = pl.cold_attempt->result();
+              if (r.usable()) {
+                // As if the cold attempt had run on the warm optimizer and nothing after it.
+                pl.optimizer->set_multipliers(pl.cold_optimizer->multipliers());
+                if (kept) pl.retry_optimizer->set_multipliers(*kept);
+              }
             } else {
               r = pl.optimizer->solve(cold);
             }
