@@ -159,6 +159,13 @@ class AttemptThread {
   core::PlanResult result_;
 };
 
+// Whether the attempts of an interval run side by side (SimConfig::parallel_attempts): only with
+// a cold retry to start beside the warm attempt, and not with MUMPS, which is not reentrant.
+bool attempts_side_by_side(const SimConfig& c) {
+  return c.parallel_attempts && c.retry_cold &&
+         c.planner.linear_solver == core::LinearSolver::kStructured;
+}
+
 struct Plane {
   core::AgentId id = 0;
   std::unique_ptr<core::FlightModel> truth_model;
@@ -362,6 +369,9 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  inset: " << c.geofence_inset << "\ntracking_threshold: " << c.tracking_threshold
     << "\nretry_cold: " << (c.retry_cold ? "true" : "false")
     << "\nparallel_attempts: " << (c.parallel_attempts ? "true" : "false")
+    << (c.parallel_attempts && !attempts_side_by_side(c)
+            ? "  # not in effect: no cold retry, or MUMPS (not reentrant)"
+            : "")
     << "\nretry_separation: " << c.retry_separation
     << "  # [m]\nretry_goal_box: " << c.retry_goal_box
     << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
@@ -507,8 +517,7 @@ SimResult run_simulation(const SimConfig& config) {
       }
       pl.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, relaxed);
     }
-    if (config.parallel_attempts && config.retry_cold &&
-        config.planner.linear_solver == core::LinearSolver::kStructured) {
+    if (attempts_side_by_side(config)) {
       pl.cold_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
       pl.cold_attempt = std::make_unique<AttemptThread>();
     }

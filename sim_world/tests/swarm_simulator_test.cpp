@@ -113,6 +113,7 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   EXPECT_NE(text.find("tvlqr_q: [25, 25, 25, 50"), std::string::npos);
   EXPECT_NE(text.find("warm_stall_iterations: 20"), std::string::npos);
   EXPECT_NE(text.find("midpoint_collision_rows: false"), std::string::npos);
+  EXPECT_NE(text.find("\nparallel_attempts: true\n"), std::string::npos);
   // Every interval's iterations over all its attempts, never fewer than the last attempt's.
   std::ifstream plans(dir + "/plans.csv");
   std::string header;
