@@ -1435,7 +1435,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
 
 // Ipopt 3.11 times every function evaluation and linear solve, each start and stop reading the
 // process's CPU time and its system time with getrusage (3.12 added an option to stop this):
-// about 40 000 system calls per second of solving, each a microsecond or two in the kernel on
+// 427 024 system calls in 10 s of a 3-plane box (strace), each 1.3-1.6 us in the kernel on
 // these virtual machines, 10 % of a swarm simulation's time (docs/performance.md). Ipopt calls
 // both functions through its procedure linkage table, so these definitions, in the program, are
 // the ones it gets (a unit test checks).
@@ -1446,8 +1446,8 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
 //   (CLOCK_THREAD_CPUTIME_ID: the solve's own, user and system, to the nanosecond; Ipopt's is
 //   getrusage's user time of every thread of the process, which the kernel apportions from
 //   scheduler ticks and so advances in steps of up to tens of milliseconds), read from the kernel
-//   only when at least a millisecond of the monotonic clock (a vDSO read,
-//   no system call) has passed since this thread last read it, and the last reading otherwise.
+//   only when at least a millisecond of the monotonic clock (a vDSO read, no system call) has
+//   passed since this thread last read it, and the last reading otherwise.
 //   It never runs ahead of the thread's CPU time and lags it by at most a millisecond, so a
 //   budget is kept to within a millisecond; tasks shorter than that add up to less than they
 //   took in the statistics, which only the total of a solve is read from.
