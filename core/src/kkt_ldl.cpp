@@ -105,9 +105,96 @@ void bfs(const Graph& g, int root, const std::vector<char>& excluded, std::vecto
   level_start->push_back(static_cast<int>(order->size()));
 }
 
+// Which step of the factorization assembles each entry: a function of the structure (irn, icn)
+// and the analysis (ikeep, nsteps) alone, which Ipopt keeps for all the factorizations of a solve.
+// Made once and kept (per thread) for the last structure seen; a structure is the same when every
+// index is (compared in full, so a structure that reuses another's memory is never mistaken for it).
+class AssemblyPlan {
+ public:
+  bool made_for(int n, int nz, int nblocks, const int* irn, const int* icn, const int* ikeep) const {
+    return valid_ && n == n_ && nz == nz_ && nblocks == nblocks_ &&
+           same(irn_, irn, nz) && same(icn_, icn, nz) && same(ikeep_, ikeep, 3 * n);
+  }
+
+  // Makes the plan; returns 0, or (for MA27's INFO(2) with INFO(1) = -6) the 1-based position
+  // whose variable, block number or position is out of range or out of order, or the 1-based index of the first entry
+  // that joins blocks the analysis did not put side by side. Then nothing is kept.
+  int make(int n, int nz, int nblocks, const int* irn, const int* icn, const int* ikeep);
+
+  std::vector<int> block_start;   // positions of each block, the border after the last
+  std::vector<int> bucket_start;  // entries of each step in bucket[bucket_start[st], ...)
+  std::vector<int> bucket;
+  int bad = 0;                    // entries with an index out of range (ignored)
+
+ private:
+  static bool same(const std::vector<int>& kept, const int* v, int count) {
+    return static_cast<int>(kept.size()) == count &&
+           (count == 0 || std::memcmp(kept.data(), v, sizeof(int) * static_cast<std::size_t>(count)) == 0);
+  }
+  bool valid_ = false;
+  int n_ = 0, nz_ = 0, nblocks_ = 0;
+  std::vector<int> irn_, icn_, ikeep_, entry_step_;
+};
+
+int AssemblyPlan::make(int n, int nz, int nblocks, const int* irn, const int* icn,
+                       const int* ikeep) {
+  valid_ = false;
+  const int* block_at = ikeep + n;
+  const int* position = ikeep + 2 * n;
+  // Block ranges of positions; the border after the last block.
+  block_start.assign(static_cast<std::size_t>(nblocks) + 1, n);
+  for (int p = n - 1; p >= 0; --p) {
+    const int b = block_at[p];
+    if (b < 0 || b > nblocks || (p + 1 < n && block_at[p + 1] < b) || ikeep[p] < 0 ||
+        ikeep[p] >= n || position[p] < 0 || position[p] >= n) {
+      return p + 1;
+    }
+    block_start[b] = p;
+  }
+  for (int b = nblocks - 1; b >= 0; --b) block_start[b] = std::min(block_start[b], block_start[b + 1]);
+  auto block_of = [&](int node) { return block_at[position[node]]; };
+  // The step at which a variable enters a front: block 0, block 1 and the border at step 0, block
+  // j + 1 at step j. An entry is assembled when its second variable enters.
+  auto enters = [&](int b) { return b >= nblocks ? 0 : std::max(0, b - 1); };
+
+  const int steps = nblocks;
+  entry_step_.assign(static_cast<std::size_t>(nz), -1);
+  bucket_start.assign(static_cast<std::size_t>(steps) + 1, 0);
+  bad = 0;
+  for (int e = 0; e < nz; ++e) {
+    int i = 0;
+    int j = 0;
+    if (!entry(e, n, irn, icn, &i, &j)) {
+      ++bad;
+      continue;
+    }
+    const int bi = block_of(i);
+    const int bj = block_of(j);
+    if (bi < nblocks && bj < nblocks && std::abs(bi - bj) > 1) return e + 1;
+    const int st = std::max(enters(bi), enters(bj));
+    entry_step_[e] = st;
+    ++bucket_start[st + 1];
+  }
+  for (int st = 0; st < steps; ++st) bucket_start[st + 1] += bucket_start[st];
+  bucket.assign(static_cast<std::size_t>(bucket_start[steps]), 0);
+  std::vector<int> fill(bucket_start.begin(), bucket_start.end() - 1);
+  for (int e = 0; e < nz; ++e) {
+    if (entry_step_[e] >= 0) bucket[fill[entry_step_[e]]++] = e;
+  }
+  n_ = n;
+  nz_ = nz;
+  nblocks_ = nblocks;
+  irn_.assign(irn, irn + nz);
+  icn_.assign(icn, icn + nz);
+  ikeep_.assign(ikeep, ikeep + 3 * static_cast<std::size_t>(n));
+  valid_ = true;
+  return 0;
+}
+
 // Thread-local working memory of the factorization and the solve.
 struct Scratch {
-  std::vector<int> block_start, entry_step, bucket_start, bucket, idx, new_idx, types, step_offset;
+  AssemblyPlan plan;
+  std::vector<int> idx, new_idx, types, step_offset;
   std::vector<double> front, next_front, l1, l2, y, inv, coefficients, dinv;
   std::vector<const double*> terms;
   std::vector<int> out_int;
@@ -545,58 +632,20 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
     return;
   }
   const int* perm = ikeep;
-  const int* block_at = ikeep + n;
-  const int* position = ikeep + 2 * n;
   Scratch& s = scratch();
-
-  // Block ranges of positions; the border after the last block.
-  s.block_start.assign(static_cast<std::size_t>(nblocks) + 1, n);
-  for (int p = n - 1; p >= 0; --p) {
-    const int b = block_at[p];
-    if (b < 0 || b > nblocks || (p + 1 < n && block_at[p + 1] < b)) {
-      info[0] = -6;
-      info[1] = p + 1;
-      return;
-    }
-    s.block_start[b] = p;
-  }
-  for (int b = nblocks - 1; b >= 0; --b) s.block_start[b] = std::min(s.block_start[b], s.block_start[b + 1]);
-  const int nb = n - s.block_start[nblocks];
-  auto block_of = [&](int node) { return block_at[position[node]]; };
-  // The step at which a variable enters a front: block 0, block 1 and the border at step 0, block
-  // j + 1 at step j. An entry is assembled when its second variable enters.
-  auto enters = [&](int b) { return b >= nblocks ? 0 : std::max(0, b - 1); };
-
-  const int steps = nblocks;
-  s.entry_step.assign(static_cast<std::size_t>(nz), -1);
-  s.bucket_start.assign(static_cast<std::size_t>(steps) + 1, 0);
-  int bad = 0;
-  for (int e = 0; e < nz; ++e) {
-    int i = 0;
-    int j = 0;
-    if (!entry(e, n, irn, icn, &i, &j)) {
-      ++bad;
-      continue;
-    }
-    const int bi = block_of(i);
-    const int bj = block_of(j);
-    if (bi < nblocks && bj < nblocks && std::abs(bi - bj) > 1) {
+  AssemblyPlan& plan = s.plan;
+  if (!plan.made_for(n, nz, nblocks, irn, icn, ikeep)) {
+    const int error_at = plan.make(n, nz, nblocks, irn, icn, ikeep);
+    if (error_at > 0) {
       info[0] = -6;  // not the analysed structure
-      info[1] = e + 1;
+      info[1] = error_at;
       return;
     }
-    const int st = std::max(enters(bi), enters(bj));
-    s.entry_step[e] = st;
-    ++s.bucket_start[st + 1];
   }
-  for (int st = 0; st < steps; ++st) s.bucket_start[st + 1] += s.bucket_start[st];
-  s.bucket.assign(static_cast<std::size_t>(s.bucket_start[steps]), 0);
-  {
-    std::vector<int> fill(s.bucket_start.begin(), s.bucket_start.end() - 1);
-    for (int e = 0; e < nz; ++e) {
-      if (s.entry_step[e] >= 0) s.bucket[fill[s.entry_step[e]]++] = e;
-    }
-  }
+  const std::vector<int>& block_start = plan.block_start;
+  const int nb = n - block_start[nblocks];
+  const int steps = nblocks;
+  const int bad = plan.bad;
   double u = cntl[0];
   if (!(u > 0.0)) u = 0.0;
   if (u > 0.5) u = 0.5;
@@ -615,17 +664,17 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
     // New front: [carried | block j + 1 | border].
     s.new_idx.clear();
     if (j == 0) {
-      for (int p = s.block_start[0]; p < s.block_start[1]; ++p) s.new_idx.push_back(perm[p]);
+      for (int p = block_start[0]; p < block_start[1]; ++p) s.new_idx.push_back(perm[p]);
     } else {
       for (int q = p_old; q < f_old - nb; ++q) s.new_idx.push_back(s.idx[q]);
     }
     const int c = static_cast<int>(s.new_idx.size());
     if (!last) {
-      for (int p = s.block_start[j + 1]; p < s.block_start[j + 2]; ++p) s.new_idx.push_back(perm[p]);
+      for (int p = block_start[j + 1]; p < block_start[j + 2]; ++p) s.new_idx.push_back(perm[p]);
     }
     const int m = static_cast<int>(s.new_idx.size()) - c;
     if (j == 0) {
-      for (int p = s.block_start[nblocks]; p < n; ++p) s.new_idx.push_back(perm[p]);
+      for (int p = block_start[nblocks]; p < n; ++p) s.new_idx.push_back(perm[p]);
     } else {
       for (int q = f_old - nb; q < f_old; ++q) s.new_idx.push_back(s.idx[q]);
     }
@@ -650,8 +699,8 @@ void factorize(int* n_in, int* nz_in, const int* irn, const int* icn, double* a,
     s.front.swap(s.next_front);
     s.idx.swap(s.new_idx);
     for (int q = 0; q < f; ++q) pos[s.idx[q]] = q;
-    for (int t = s.bucket_start[j]; t < s.bucket_start[j + 1]; ++t) {
-      const int e = s.bucket[t];
+    for (int t = plan.bucket_start[j]; t < plan.bucket_start[j + 1]; ++t) {
+      const int e = plan.bucket[t];
       const int pi = pos[irn[e] - 1];
       const int pk = pos[icn[e] - 1];
       const int r = std::max(pi, pk);

@@ -391,6 +391,42 @@ TEST(KktLdl, RefusesValuesOnAnotherStructure) {
   EXPECT_EQ(info[1], nz);  // the entry that does not fit
 }
 
+TEST(KktLdl, FactorizesStructuresInTurnAndOneThatReusesAnothersMemory) {
+  // The factorization keeps, per thread, where each entry is assembled for the last structure it
+  // saw. Two structures in turn must each be factorized as their own, and so must a structure
+  // written over another's arrays (the same addresses, the same sizes, other indices).
+  Triplets ta = transcription_kkt(11, 16, 4, 12, 0.0, 21);
+  Triplets tb = transcription_kkt(11, 16, 4, 12, 0.0, 22);  // another sparsity pattern
+  // Of the same size: zero duplicates of diagonal entries (duplicates are summed) on the smaller.
+  Triplets& smaller = tb.val.size() < ta.val.size() ? tb : ta;
+  const std::size_t target = std::max(ta.val.size(), tb.val.size());
+  for (int i = 0; smaller.val.size() < target; i = (i + 1) % smaller.n) smaller.add(i, i, 0.0);
+  ASSERT_NE(ta.irn, tb.irn);
+  Ma27Session sa(ta);
+  Ma27Session sb(tb);
+  const Eigen::VectorXd b = random_vector(ta.n, 3);
+  for (int round = 0; round < 3; ++round) {
+    ASSERT_EQ(sa.factorize_values(), 0);
+    EXPECT_LT(relative_residual(ta.dense(), sa.solve_rhs(b), b), 1e-12) << "round " << round;
+    ASSERT_EQ(sb.factorize_values(), 0);
+    EXPECT_LT(relative_residual(tb.dense(), sb.solve_rhs(b), b), 1e-12) << "round " << round;
+  }
+  Triplets t = ta;
+  const int* irn_before = t.irn.data();
+  {
+    Ma27Session s(t);
+    ASSERT_EQ(s.factorize_values(), 0);
+    EXPECT_LT(relative_residual(ta.dense(), s.solve_rhs(b), b), 1e-12);
+  }
+  t.irn = tb.irn;  // in place: same capacity, same memory
+  t.icn = tb.icn;
+  t.val = tb.val;
+  ASSERT_EQ(t.irn.data(), irn_before);
+  Ma27Session s(t);
+  ASSERT_EQ(s.factorize_values(), 0);
+  EXPECT_LT(relative_residual(tb.dense(), s.solve_rhs(b), b), 1e-12);
+}
+
 TEST(KktLdl, FactorizesConcurrentlyFromSeveralThreads) {
   std::vector<Triplets> mats;
   for (std::uint64_t seed = 1; seed <= 4; ++seed) mats.push_back(transcription_kkt(11, 16, 4, 10, 0.0, seed));
