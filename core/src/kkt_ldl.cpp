@@ -108,28 +108,32 @@ void bfs(const Graph& g, int root, const std::vector<char>& excluded, std::vecto
 // Which step of the factorization assembles each entry: a function of the structure (irn, icn)
 // and the analysis (ikeep, nsteps) alone, which Ipopt keeps for all the factorizations of a solve.
 // Made once and kept (per thread) for the last structure seen; a structure is the same when every
-// index is (compared in full, so a structure that reuses another's memory is never mistaken for it).
+// index is (compared in full, so that a structure written over another's memory is never taken
+// for it).
 class AssemblyPlan {
  public:
-  bool made_for(int n, int nz, int nblocks, const int* irn, const int* icn, const int* ikeep) const {
-    return valid_ && n == n_ && nz == nz_ && nblocks == nblocks_ &&
-           same(irn_, irn, nz) && same(icn_, icn, nz) && same(ikeep_, ikeep, 3 * n);
+  bool made_for(int n, int nz, int nblocks, const int* irn, const int* icn,
+                const int* ikeep) const {
+    return valid_ && n == n_ && nz == nz_ && nblocks == nblocks_ && same(irn_, irn, nz) &&
+           same(icn_, icn, nz) && same(ikeep_, ikeep, 3 * n);
   }
 
   // Makes the plan; returns 0, or (for MA27's INFO(2) with INFO(1) = -6) the 1-based position
-  // whose variable, block number or position is out of range or out of order, or the 1-based index of the first entry
-  // that joins blocks the analysis did not put side by side. Then nothing is kept.
+  // whose variable, block number or position is out of range or out of order, or the 1-based
+  // index of the first entry that joins blocks the analysis did not put side by side. Then
+  // nothing is kept.
   int make(int n, int nz, int nblocks, const int* irn, const int* icn, const int* ikeep);
 
   std::vector<int> block_start;   // positions of each block, the border after the last
   std::vector<int> bucket_start;  // entries of each step in bucket[bucket_start[st], ...)
   std::vector<int> bucket;
-  int bad = 0;                    // entries with an index out of range (ignored)
+  int bad = 0;  // entries with an index out of range (ignored)
 
  private:
   static bool same(const std::vector<int>& kept, const int* v, int count) {
     return static_cast<int>(kept.size()) == count &&
-           (count == 0 || std::memcmp(kept.data(), v, sizeof(int) * static_cast<std::size_t>(count)) == 0);
+           (count == 0 ||
+            std::memcmp(kept.data(), v, sizeof(int) * static_cast<std::size_t>(count)) == 0);
   }
   bool valid_ = false;
   int n_ = 0, nz_ = 0, nblocks_ = 0;
@@ -151,7 +155,9 @@ int AssemblyPlan::make(int n, int nz, int nblocks, const int* irn, const int* ic
     }
     block_start[b] = p;
   }
-  for (int b = nblocks - 1; b >= 0; --b) block_start[b] = std::min(block_start[b], block_start[b + 1]);
+  for (int b = nblocks - 1; b >= 0; --b) {
+    block_start[b] = std::min(block_start[b], block_start[b + 1]);
+  }
   auto block_of = [&](int node) { return block_at[position[node]]; };
   // The step at which a variable enters a front: block 0, block 1 and the border at step 0, block
   // j + 1 at step j. An entry is assembled when its second variable enters.
