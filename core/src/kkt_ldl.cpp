@@ -137,7 +137,7 @@ class AssemblyPlan {
   }
   bool valid_ = false;
   int n_ = 0, nz_ = 0, nblocks_ = 0;
-  std::vector<int> irn_, icn_, ikeep_, entry_step_;
+  std::vector<int> irn_, icn_, ikeep_;
 };
 
 int AssemblyPlan::make(int n, int nz, int nblocks, const int* irn, const int* icn,
@@ -164,7 +164,7 @@ int AssemblyPlan::make(int n, int nz, int nblocks, const int* irn, const int* ic
   auto enters = [&](int b) { return b >= nblocks ? 0 : std::max(0, b - 1); };
 
   const int steps = nblocks;
-  entry_step_.assign(static_cast<std::size_t>(nz), -1);
+  std::vector<int> entry_step(static_cast<std::size_t>(nz), -1);
   bucket_start.assign(static_cast<std::size_t>(steps) + 1, 0);
   bad = 0;
   for (int e = 0; e < nz; ++e) {
@@ -178,14 +178,14 @@ int AssemblyPlan::make(int n, int nz, int nblocks, const int* irn, const int* ic
     const int bj = block_of(j);
     if (bi < nblocks && bj < nblocks && std::abs(bi - bj) > 1) return e + 1;
     const int st = std::max(enters(bi), enters(bj));
-    entry_step_[e] = st;
+    entry_step[e] = st;
     ++bucket_start[st + 1];
   }
   for (int st = 0; st < steps; ++st) bucket_start[st + 1] += bucket_start[st];
   bucket.assign(static_cast<std::size_t>(bucket_start[steps]), 0);
   std::vector<int> fill(bucket_start.begin(), bucket_start.end() - 1);
   for (int e = 0; e < nz; ++e) {
-    if (entry_step_[e] >= 0) bucket[fill[entry_step_[e]]++] = e;
+    if (entry_step[e] >= 0) bucket[fill[entry_step[e]]++] = e;
   }
   n_ = n;
   nz_ = nz;

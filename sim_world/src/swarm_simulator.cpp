@@ -1,7 +1,6 @@
 #include "swarm_simulator.hpp"
 
 #include <Eigen/Geometry>
-#include <time.h>
 
 #include <algorithm>
 #include <atomic>
