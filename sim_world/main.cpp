@@ -157,6 +157,12 @@ int main(int argc, char** argv) {
                  "at --retry-separation beside the cold one: on or off (one after the other); the "
                  "flight is the same either way (default: on; off with mumps)")
       ->check(CLI::IsMember({"on", "off"}));
+  std::string speculation;
+  app.add_option("--speculation", speculation,
+                 "while a failed warm attempt's cold retry still runs, fly on in a branch as if it "
+                 "fails, kept if it does: on, off, or always (also when it has ended; for tests); "
+                 "the flight is the same either way (default: on)")
+      ->check(CLI::IsMember({"on", "off", "always"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -179,6 +185,7 @@ int main(int argc, char** argv) {
                                                               : wingswarm::core::LinearSolver::kStructured;
     }
     if (!parallel_attempts.empty()) config.parallel_attempts = parallel_attempts == "on";
+    if (!speculation.empty()) config.speculation = wingswarm::sim::parse_speculation(speculation);
     if (replan_phases >= 0) config.replan_phases = replan_phases;
     if (retry_separation >= 0.0) config.retry_separation = retry_separation;
     if (retry_goal_box >= 0.0) config.retry_goal_box = retry_goal_box;

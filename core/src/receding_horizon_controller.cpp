@@ -342,6 +342,36 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
   return out;
 }
 
+RecedingHorizonController::RecedingHorizonController(const RecedingHorizonController& other)
+    : model_(other.model_),
+      id_(other.id_),
+      settings_(other.settings_),
+      reference_(other.reference_->clone()),
+      obstacles_(other.obstacles_),
+      trim_x_(other.trim_x_),
+      trim_u_(other.trim_u_),
+      fallback_k_(other.fallback_k_),
+      actuators_(other.actuators_),
+      mode_(other.mode_),
+      active_(other.active_),
+      next_switch_(other.next_switch_),
+      policy_(other.policy_),
+      stats_(other.stats_),
+      pending_(other.pending_),
+      problem_(other.problem_),
+      guess_(other.guess_),
+      answer_(other.answer_),
+      last_solve_usable_(other.last_solve_usable_),
+      sequence_(other.sequence_),
+      answer_sequence_(other.answer_sequence_),
+      policy_sequence_(other.policy_sequence_),
+      last_estimate_(other.last_estimate_),
+      last_update_time_(other.last_update_time_) {
+  // The pending problem points into its own controller: at this copy's map and guess.
+  if (problem_.obstacles != nullptr) problem_.obstacles = &obstacles_;
+  if (problem_.initial_guess != nullptr) problem_.initial_guess = &guess_;
+}
+
 const PlanningProblem* RecedingHorizonController::planning_problem() const {
   return pending_ ? &problem_ : nullptr;
 }

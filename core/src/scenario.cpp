@@ -148,6 +148,10 @@ double BoxPattern::edge_middle(int edge) const {
   return mids[((edge % 4) + 4) % 4];
 }
 
+std::unique_ptr<ReferencePattern> BoxPattern::clone() const {
+  return std::make_unique<BoxPattern>(*this);
+}
+
 void BoxPattern::launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const {
   double kappa = 0.0;
   at(fraction * perimeter_, p_W, yaw, &kappa);
@@ -242,6 +246,10 @@ StateVector SearchPattern::goal(double /*t0*/, const StateVector& x_start) {
   const Eigen::Vector2d q = arc_end(turn);
   return goal_state(shape_, Eigen::Vector3d(q.x(), q.y(), settings_.altitude), wrap(yaw + turn),
                     turn / length);
+}
+
+std::unique_ptr<ReferencePattern> SearchPattern::clone() const {
+  return std::make_unique<SearchPattern>(*this);
 }
 
 void SearchPattern::launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const {

@@ -114,6 +114,7 @@ class AttemptThread {
     join();
     cancel_.store(false);
     usable_.store(false);
+    done_.store(false);
     problem_ = problem;
     obstacles_.reset();
     guess_.reset();
@@ -134,12 +135,15 @@ class AttemptThread {
         result_.message = std::string("the attempt threw: ") + e.what();
       }
       if (result_.usable()) usable_.store(true);
+      done_.store(true);
     });
   }
   /// Asks the running attempt to stop at its next iteration.
   void cancel() { cancel_.store(true); }
   /// Set once the attempt has ended with a usable plan (for another attempt's PlanningProblem::cancel).
   const std::atomic<bool>* usable_flag() const { return &usable_; }
+  /// Whether the last attempt has ended (true before the first).
+  bool done() const { return done_.load(); }
   /// Waits for the attempt and hands over its result.
   core::PlanResult result() {
     join();
@@ -151,7 +155,7 @@ class AttemptThread {
     if (thread_.joinable()) thread_.join();
   }
   std::thread thread_;
-  std::atomic<bool> cancel_{false}, usable_{false};
+  std::atomic<bool> cancel_{false}, usable_{false}, done_{true};
   core::PlanningProblem problem_;
   std::optional<core::TrajectoryObstacleMap> obstacles_;
   std::optional<core::HermiteTrajectory> guess_;
@@ -165,30 +169,40 @@ bool attempts_side_by_side(const SimConfig& c) {
          c.planner.linear_solver == core::LinearSolver::kStructured;
 }
 
+// A plane's state in one world: everything a speculative branch copies (Flight::resolve).
 struct Plane {
   core::AgentId id = 0;
-  std::unique_ptr<core::FlightModel> truth_model;
   StateVector x;  // truth, air-relative velocity
   InputVector u_world = InputVector::Zero();  // servo rates and throttle held this cycle
   Eigen::Vector3d wind = Eigen::Vector3d::Zero();
   std::mt19937_64 mocap_rng, wind_rng;
   Mocap mocap;
-  std::unique_ptr<core::RecedingHorizonController> controller;
+  std::optional<core::RecedingHorizonController> controller;
+  std::optional<core::GeofenceMonitor> fence;
+  PlaneSummary summary;
+  double tracking_error_sum = 0.0;
+  double solve_wall_sum = 0.0;
+  double iterations_sum = 0.0;
+  core::CommandMode last_mode = core::CommandMode::kPassive;
+  std::uint64_t last_altitude_violations = 0;
+  std::uint64_t last_geofence_violations = 0;
+  Eigen::Vector3d ground_velocity() const {
+    return core::rotation_matrix(x.segment<3>(core::ix::kRoll)) * x.segment<3>(core::ix::kVx) +
+           wind;
+  }
+};
+
+// What every world's copy of a plane shares: its truth airframe (fixed) and its optimizers, whose
+// only state between solves is the multipliers left for the next warm start
+// (TrajectoryOptimizer: a solve depends on the problem, the settings and those multipliers).
+struct PlaneSolvers {
+  std::unique_ptr<core::FlightModel> truth_model;
   std::unique_ptr<core::TrajectoryOptimizer> optimizer;
   std::unique_ptr<core::TrajectoryOptimizer> retry_optimizer;  // at retry_separation, or null
   // SimConfig::parallel_attempts: the cold retry's optimizer (the planner's settings) and its
   // thread, declared after it so that the thread is joined before the optimizer goes.
   std::unique_ptr<core::TrajectoryOptimizer> cold_optimizer;
   std::unique_ptr<AttemptThread> cold_attempt;
-  std::unique_ptr<core::GeofenceMonitor> fence;
-  PlaneSummary summary;
-  double tracking_error_sum = 0.0;
-  double solve_wall_sum = 0.0;
-  double iterations_sum = 0.0;
-  Eigen::Vector3d ground_velocity() const {
-    return core::rotation_matrix(x.segment<3>(core::ix::kRoll)) * x.segment<3>(core::ix::kVx) +
-           wind;
-  }
 };
 
 std::vector<std::string> state_columns(const std::string& prefix) {
@@ -203,6 +217,22 @@ void append(std::vector<double>* row, const StateVector& x) {
 }
 
 }  // namespace
+
+const char* to_string(Speculation s) {
+  switch (s) {
+    case Speculation::kOff: return "off";
+    case Speculation::kOn: return "on";
+    case Speculation::kAlways: return "always";
+  }
+  return "?";
+}
+
+Speculation parse_speculation(const std::string& text) {
+  for (Speculation s : {Speculation::kOff, Speculation::kOn, Speculation::kAlways}) {
+    if (text == to_string(s)) return s;
+  }
+  throw std::invalid_argument("speculation must be off, on or always, not '" + text + "'");
+}
 
 SimConfig SimConfig::defaults(const std::string& aircraft_file) {
   SimConfig c;
@@ -371,6 +401,7 @@ std::string to_yaml(const SimConfig& c) {
     << (c.parallel_attempts && !attempts_side_by_side(c)
             ? "  # not in effect: no cold retry, or MUMPS (not reentrant)"
             : "")
+    << "\nspeculation: " << to_string(c.speculation)
     << "\nretry_separation: " << c.retry_separation
     << "  # [m]\nretry_goal_box: " << c.retry_goal_box
     << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
@@ -385,82 +416,191 @@ std::string to_yaml(const SimConfig& c) {
   return o.str();
 }
 
-SimResult run_simulation(const SimConfig& config) {
-  config.validate();
-  const double wall_start = wall_seconds();
-  const double cpu_start = process_cpu_seconds();
-  const core::AircraftParameters nominal_params = core::load_aircraft(config.aircraft_file);
-  const core::FlightModel nominal(nominal_params);
-  const core::AirframeBox box = core::AirframeBox::of(nominal_params);  // the shape's hull
-  const core::AirframeShape airframe = core::AirframeShape::of(nominal_params);
-  const WorldSettings& ws = config.world;
-  const double dt = ws.physics_step;
-  const int mocap_every = static_cast<int>(std::lround(1.0 / (ws.mocap_rate * dt)));
-  const int control_every = static_cast<int>(std::lround(config.controller.control_period / dt));
-  const double period = config.controller.control_period;
-  const double big_t = config.controller.replan_interval;
-  const long steps = std::lround(config.scenario.duration / dt);
-  const int n = config.scenario.planes;
+namespace {
 
-  RunFolder run = config.out_dir.empty() ? RunFolder() : RunFolder(config.out_dir);
-  run.write_file("config.yaml", to_yaml(config));
+// A run-folder row held while its world is a speculative branch.
+struct HeldRow {
+  const char* table;
+  std::vector<double> values;
+};
+
+// Everything that changes as a simulation runs, but the optimizers' multipliers: a speculative
+// branch is a copy of it (Flight::resolve).
+struct World {
+  std::vector<Plane> planes;
+  std::mt19937_64 message_rng;
+  std::multimap<double, PendingMessage> in_flight;  // by delivery time, FIFO for equal times
+  SimResult result;
+  std::map<std::pair<int, int>, bool> in_contact, in_hull_contact, in_crossing;
+  double closest_sum = 0.0;
+  std::uint64_t closest_samples = 0;
+  // A branch holds its rows (written when it is kept) and runs the attempts of an interval one
+  // after the other (the second core is the awaited cold retry's).
+  bool branch = false;
+  std::vector<HeldRow> held;
+};
+
+// One interval's attempts: the one taken and the counts.
+struct Attempts {
+  core::PlanResult r;
+  int attempts = 1;
+  bool relaxed_used = false;
+  core::SolveStatus first_status = core::SolveStatus::kSolved;
+  int interval_iterations = 0;
+  double t0 = 0.0;    // the problem's
+  double w0 = 0.0;    // wall clock at the start [s]
+  bool fresh = false;  // a new plan was shared
+  std::uint32_t seq = 0;
+};
+
+// An interval whose warm attempt failed and whose retry at the smaller separation has ended, with
+// the cold retry still running on its thread: the plane's cycle is left at its planning step.
+struct Waiting {
+  std::size_t plane = 0;
+  long k = 0;
+  double t = 0.0;
+  core::ControlOutput out;
+  Attempts a;  // the warm attempt's
+  core::PlanResult relaxed;
+  std::optional<core::TrajectoryOptimizer::Multipliers> kept;  // the retry optimizer's before it
+};
+
+class Flight {
+ public:
+  explicit Flight(const SimConfig& config);
+  SimResult fly();
+
+ private:
+  // Physics step k, from plane `from` of its control cycle on (0: the whole step). false, with
+  // *waiting filled, when a plane's interval waits for its cold retry (only with waiting set).
+  bool step(World& w, long k, std::size_t from, Waiting* waiting);
+  void deliver(World& w, double t);
+  void measure(World& w, double t);
+  bool plan(World& w, std::size_t i, long k, double t, const core::ControlOutput& out,
+            Waiting* waiting);
+  void take_relaxed(World& w, std::size_t i, Attempts* a, core::PlanResult&& attempt);
+  void share(World& w, std::size_t i, double t, Attempts* a);
+  void record(World& w, std::size_t i, double t, const Attempts& a, double wall);
+  void finish_cycle(World& w, std::size_t i, double t, const core::ControlOutput& out);
+  void check(World& w, double t, bool control_tick);
+  void integrate(World& w);
+  // Flies on from a waiting interval in a branch (as if the cold retry fails) while the cold
+  // retry runs, then keeps the branch or, if the cold retry gave the plan, goes back.
+  void resolve(World& w, Waiting&& q, long* k, std::size_t* from);
+  void emit(World& w, const char* table, std::vector<double> row);
+  bool awaited(const AttemptThread& attempt) const;
+  bool second_core_free() const;  // no awaited cold retry is still running
+  bool doomed() const;            // an enclosing branch's cold retry has the plan
+
+  const SimConfig& config_;
+  double wall_start_;
+  double cpu_start_;
+  core::AircraftParameters nominal_params_;
+  core::FlightModel nominal_;
+  core::AirframeBox box_;
+  core::AirframeShape airframe_;
+  double dt_;
+  int mocap_every_;
+  int control_every_;
+  double period_;
+  double big_t_;
+  long steps_;
+  int n_;
+  double gust_decay_;
+  double gust_kick_;
+  RunFolder run_;
+  std::vector<PlaneSolvers> solvers_;
+  World world_;
+  std::bernoulli_distribution lost_;
+  std::bernoulli_distribution held_back_;
+  std::uniform_real_distribution<double> jitter_{0.0, 1.0};
+  std::uint64_t speculations_ = 0;
+  std::uint64_t rolled_back_ = 0;
+  // The cold retries awaited by the branches being flown, outermost first.
+  std::vector<const AttemptThread*> awaited_;
+};
+
+Flight::Flight(const SimConfig& config)
+    : config_(config),
+      wall_start_(wall_seconds()),
+      cpu_start_(process_cpu_seconds()),
+      nominal_params_(core::load_aircraft(config.aircraft_file)),
+      nominal_(nominal_params_),
+      box_(core::AirframeBox::of(nominal_params_)),  // the shape's hull
+      airframe_(core::AirframeShape::of(nominal_params_)),
+      dt_(config.world.physics_step),
+      mocap_every_(static_cast<int>(std::lround(1.0 / (config.world.mocap_rate * dt_)))),
+      control_every_(static_cast<int>(std::lround(config.controller.control_period / dt_))),
+      period_(config.controller.control_period),
+      big_t_(config.controller.replan_interval),
+      steps_(std::lround(config.scenario.duration / dt_)),
+      n_(config.scenario.planes),
+      gust_decay_(std::exp(-dt_ / config.world.gust_time_constant)),
+      gust_kick_(config.world.gust_sigma * std::sqrt(1.0 - gust_decay_ * gust_decay_)),
+      run_(config.out_dir.empty() ? RunFolder() : RunFolder(config.out_dir)),
+      lost_(config.messages.loss),
+      held_back_(config.messages.reorder) {
+  const WorldSettings& ws = config_.world;
+  run_.write_file("config.yaml", to_yaml(config_));
   std::vector<std::string> cols = {"t", "plane"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"vx_W", "vy_W", "vz_W", "wind_x", "wind_y", "wind_z"}) cols.push_back(c);
-  run.open_csv("truth", cols);
+  run_.open_csv("truth", cols);
   cols = {"t", "plane", "stamp"};
   for (const auto& c : state_columns("")) cols.push_back(c);
-  run.open_csv("estimates", cols);
-  run.open_csv("commands", {"t", "plane", "mode", "armed", "aileron", "elevator", "rudder",
-                            "throttle", "u_aileron_rate", "u_elevator_rate", "u_rudder_rate",
-                            "tracking", "x_d", "y_d", "z_d", "tracking_error"});
-  run.open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
-                         "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
-                         "min_clearance_margin", "collision_constraints", "peers_considered",
-                         "peers_total", "h", "sequence", "attempts", "relaxed",
-                         "recovering_peers", "first_status", "iterations_all"});
+  run_.open_csv("estimates", cols);
+  run_.open_csv("commands", {"t", "plane", "mode", "armed", "aileron", "elevator", "rudder",
+                             "throttle", "u_aileron_rate", "u_elevator_rate", "u_rudder_rate",
+                             "tracking", "x_d", "y_d", "z_d", "tracking_error"});
+  run_.open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
+                          "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
+                          "min_clearance_margin", "collision_constraints", "peers_considered",
+                          "peers_total", "h", "sequence", "attempts", "relaxed",
+                          "recovering_peers", "first_status", "iterations_all"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
     cols.push_back(c);
   }
-  run.open_csv("plan_knots", cols);
-  run.open_csv("distances", {"t", "closest_pair_distance", "plane_a", "plane_b",
-                             "min_box_distance", "min_part_distance"});
-  run.open_csv("events", {"t", "plane", "other", "event", "value"});
+  run_.open_csv("plan_knots", cols);
+  run_.open_csv("distances", {"t", "closest_pair_distance", "plane_a", "plane_b",
+                              "min_box_distance", "min_part_distance"});
+  run_.open_csv("events", {"t", "plane", "other", "event", "value"});
   // Event codes (docs/run-folder.md): 1 activation, 2 collision start, 3 altitude violation,
   // 4 geofence violation, 5 fallback start, 6 solve failed, 7 overrun, 8 hull contact start.
 
   // Planes: pattern, launch, truth model with model error, controller, optimizer.
-  const core::TrimResult trim = core::trim_level_flight(nominal, config.controller.cruise_speed);
+  const core::TrimResult trim = core::trim_level_flight(nominal_, config_.controller.cruise_speed);
   if (!trim.converged) throw std::invalid_argument("sim: no trim at the cruise speed");
   core::GoalShape shape;
   shape.trim = trim.x;
-  shape.speed = config.controller.cruise_speed;
-  shape.lookahead = config.controller.horizon;
-  shape.gravity = nominal_params.gravity;
+  shape.speed = config_.controller.cruise_speed;
+  shape.lookahead = config_.controller.horizon;
+  shape.gravity = nominal_params_.gravity;
 
-  std::vector<Plane> planes(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    Plane& pl = planes[static_cast<std::size_t>(i)];
+  world_.planes.resize(static_cast<std::size_t>(n_));
+  solvers_.resize(static_cast<std::size_t>(n_));
+  for (int i = 0; i < n_; ++i) {
+    Plane& pl = world_.planes[static_cast<std::size_t>(i)];
+    PlaneSolvers& s = solvers_[static_cast<std::size_t>(i)];
     pl.id = static_cast<core::AgentId>(i + 1);
-    const double altitude = config.scenario.altitude + config.scenario.altitude_step * i;
+    const double altitude = config_.scenario.altitude + config_.scenario.altitude_step * i;
     std::unique_ptr<core::ReferencePattern> pattern;
-    if (config.scenario.name == "box") {
+    if (config_.scenario.name == "box") {
       core::BoxPatternSettings b;
       b.altitude = altitude;
       b.clockwise = (i % 2) == 1;
-      b.corner_radius = config.scenario.corner_radius;
+      b.corner_radius = config_.scenario.corner_radius;
       pattern = std::make_unique<core::BoxPattern>(b, shape);
     } else {
-      core::SearchPatternSettings s;
-      s.altitude = altitude;
-      s.seed = stream(config.seed, static_cast<std::uint64_t>(i), kSearch)();
-      pattern = std::make_unique<core::SearchPattern>(s, shape);
+      core::SearchPatternSettings sp;
+      sp.altitude = altitude;
+      sp.seed = stream(config_.seed, static_cast<std::uint64_t>(i), kSearch)();
+      pattern = std::make_unique<core::SearchPattern>(sp, shape);
     }
     // Box: each plane thrown along the middle of a different edge of its own pattern (a throw
     // into a corner, close to the fence, leaves no room to turn). Search: spread on a circle.
-    double fraction = static_cast<double>(i) / n;
+    double fraction = static_cast<double>(i) / n_;
     if (const auto* b = dynamic_cast<const core::BoxPattern*>(pattern.get())) {
       fraction = b->edge_middle(i) / b->perimeter();
       // Alternating boxes of 2-4 planes: launched at edge middles (in counter-clockwise loop
@@ -470,8 +610,8 @@ SimResult run_simulation(const SimConfig& config) {
       // layout in flight order made the first pair meet at a corner 0.6 s after the throw,
       // where the later plane's first cold solves found no plan (docs/controller.md).
       static constexpr int kEdges[3][4] = {{0, 2, 0, 0}, {0, 2, 3, 0}, {0, 2, 3, 1}};
-      if (n >= 2 && n <= 4) {
-        const double s_ccw = b->edge_middle(kEdges[n - 2][i]);
+      if (n_ >= 2 && n_ <= 4) {
+        const double s_ccw = b->edge_middle(kEdges[n_ - 2][i]);
         // The clockwise pattern is the mirror image in y: its own arc length s' reaches the
         // counter-clockwise loop's point s at s' = P/2 - s.
         const double s_own = (i % 2 == 1) ? 0.5 * b->perimeter() - s_ccw : s_ccw;
@@ -483,49 +623,48 @@ SimResult run_simulation(const SimConfig& config) {
     pattern->launch_pose(fraction, &p_launch, &yaw);
     const Eigen::Vector3d heading(std::cos(yaw), std::sin(yaw), 0.0);
 
-    core::RecedingHorizonSettings cs = config.controller;
+    core::RecedingHorizonSettings cs = config_.controller;
     if (cs.goal_clearance > 0.0) {
       cs.goal_clearance =
-          std::max(cs.goal_clearance, config.planner.separation + config.goal_clearance_margin);
+          std::max(cs.goal_clearance, config_.planner.separation + config_.goal_clearance_margin);
     }
-    cs.return_center = config.geofence.center;
+    cs.return_center = config_.geofence.center;
     cs.return_half_extent =
-        Eigen::Vector2d(0.5 * config.geofence.size_x, 0.5 * config.geofence.size_y).array() -
-        config.fallback_return_margin;
+        Eigen::Vector2d(0.5 * config_.geofence.size_x, 0.5 * config_.geofence.size_y).array() -
+        config_.fallback_return_margin;
     // Goals inside the planner's position bounds (the geofence less its inset) and a little more.
     for (int a = 0; a < 3; ++a) {
-      cs.goal_min(a) = config.planner.x_min(kPx + a) + 0.1;
-      cs.goal_max(a) = config.planner.x_max(kPx + a) - 0.1;
+      cs.goal_min(a) = config_.planner.x_min(kPx + a) + 0.1;
+      cs.goal_max(a) = config_.planner.x_max(kPx + a) - 0.1;
     }
     {
-      const int groups = config.replan_phases == 0 ? n : config.replan_phases;
-      const double phase = big_t * static_cast<double>(i % groups) / groups;
-      cs.replan_phase = period * std::round(phase / period);
+      const int groups = config_.replan_phases == 0 ? n_ : config_.replan_phases;
+      const double phase = big_t_ * static_cast<double>(i % groups) / groups;
+      cs.replan_phase = period_ * std::round(phase / period_);
     }
-    if (config.fallback_to_pattern_altitude) cs.fallback_altitude = altitude;
+    if (config_.fallback_to_pattern_altitude) cs.fallback_altitude = altitude;
     cs.activation_normal = heading;
     cs.activation_offset = heading.dot(p_launch);
-    pl.controller = std::make_unique<core::RecedingHorizonController>(nominal, pl.id, cs,
-                                                                      std::move(pattern));
-    pl.optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
-    if (config.retry_separation > 0.0 && config.retry_separation <= config.planner.separation) {
-      core::PlannerSettings relaxed = config.planner;
-      relaxed.separation = config.retry_separation;
+    pl.controller.emplace(nominal_, pl.id, cs, std::move(pattern));
+    s.optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, config_.planner);
+    if (config_.retry_separation > 0.0 && config_.retry_separation <= config_.planner.separation) {
+      core::PlannerSettings relaxed = config_.planner;
+      relaxed.separation = config_.retry_separation;
       for (int a = 0; a < 3; ++a) {
-        relaxed.final_box(kPx + a) = std::max(relaxed.final_box(kPx + a), config.retry_goal_box);
+        relaxed.final_box(kPx + a) = std::max(relaxed.final_box(kPx + a), config_.retry_goal_box);
       }
-      pl.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, relaxed);
+      s.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, relaxed);
     }
-    if (attempts_side_by_side(config)) {
-      pl.cold_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal, config.planner);
-      pl.cold_attempt = std::make_unique<AttemptThread>();
+    if (attempts_side_by_side(config_)) {
+      s.cold_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, config_.planner);
+      s.cold_attempt = std::make_unique<AttemptThread>();
     }
-    pl.fence = std::make_unique<core::GeofenceMonitor>(config.geofence);
+    pl.fence.emplace(config_.geofence);
 
-    std::mt19937_64 model_rng = stream(config.seed, static_cast<std::uint64_t>(i), kModel);
-    pl.truth_model = std::make_unique<core::FlightModel>(
-        perturbed(nominal_params, ws.model_error, model_rng));
-    std::mt19937_64 launch_rng = stream(config.seed, static_cast<std::uint64_t>(i), kLaunch);
+    std::mt19937_64 model_rng = stream(config_.seed, static_cast<std::uint64_t>(i), kModel);
+    s.truth_model = std::make_unique<core::FlightModel>(
+        perturbed(nominal_params_, ws.model_error, model_rng));
+    std::mt19937_64 launch_rng = stream(config_.seed, static_cast<std::uint64_t>(i), kLaunch);
     std::normal_distribution<double> g(0.0, 1.0);
     pl.x = trim.x;
     pl.x.segment<3>(kPx) = p_launch - ws.launch_lead * heading;
@@ -533,362 +672,60 @@ SimResult run_simulation(const SimConfig& config) {
     pl.x(core::ix::kYaw) = yaw;
     for (int a = 0; a < 3; ++a) pl.x(core::ix::kRoll + a) += ws.launch_attitude_noise * g(launch_rng);
     pl.x.segment<3>(core::ix::kVx) *= 1.0 + ws.launch_speed_noise * g(launch_rng) /
-                                                config.controller.cruise_speed;
+                                                config_.controller.cruise_speed;
     pl.u_world = trim.u;
-    pl.mocap_rng = stream(config.seed, static_cast<std::uint64_t>(i), kMocap);
-    pl.wind_rng = stream(config.seed, static_cast<std::uint64_t>(i), kWind);
+    pl.mocap_rng = stream(config_.seed, static_cast<std::uint64_t>(i), kMocap);
+    pl.wind_rng = stream(config_.seed, static_cast<std::uint64_t>(i), kWind);
     pl.summary.id = pl.id;
   }
-  std::mt19937_64 message_rng = stream(config.seed, 0, kMessages);
-  std::bernoulli_distribution lost(config.messages.loss);
-  std::bernoulli_distribution held_back(config.messages.reorder);
-  std::uniform_real_distribution<double> jitter(0.0, 1.0);
-  std::multimap<double, PendingMessage> in_flight;  // by delivery time, FIFO for equal times
+  world_.message_rng = stream(config_.seed, 0, kMessages);
+  world_.result.min_distance = std::numeric_limits<double>::infinity();
+  world_.result.min_box_distance = std::numeric_limits<double>::infinity();
+  world_.result.min_part_distance = std::numeric_limits<double>::infinity();
+}
 
-  SimResult result;
-  result.min_distance = std::numeric_limits<double>::infinity();
-  result.min_box_distance = std::numeric_limits<double>::infinity();
-  result.min_part_distance = std::numeric_limits<double>::infinity();
-  std::map<std::pair<int, int>, bool> in_contact, in_hull_contact, in_crossing;
-  double closest_sum = 0.0;
-  std::uint64_t closest_samples = 0;
-  std::vector<core::CommandMode> last_mode(static_cast<std::size_t>(n), core::CommandMode::kPassive);
-  std::vector<std::uint64_t> last_alt(static_cast<std::size_t>(n), 0), last_geo(static_cast<std::size_t>(n), 0);
-  const double gust_decay = std::exp(-dt / ws.gust_time_constant);
-  const double gust_kick = ws.gust_sigma * std::sqrt(1.0 - gust_decay * gust_decay);
+void Flight::emit(World& w, const char* table, std::vector<double> row) {
+  if (w.branch) {
+    w.held.push_back(HeldRow{table, std::move(row)});
+  } else {
+    run_.row(table, row);
+  }
+}
 
-  for (long k = 0; k <= steps; ++k) {
-    const double t = dt * static_cast<double>(k);
+bool Flight::awaited(const AttemptThread& attempt) const {
+  return std::find(awaited_.begin(), awaited_.end(), &attempt) != awaited_.end();
+}
 
-    // 1. Plans due for delivery.
-    while (!in_flight.empty() && in_flight.begin()->first <= t + 1e-9) {
-      const PendingMessage& m = in_flight.begin()->second;
-      Plane& to = planes[m.to - 1];
-      if (to.controller->receive(m.plan) != core::PlanRejection::kAccepted) {
-        ++to.summary.plans_rejected;
-      }
-      ++to.summary.plans_received;
-      in_flight.erase(in_flight.begin());
-    }
+bool Flight::second_core_free() const {
+  return std::all_of(awaited_.begin(), awaited_.end(),
+                     [](const AttemptThread* a) { return a->done(); });
+}
 
-    // 2. Mocap frames.
-    if (k % mocap_every == 0) {
-      std::normal_distribution<double> g(0.0, 1.0);
-      const double frame_dt = mocap_every * dt;
-      for (Plane& pl : planes) {
-        const Eigen::Vector3d p_true = pl.x.segment<3>(kPx);
-        const Eigen::Matrix3d r_true = core::rotation_matrix(pl.x.segment<3>(core::ix::kRoll));
-        Eigen::Vector3d p_m = p_true, noise_att;
-        for (int a = 0; a < 3; ++a) p_m(a) += ws.position_noise * g(pl.mocap_rng);
-        for (int a = 0; a < 3; ++a) noise_att(a) = ws.attitude_noise * g(pl.mocap_rng);
-        Eigen::Matrix3d r_m = r_true;
-        if (noise_att.norm() > 0.0) {
-          r_m = r_true * Eigen::AngleAxisd(noise_att.norm(), noise_att.normalized()).toRotationMatrix();
-        }
-        core::MeasuredState& m = pl.mocap.last;
-        m.agent_id = pl.id;
-        m.stamp = t;
-        m.frame_number = pl.mocap.frames++;
-        m.p_W = p_m;
-        m.euler_zyx = core::euler_from_rotation(r_m);
-        if (pl.mocap.has_previous) {
-          m.v_W = (p_m - pl.mocap.p_prev) / frame_dt;
-          const Eigen::AngleAxisd d(pl.mocap.r_prev.transpose() * r_m);
-          m.w_B = d.axis() * d.angle() / frame_dt;
-          m.quality = core::StateQuality::kValid;
-        } else {
-          m.quality = core::StateQuality::kFirstFrame;
-        }
-        pl.mocap.p_prev = p_m;
-        pl.mocap.r_prev = r_m;
-        pl.mocap.has_previous = true;
-      }
-    }
+bool Flight::doomed() const {
+  return std::any_of(awaited_.begin(), awaited_.empty() ? awaited_.end() : awaited_.end() - 1,
+                     [](const AttemptThread* a) { return a->usable_flag()->load(); });
+}
 
-    // 3. Control cycles (from the second mocap frame on).
-    const bool control_tick = k % control_every == 0 && k >= mocap_every;
-    if (control_tick) {
-      for (std::size_t i = 0; i < planes.size(); ++i) {
-        Plane& pl = planes[i];
-        const core::ControlOutput out = pl.controller->update(t, pl.mocap.last);
-        if (out.planning_due) {
-          const core::PlanningProblem* problem = pl.controller->planning_problem();
-          const double w0 = wall_seconds();
-          // Up to three attempts, the first usable one taken: warm (from the previous plan and
-          // its multipliers), then, if that fails, cold from the straight-line guess (a warm start
-          // near a previous plan can sit in a poor basin during an encounter), then at the retry
-          // separation. With parallel attempts the cold one starts beside the warm one on a second
-          // thread and its own optimizer, and the last beside the cold one; the one taken, the
-          // multipliers left for the next warm start and the counts are those of one attempt
-          // after the other.
-          core::PlanningProblem first = *problem;
-          if (problem->initial_guess != nullptr) {
-            first.max_iterations = config.warm_max_iterations;
-            if (config.retry_cold) {
-              first.stall_iterations = config.warm_stall_iterations;
-              first.stall_fraction = config.stall_fraction;
-            }
-          }
-          const bool cold_due = config.retry_cold && problem->initial_guess != nullptr;
-          core::PlanningProblem cold = *problem;
-          cold.initial_guess = nullptr;
-          cold.warm_start_multipliers = false;
-          cold.max_iterations = config.cold_max_iterations;
-          if (pl.retry_optimizer) {
-            cold.stall_iterations = config.cold_stall_iterations;
-            cold.stall_fraction = config.stall_fraction;
-          }
-          core::PlanningProblem relaxed = *problem;
-          relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
-          relaxed.max_iterations = config.relaxed_max_iterations;
-          const bool beside = cold_due && pl.cold_attempt != nullptr;
-          if (beside) pl.cold_attempt->start(pl.cold_optimizer.get(), cold);
-
-          core::PlanResult r = pl.optimizer->solve(first);
-          int attempts = 1;
-          bool relaxed_used = false;
-          const core::SolveStatus first_status = r.status;
-          int interval_iterations = r.iterations;
-          const auto take_relaxed = [&](core::PlanResult&& attempt) {
-            r = std::move(attempt);
-            interval_iterations += r.iterations;
-            ++attempts;
-            relaxed_used = true;
-            ++pl.summary.separation_retries;
-            if (r.usable()) ++pl.summary.separation_rescues;
-          };
-          if (!r.usable() && cold_due) {
-            std::optional<core::PlanResult> relaxed_result;  // run beside the cold attempt
-            if (beside) {
-              // The last attempt beside the cold one, stopped as soon as that one has a plan.
-              std::optional<core::TrajectoryOptimizer::Multipliers> kept;
-              if (pl.retry_optimizer) {
-                kept = pl.retry_optimizer->multipliers();
-                core::PlanningProblem p = relaxed;
-                p.cancel = pl.cold_attempt->usable_flag();
-                relaxed_result = pl.retry_optimizer->solve(p);
-              }
-              r = pl.cold_attempt->result();
-              if (r.usable()) {
-                // As if the cold attempt had run on the warm optimizer and nothing after it.
-                pl.optimizer->set_multipliers(pl.cold_optimizer->multipliers());
-                if (kept) pl.retry_optimizer->set_multipliers(*kept);
-              }
-            } else {
-              r = pl.optimizer->solve(cold);
-            }
-            interval_iterations += r.iterations;
-            ++attempts;
-            ++pl.summary.retries;
-            if (!r.usable() && relaxed_result) take_relaxed(std::move(*relaxed_result));
-          } else if (beside) {
-            pl.cold_attempt->cancel();
-          }
-          if (!r.usable() && pl.retry_optimizer && !relaxed_used) {
-            take_relaxed(pl.retry_optimizer->solve(relaxed));
-          }
-          const double wall = wall_seconds() - w0;
-          ++pl.summary.solves;
-          pl.solve_wall_sum += wall;
-          pl.iterations_sum += interval_iterations;
-          pl.summary.solve_wall_max = std::max(pl.summary.solve_wall_max, wall);
-          const bool overrun = wall > big_t;
-          if (overrun) {
-            ++pl.summary.overruns;
-            run.row("events", {t, static_cast<double>(pl.id), 0, 7, wall});
-          }
-          if (!r.usable()) run.row("events", {t, static_cast<double>(pl.id), 0, 6,
-                                              static_cast<double>(r.status)});
-          std::optional<core::SharedPlan> shared = pl.controller->accept(r, t);
-          const bool fresh = shared.has_value();
-          if (!shared && config.republish_on_failure) {
-            shared = pl.controller->current_shared_plan(t);
-            if (shared) {
-              ++pl.summary.republished;
-            } else if ((shared = pl.controller->fallback_shared_plan(t))) {
-              ++pl.summary.fallback_plans;
-            }
-          }
-          const std::uint32_t seq = fresh ? shared->sequence : 0;
-          run.row("plans", {t, static_cast<double>(pl.id), problem->t0,
-                            static_cast<double>(r.status), r.usable() ? 1.0 : 0.0,
-                            static_cast<double>(r.iterations), wall, r.solve_time,
-                            overrun ? 1.0 : 0.0, r.cost, r.max_defect, r.min_clearance_margin,
-                            static_cast<double>(r.collision_constraints),
-                            static_cast<double>(r.peers_considered),
-                            static_cast<double>(r.peers_total),
-                            r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(seq),
-                            static_cast<double>(attempts), relaxed_used ? 1.0 : 0.0,
-                            static_cast<double>(r.recovering_peers),
-                            static_cast<double>(static_cast<int>(first_status)),
-                            static_cast<double>(interval_iterations)});
-          if (fresh) {
-            const auto& xs = r.plan.knot_states();
-            const auto& us = r.plan.knot_inputs();
-            for (std::size_t kk = 0; kk < xs.size(); ++kk) {
-              std::vector<double> row = {static_cast<double>(pl.id), static_cast<double>(seq),
-                                         r.plan.start_time(), static_cast<double>(kk),
-                                         r.plan.knot_time(static_cast<int>(kk))};
-              append(&row, xs[kk]);
-              for (int j = 0; j < core::kNu; ++j) row.push_back(us[kk](j));
-              run.row("plan_knots", row);
-            }
-          }
-          if (shared) {
-            for (Plane& other : planes) {
-              if (other.id == pl.id) continue;
-              if (lost(message_rng)) {
-                ++other.summary.plans_lost;
-                continue;
-              }
-              double delay = config.messages.delay + config.messages.jitter * jitter(message_rng);
-              if (held_back(message_rng)) {
-                delay += config.messages.reorder_hold;
-                ++other.summary.plans_held_back;
-              }
-              in_flight.emplace(t + delay, PendingMessage{other.id, *shared});
-            }
-          }
-        }
-        // The servos move each surface to the commanded deflection over the cycle (within the
-        // rate limit); the throttle is direct.
-        const core::AircraftParameters& tp = pl.truth_model->parameters();
-        const double cmd[3] = {out.command.aileron, out.command.elevator, out.command.rudder};
-        for (int a = 0; a < 3; ++a) {
-          pl.u_world(a) = std::clamp((cmd[a] - pl.x(core::ix::kAileron + a)) / period,
-                                     -tp.surface_rate_limit, tp.surface_rate_limit);
-        }
-        pl.u_world(core::iu::kThrottle) = std::clamp(out.command.throttle, 0.0, 1.0);
-
-        // Logs and statistics.
-        double err = std::numeric_limits<double>::quiet_NaN();
-        if (out.tracking) {
-          err = (pl.x.segment<3>(kPx) - out.p_desired).norm();
-          ++pl.summary.tracking_samples;
-          if (err < config.tracking_threshold) ++pl.summary.tracking_within;
-          pl.tracking_error_sum += err;
-          pl.summary.tracking_error_max = std::max(pl.summary.tracking_error_max, err);
-        }
-        const core::CommandMode mode = pl.controller->mode();
-        if (mode != last_mode[i]) {
-          if (last_mode[i] == core::CommandMode::kPassive) {
-            run.row("events", {t, static_cast<double>(pl.id), 0, 1, 0});
-          }
-          if (mode == core::CommandMode::kFallback) {
-            run.row("events", {t, static_cast<double>(pl.id), 0, 5, 0});
-          }
-          last_mode[i] = mode;
-        }
-        std::vector<double> row = {t, static_cast<double>(pl.id)};
-        append(&row, pl.x);
-        const Eigen::Vector3d v_W = pl.ground_velocity();
-        for (int a = 0; a < 3; ++a) row.push_back(v_W(a));
-        for (int a = 0; a < 3; ++a) row.push_back(pl.wind(a));
-        run.row("truth", row);
-        row = {t, static_cast<double>(pl.id), pl.mocap.last.stamp};
-        append(&row, out.x_estimate);
-        run.row("estimates", row);
-        run.row("commands", {t, static_cast<double>(pl.id), static_cast<double>(out.command.mode),
-                             out.command.armed ? 1.0 : 0.0, out.command.aileron,
-                             out.command.elevator, out.command.rudder, out.command.throttle,
-                             out.u(0), out.u(1), out.u(2), out.tracking ? 1.0 : 0.0,
-                             out.p_desired.x(), out.p_desired.y(), out.p_desired.z(), err});
-      }
-    }
-
-    // 4. Collisions, distances and the geofence, on the truth, every physics step.
-    double closest = std::numeric_limits<double>::infinity(), closest_box = closest,
-           closest_part = closest;
-    int ca = 0, cb = 0;
-    for (int a = 0; a < n; ++a) {
-      for (int b = a + 1; b < n; ++b) {
-        const Plane& pa = planes[static_cast<std::size_t>(a)];
-        const Plane& pb = planes[static_cast<std::size_t>(b)];
-        const double d = (pa.x.segment<3>(kPx) - pb.x.segment<3>(kPx)).norm();
-        if (d < closest) {
-          closest = d;
-          ca = a;
-          cb = b;
-        }
-        const core::AirframePose qa{pa.x.segment<3>(kPx),
-                                    core::rotation_matrix(pa.x.segment<3>(core::ix::kRoll))};
-        const core::AirframePose qb{pb.x.segment<3>(kPx),
-                                    core::rotation_matrix(pb.x.segment<3>(core::ix::kRoll))};
-        // A collision: parts of the two airframes intersect. A hull contact: their bounding
-        // boxes do (a near miss unless parts touch too).
-        const bool hull_contact = core::airframes_intersect(box, qa, box, qb);
-        const bool contact = core::airframes_intersect(airframe, qa, airframe, qb);
-        bool& was_hull = in_hull_contact[{a, b}];
-        if (hull_contact && !was_hull) {
-          ++result.hull_contacts;
-          run.row("events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 8, d});
-        }
-        was_hull = hull_contact;
-        bool& was = in_contact[{a, b}];
-        if (contact && !was) {
-          ++result.collisions;
-          run.row("events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 2, d});
-        }
-        was = contact;
-        bool& crossing = in_crossing[{a, b}];
-        // The rule of core::metrics::pair_crossings, online.
-        if (d < core::metrics::kCrossingEnter && !crossing) ++result.pair_crossings;
-        crossing = d < core::metrics::kCrossingEnter
-                       ? true
-                       : (d > core::metrics::kCrossingRearm ? false : crossing);
-        if (d < 1.5) {
-          closest_box = std::min(closest_box, core::airframe_distance(box, qa, box, qb));
-          closest_part = std::min(closest_part, core::airframe_distance(airframe, qa, airframe, qb));
-        }
-      }
-    }
-    if (n > 1) {
-      result.min_distance = std::min(result.min_distance, closest);
-      result.min_box_distance = std::min(result.min_box_distance, closest_box);
-      result.min_part_distance = std::min(result.min_part_distance, closest_part);
-      if (control_tick) {
-        closest_sum += closest;
-        ++closest_samples;
-        run.row("distances", {t, closest, static_cast<double>(ca + 1), static_cast<double>(cb + 1),
-                              std::isfinite(closest_box) ? closest_box : -1.0,
-                              std::isfinite(closest_part) ? closest_part : -1.0});
-      }
-    }
-    for (std::size_t i = 0; i < planes.size(); ++i) {
-      Plane& pl = planes[i];
-      pl.fence->update(t, dt, pl.x.segment<3>(kPx));
-      if (pl.fence->altitude_violations() > last_alt[i]) {
-        run.row("events", {t, static_cast<double>(pl.id), 0, 3, pl.x(core::ix::kPz)});
-        last_alt[i] = pl.fence->altitude_violations();
-      }
-      if (pl.fence->horizontal_violations() > last_geo[i]) {
-        run.row("events", {t, static_cast<double>(pl.id), 0, 4, pl.fence->fence().margin(pl.x.segment<3>(kPx))});
-        last_geo[i] = pl.fence->horizontal_violations();
-      }
-    }
-    if (control_tick && std::fmod(t + 1e-9, big_t) < period) run.flush();
-    if (k == steps) break;
-
-    // 5. Integrate the truth over one step (RK4, wind linear over the step).
-    for (Plane& pl : planes) {
-      std::normal_distribution<double> g(0.0, 1.0);
-      Eigen::Vector3d wind_next = pl.wind;
-      for (int a = 0; a < 3; ++a) wind_next(a) = gust_decay * pl.wind(a) + gust_kick * g(pl.wind_rng);
-      const Eigen::Vector3d w_rate = (wind_next - pl.wind) / dt;
-      const Eigen::Vector3d w_mid = 0.5 * (pl.wind + wind_next);
-      const core::FlightModel& m = *pl.truth_model;
-      const StateVector k1 = world_rate(m, pl.x, pl.u_world, pl.wind, w_rate);
-      const StateVector k2 = world_rate(m, pl.x + 0.5 * dt * k1, pl.u_world, w_mid, w_rate);
-      const StateVector k3 = world_rate(m, pl.x + 0.5 * dt * k2, pl.u_world, w_mid, w_rate);
-      const StateVector k4 = world_rate(m, pl.x + dt * k3, pl.u_world, wind_next, w_rate);
-      pl.x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      pl.wind = wind_next;
+SimResult Flight::fly() {
+  World& w = world_;
+  long k = 0;
+  std::size_t from = 0;
+  while (k <= steps_) {
+    Waiting waiting;
+    if (step(w, k, from, config_.speculation == Speculation::kOff ? nullptr : &waiting)) {
+      ++k;
+      from = 0;
+    } else {
+      resolve(w, std::move(waiting), &k, &from);
     }
   }
 
-  result.duration = config.scenario.duration;
-  result.mean_closest_pair = closest_samples ? closest_sum / closest_samples : 0.0;
-  for (Plane& pl : planes) {
+  SimResult result = std::move(w.result);
+  result.duration = config_.scenario.duration;
+  result.mean_closest_pair = w.closest_samples ? w.closest_sum / w.closest_samples : 0.0;
+  result.speculations = speculations_;
+  result.speculations_rolled_back = rolled_back_;
+  for (Plane& pl : w.planes) {
     PlaneSummary s = pl.summary;
     s.controller = pl.controller->stats();
     s.tracking_error_mean = s.tracking_samples ? pl.tracking_error_sum / s.tracking_samples : 0.0;
@@ -899,11 +736,486 @@ SimResult run_simulation(const SimConfig& config) {
     s.time_outside = pl.fence->time_outside();
     result.planes.push_back(s);
   }
-  run.flush();
-  result.wall_time = wall_seconds() - wall_start;
-  result.cpu_time = process_cpu_seconds() - cpu_start;
-  run.write_file("summary.yaml", summary_yaml(config, result));
+  run_.flush();
+  result.wall_time = wall_seconds() - wall_start_;
+  result.cpu_time = process_cpu_seconds() - cpu_start_;
+  run_.write_file("summary.yaml", summary_yaml(config_, result));
   return result;
+}
+
+bool Flight::step(World& w, long k, std::size_t from, Waiting* waiting) {
+  const double t = dt_ * static_cast<double>(k);
+  if (from == 0) {
+    deliver(w, t);                          // 1. plans due for delivery
+    if (k % mocap_every_ == 0) measure(w, t);  // 2. mocap frames
+  }
+  // 3. Control cycles (from the second mocap frame on).
+  const bool control_tick = k % control_every_ == 0 && k >= mocap_every_;
+  if (control_tick) {
+    for (std::size_t i = from; i < w.planes.size(); ++i) {
+      const core::ControlOutput out = w.planes[i].controller->update(t, w.planes[i].mocap.last);
+      if (out.planning_due && !plan(w, i, k, t, out, waiting)) return false;
+      finish_cycle(w, i, t, out);
+    }
+  }
+  check(w, t, control_tick);     // 4. collisions, distances and the geofence
+  if (k < steps_) integrate(w);  // 5. the truth over one step
+  return true;
+}
+
+void Flight::deliver(World& w, double t) {
+  while (!w.in_flight.empty() && w.in_flight.begin()->first <= t + 1e-9) {
+    const PendingMessage& m = w.in_flight.begin()->second;
+    Plane& to = w.planes[m.to - 1];
+    if (to.controller->receive(m.plan) != core::PlanRejection::kAccepted) {
+      ++to.summary.plans_rejected;
+    }
+    ++to.summary.plans_received;
+    w.in_flight.erase(w.in_flight.begin());
+  }
+}
+
+void Flight::measure(World& w, double t) {
+  const WorldSettings& ws = config_.world;
+  std::normal_distribution<double> g(0.0, 1.0);
+  const double frame_dt = mocap_every_ * dt_;
+  for (Plane& pl : w.planes) {
+    const Eigen::Vector3d p_true = pl.x.segment<3>(kPx);
+    const Eigen::Matrix3d r_true = core::rotation_matrix(pl.x.segment<3>(core::ix::kRoll));
+    Eigen::Vector3d p_m = p_true, noise_att;
+    for (int a = 0; a < 3; ++a) p_m(a) += ws.position_noise * g(pl.mocap_rng);
+    for (int a = 0; a < 3; ++a) noise_att(a) = ws.attitude_noise * g(pl.mocap_rng);
+    Eigen::Matrix3d r_m = r_true;
+    if (noise_att.norm() > 0.0) {
+      r_m = r_true * Eigen::AngleAxisd(noise_att.norm(), noise_att.normalized()).toRotationMatrix();
+    }
+    core::MeasuredState& m = pl.mocap.last;
+    m.agent_id = pl.id;
+    m.stamp = t;
+    m.frame_number = pl.mocap.frames++;
+    m.p_W = p_m;
+    m.euler_zyx = core::euler_from_rotation(r_m);
+    if (pl.mocap.has_previous) {
+      m.v_W = (p_m - pl.mocap.p_prev) / frame_dt;
+      const Eigen::AngleAxisd d(pl.mocap.r_prev.transpose() * r_m);
+      m.w_B = d.axis() * d.angle() / frame_dt;
+      m.quality = core::StateQuality::kValid;
+    } else {
+      m.quality = core::StateQuality::kFirstFrame;
+    }
+    pl.mocap.p_prev = p_m;
+    pl.mocap.r_prev = r_m;
+    pl.mocap.has_previous = true;
+  }
+}
+
+bool Flight::plan(World& w, std::size_t i, long k, double t, const core::ControlOutput& out,
+                  Waiting* waiting) {
+  Plane& pl = w.planes[i];
+  PlaneSolvers& s = solvers_[i];
+  const core::PlanningProblem* problem = pl.controller->planning_problem();
+  Attempts a;
+  a.w0 = wall_seconds();
+  a.t0 = problem->t0;
+  // Up to three attempts, the first usable one taken: warm (from the previous plan and its
+  // multipliers), then, if that fails, cold from the straight-line guess (a warm start near a
+  // previous plan can sit in a poor basin during an encounter), then at the retry separation.
+  // With parallel attempts the cold one starts beside the warm one on a second thread and its
+  // own optimizer, and the last beside the cold one; the one taken, the multipliers left for the
+  // next warm start and the counts are those of one attempt after the other.
+  core::PlanningProblem first = *problem;
+  if (problem->initial_guess != nullptr) {
+    first.max_iterations = config_.warm_max_iterations;
+    if (config_.retry_cold) {
+      first.stall_iterations = config_.warm_stall_iterations;
+      first.stall_fraction = config_.stall_fraction;
+    }
+  }
+  const bool cold_due = config_.retry_cold && problem->initial_guess != nullptr;
+  core::PlanningProblem cold = *problem;
+  cold.initial_guess = nullptr;
+  cold.warm_start_multipliers = false;
+  cold.max_iterations = config_.cold_max_iterations;
+  if (s.retry_optimizer) {
+    cold.stall_iterations = config_.cold_stall_iterations;
+    cold.stall_fraction = config_.stall_fraction;
+  }
+  core::PlanningProblem relaxed = *problem;
+  relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
+  relaxed.max_iterations = config_.relaxed_max_iterations;
+  // The cold retry runs on the plane's thread unless that thread's attempt is awaited by a
+  // branch (Flight::resolve); it starts beside the warm attempt if no awaited cold retry still
+  // holds the second core, else only once the warm attempt has failed.
+  const bool threaded = cold_due && s.cold_attempt != nullptr && !awaited(*s.cold_attempt);
+  const bool early = threaded && second_core_free();
+  if (early) s.cold_attempt->start(s.cold_optimizer.get(), cold);
+
+  a.r = s.optimizer->solve(first);
+  a.first_status = a.r.status;
+  a.interval_iterations = a.r.iterations;
+  if (!a.r.usable() && cold_due) {
+    std::optional<core::PlanResult> relaxed_result;  // run beside the cold attempt
+    if (threaded) {
+      if (!early) s.cold_attempt->start(s.cold_optimizer.get(), cold);
+      // The last attempt beside the cold one, stopped as soon as that one has a plan.
+      std::optional<core::TrajectoryOptimizer::Multipliers> kept;
+      if (s.retry_optimizer) {
+        kept = s.retry_optimizer->multipliers();
+        core::PlanningProblem p = relaxed;
+        p.cancel = s.cold_attempt->usable_flag();
+        relaxed_result = s.retry_optimizer->solve(p);
+      }
+      // The cold retry still running, and what follows if it fails known: fly on meanwhile.
+      const bool wait = config_.speculation == Speculation::kAlways ||
+                        (!s.cold_attempt->done() && !s.cold_attempt->usable_flag()->load());
+      if (waiting != nullptr && relaxed_result && wait) {
+        waiting->plane = i;
+        waiting->k = k;
+        waiting->t = t;
+        waiting->out = out;
+        waiting->a = std::move(a);
+        waiting->relaxed = std::move(*relaxed_result);
+        waiting->kept = std::move(kept);
+        return false;
+      }
+      a.r = s.cold_attempt->result();
+      if (a.r.usable()) {
+        // As if the cold attempt had run on the warm optimizer and nothing after it.
+        s.optimizer->set_multipliers(s.cold_optimizer->multipliers());
+        if (kept) s.retry_optimizer->set_multipliers(*kept);
+      }
+    } else {
+      a.r = s.optimizer->solve(cold);
+    }
+    a.interval_iterations += a.r.iterations;
+    ++a.attempts;
+    ++pl.summary.retries;
+    if (!a.r.usable() && relaxed_result) take_relaxed(w, i, &a, std::move(*relaxed_result));
+  } else if (early) {
+    s.cold_attempt->cancel();
+  }
+  if (!a.r.usable() && s.retry_optimizer && !a.relaxed_used) {
+    take_relaxed(w, i, &a, s.retry_optimizer->solve(relaxed));
+  }
+  const double wall = wall_seconds() - a.w0;
+  share(w, i, t, &a);
+  record(w, i, t, a, wall);
+  return true;
+}
+
+void Flight::take_relaxed(World& w, std::size_t i, Attempts* a, core::PlanResult&& attempt) {
+  a->r = std::move(attempt);
+  a->interval_iterations += a->r.iterations;
+  ++a->attempts;
+  a->relaxed_used = true;
+  ++w.planes[i].summary.separation_retries;
+  if (a->r.usable()) ++w.planes[i].summary.separation_rescues;
+}
+
+void Flight::share(World& w, std::size_t i, double t, Attempts* a) {
+  Plane& pl = w.planes[i];
+  std::optional<core::SharedPlan> shared = pl.controller->accept(a->r, t);
+  a->fresh = shared.has_value();
+  if (!shared && config_.republish_on_failure) {
+    shared = pl.controller->current_shared_plan(t);
+    if (shared) {
+      ++pl.summary.republished;
+    } else if ((shared = pl.controller->fallback_shared_plan(t))) {
+      ++pl.summary.fallback_plans;
+    }
+  }
+  a->seq = a->fresh ? shared->sequence : 0;
+  if (!shared) return;
+  for (Plane& other : w.planes) {
+    if (other.id == pl.id) continue;
+    if (lost_(w.message_rng)) {
+      ++other.summary.plans_lost;
+      continue;
+    }
+    double delay = config_.messages.delay + config_.messages.jitter * jitter_(w.message_rng);
+    if (held_back_(w.message_rng)) {
+      delay += config_.messages.reorder_hold;
+      ++other.summary.plans_held_back;
+    }
+    w.in_flight.emplace(t + delay, PendingMessage{other.id, *shared});
+  }
+}
+
+void Flight::record(World& w, std::size_t i, double t, const Attempts& a, double wall) {
+  Plane& pl = w.planes[i];
+  const core::PlanResult& r = a.r;
+  ++pl.summary.solves;
+  pl.solve_wall_sum += wall;
+  pl.iterations_sum += a.interval_iterations;
+  pl.summary.solve_wall_max = std::max(pl.summary.solve_wall_max, wall);
+  const bool overrun = wall > big_t_;
+  if (overrun) {
+    ++pl.summary.overruns;
+    emit(w, "events", {t, static_cast<double>(pl.id), 0, 7, wall});
+  }
+  if (!r.usable()) {
+    emit(w, "events", {t, static_cast<double>(pl.id), 0, 6, static_cast<double>(r.status)});
+  }
+  emit(w, "plans", {t, static_cast<double>(pl.id), a.t0, static_cast<double>(r.status),
+                    r.usable() ? 1.0 : 0.0, static_cast<double>(r.iterations), wall, r.solve_time,
+                    overrun ? 1.0 : 0.0, r.cost, r.max_defect, r.min_clearance_margin,
+                    static_cast<double>(r.collision_constraints),
+                    static_cast<double>(r.peers_considered), static_cast<double>(r.peers_total),
+                    r.plan.empty() ? 0.0 : r.plan.time_step(), static_cast<double>(a.seq),
+                    static_cast<double>(a.attempts), a.relaxed_used ? 1.0 : 0.0,
+                    static_cast<double>(r.recovering_peers),
+                    static_cast<double>(static_cast<int>(a.first_status)),
+                    static_cast<double>(a.interval_iterations)});
+  if (!a.fresh) return;
+  const auto& xs = r.plan.knot_states();
+  const auto& us = r.plan.knot_inputs();
+  for (std::size_t kk = 0; kk < xs.size(); ++kk) {
+    std::vector<double> row = {static_cast<double>(pl.id), static_cast<double>(a.seq),
+                               r.plan.start_time(), static_cast<double>(kk),
+                               r.plan.knot_time(static_cast<int>(kk))};
+    append(&row, xs[kk]);
+    for (int j = 0; j < core::kNu; ++j) row.push_back(us[kk](j));
+    emit(w, "plan_knots", std::move(row));
+  }
+}
+
+void Flight::finish_cycle(World& w, std::size_t i, double t, const core::ControlOutput& out) {
+  Plane& pl = w.planes[i];
+  // The servos move each surface to the commanded deflection over the cycle (within the rate
+  // limit); the throttle is direct.
+  const core::AircraftParameters& tp = solvers_[i].truth_model->parameters();
+  const double cmd[3] = {out.command.aileron, out.command.elevator, out.command.rudder};
+  for (int a = 0; a < 3; ++a) {
+    pl.u_world(a) = std::clamp((cmd[a] - pl.x(core::ix::kAileron + a)) / period_,
+                               -tp.surface_rate_limit, tp.surface_rate_limit);
+  }
+  pl.u_world(core::iu::kThrottle) = std::clamp(out.command.throttle, 0.0, 1.0);
+
+  // Logs and statistics.
+  double err = std::numeric_limits<double>::quiet_NaN();
+  if (out.tracking) {
+    err = (pl.x.segment<3>(kPx) - out.p_desired).norm();
+    ++pl.summary.tracking_samples;
+    if (err < config_.tracking_threshold) ++pl.summary.tracking_within;
+    pl.tracking_error_sum += err;
+    pl.summary.tracking_error_max = std::max(pl.summary.tracking_error_max, err);
+  }
+  const core::CommandMode mode = pl.controller->mode();
+  if (mode != pl.last_mode) {
+    if (pl.last_mode == core::CommandMode::kPassive) {
+      emit(w, "events", {t, static_cast<double>(pl.id), 0, 1, 0});
+    }
+    if (mode == core::CommandMode::kFallback) {
+      emit(w, "events", {t, static_cast<double>(pl.id), 0, 5, 0});
+    }
+    pl.last_mode = mode;
+  }
+  std::vector<double> row = {t, static_cast<double>(pl.id)};
+  append(&row, pl.x);
+  const Eigen::Vector3d v_W = pl.ground_velocity();
+  for (int a = 0; a < 3; ++a) row.push_back(v_W(a));
+  for (int a = 0; a < 3; ++a) row.push_back(pl.wind(a));
+  emit(w, "truth", std::move(row));
+  row = {t, static_cast<double>(pl.id), pl.mocap.last.stamp};
+  append(&row, out.x_estimate);
+  emit(w, "estimates", std::move(row));
+  emit(w, "commands", {t, static_cast<double>(pl.id), static_cast<double>(out.command.mode),
+                       out.command.armed ? 1.0 : 0.0, out.command.aileron, out.command.elevator,
+                       out.command.rudder, out.command.throttle, out.u(0), out.u(1), out.u(2),
+                       out.tracking ? 1.0 : 0.0, out.p_desired.x(), out.p_desired.y(),
+                       out.p_desired.z(), err});
+}
+
+void Flight::check(World& w, double t, bool control_tick) {
+  SimResult& result = w.result;
+  double closest = std::numeric_limits<double>::infinity(), closest_box = closest,
+         closest_part = closest;
+  int ca = 0, cb = 0;
+  for (int a = 0; a < n_; ++a) {
+    for (int b = a + 1; b < n_; ++b) {
+      const Plane& pa = w.planes[static_cast<std::size_t>(a)];
+      const Plane& pb = w.planes[static_cast<std::size_t>(b)];
+      const double d = (pa.x.segment<3>(kPx) - pb.x.segment<3>(kPx)).norm();
+      if (d < closest) {
+        closest = d;
+        ca = a;
+        cb = b;
+      }
+      const core::AirframePose qa{pa.x.segment<3>(kPx),
+                                  core::rotation_matrix(pa.x.segment<3>(core::ix::kRoll))};
+      const core::AirframePose qb{pb.x.segment<3>(kPx),
+                                  core::rotation_matrix(pb.x.segment<3>(core::ix::kRoll))};
+      // A collision: parts of the two airframes intersect. A hull contact: their bounding
+      // boxes do (a near miss unless parts touch too).
+      const bool hull_contact = core::airframes_intersect(box_, qa, box_, qb);
+      const bool contact = core::airframes_intersect(airframe_, qa, airframe_, qb);
+      bool& was_hull = w.in_hull_contact[{a, b}];
+      if (hull_contact && !was_hull) {
+        ++result.hull_contacts;
+        emit(w, "events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 8, d});
+      }
+      was_hull = hull_contact;
+      bool& was = w.in_contact[{a, b}];
+      if (contact && !was) {
+        ++result.collisions;
+        emit(w, "events", {t, static_cast<double>(pa.id), static_cast<double>(pb.id), 2, d});
+      }
+      was = contact;
+      bool& crossing = w.in_crossing[{a, b}];
+      // The rule of core::metrics::pair_crossings, online.
+      if (d < core::metrics::kCrossingEnter && !crossing) ++result.pair_crossings;
+      crossing = d < core::metrics::kCrossingEnter
+                     ? true
+                     : (d > core::metrics::kCrossingRearm ? false : crossing);
+      if (d < 1.5) {
+        closest_box = std::min(closest_box, core::airframe_distance(box_, qa, box_, qb));
+        closest_part =
+            std::min(closest_part, core::airframe_distance(airframe_, qa, airframe_, qb));
+      }
+    }
+  }
+  if (n_ > 1) {
+    result.min_distance = std::min(result.min_distance, closest);
+    result.min_box_distance = std::min(result.min_box_distance, closest_box);
+    result.min_part_distance = std::min(result.min_part_distance, closest_part);
+    if (control_tick) {
+      w.closest_sum += closest;
+      ++w.closest_samples;
+      emit(w, "distances", {t, closest, static_cast<double>(ca + 1), static_cast<double>(cb + 1),
+                            std::isfinite(closest_box) ? closest_box : -1.0,
+                            std::isfinite(closest_part) ? closest_part : -1.0});
+    }
+  }
+  for (Plane& pl : w.planes) {
+    pl.fence->update(t, dt_, pl.x.segment<3>(kPx));
+    if (pl.fence->altitude_violations() > pl.last_altitude_violations) {
+      emit(w, "events", {t, static_cast<double>(pl.id), 0, 3, pl.x(core::ix::kPz)});
+      pl.last_altitude_violations = pl.fence->altitude_violations();
+    }
+    if (pl.fence->horizontal_violations() > pl.last_geofence_violations) {
+      emit(w, "events", {t, static_cast<double>(pl.id), 0, 4,
+                         pl.fence->fence().margin(pl.x.segment<3>(kPx))});
+      pl.last_geofence_violations = pl.fence->horizontal_violations();
+    }
+  }
+  if (control_tick && !w.branch && std::fmod(t + 1e-9, big_t_) < period_) run_.flush();
+}
+
+void Flight::integrate(World& w) {
+  // RK4, wind linear over the step.
+  for (std::size_t i = 0; i < w.planes.size(); ++i) {
+    Plane& pl = w.planes[i];
+    std::normal_distribution<double> g(0.0, 1.0);
+    Eigen::Vector3d wind_next = pl.wind;
+    for (int a = 0; a < 3; ++a) {
+      wind_next(a) = gust_decay_ * pl.wind(a) + gust_kick_ * g(pl.wind_rng);
+    }
+    const Eigen::Vector3d w_rate = (wind_next - pl.wind) / dt_;
+    const Eigen::Vector3d w_mid = 0.5 * (pl.wind + wind_next);
+    const core::FlightModel& m = *solvers_[i].truth_model;
+    const StateVector k1 = world_rate(m, pl.x, pl.u_world, pl.wind, w_rate);
+    const StateVector k2 = world_rate(m, pl.x + 0.5 * dt_ * k1, pl.u_world, w_mid, w_rate);
+    const StateVector k3 = world_rate(m, pl.x + 0.5 * dt_ * k2, pl.u_world, w_mid, w_rate);
+    const StateVector k4 = world_rate(m, pl.x + dt_ * k3, pl.u_world, wind_next, w_rate);
+    pl.x += dt_ / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    pl.wind = wind_next;
+  }
+}
+
+void Flight::resolve(World& w, Waiting&& q, long* k, std::size_t* from) {
+  const std::size_t i = q.plane;
+  PlaneSolvers& s = solvers_[i];
+  ++speculations_;
+  // The branch saves the multipliers it may change: every plane's optimizers but the cold
+  // retries', whose multipliers count only when handed over right after their attempt.
+  std::vector<core::TrajectoryOptimizer::Multipliers> saved;
+  for (const PlaneSolvers& o : solvers_) {
+    saved.push_back(o.optimizer->multipliers());
+    if (o.retry_optimizer) saved.push_back(o.retry_optimizer->multipliers());
+  }
+
+  // As if the cold retry fails: the retry at the smaller separation is taken, and the flight
+  // goes on from the plane's cycle, with the cold retry's iterations and the interval's wall
+  // time (both only counted and logged) filled in when it ends. The branch holds its rows.
+  World b = w;
+  b.branch = true;
+  b.held.clear();
+  Attempts a = q.a;
+  ++a.attempts;
+  ++b.planes[i].summary.retries;
+  take_relaxed(b, i, &a, std::move(q.relaxed));
+  share(b, i, q.t, &a);
+  finish_cycle(b, i, q.t, q.out);
+  long kb = q.k;
+  std::size_t fb = i + 1;
+  // Speculation::kAlways flies each branch at least one interval on, even if the cold retry
+  // has ended (so that tests take both ways out of a branch).
+  const long until = config_.speculation == Speculation::kAlways
+                         ? q.k + std::lround(big_t_ / dt_)
+                         : q.k;
+  awaited_.push_back(s.cold_attempt.get());
+  while (kb <= steps_ && (kb < until || !s.cold_attempt->done()) &&
+         !s.cold_attempt->usable_flag()->load() && !doomed()) {
+    Waiting inner;  // a branch may wait for a cold retry of its own, in a branch of its own
+    if (step(b, kb, fb, &inner)) {
+      ++kb;
+      fb = 0;
+    } else {
+      resolve(b, std::move(inner), &kb, &fb);
+    }
+  }
+  if (doomed()) {
+    // An enclosing branch is thrown away, and this one with it.
+    s.cold_attempt->cancel();
+    s.cold_attempt->result();
+    awaited_.pop_back();
+    return;
+  }
+  core::PlanResult cold = s.cold_attempt->result();
+  awaited_.pop_back();
+  const double wall = wall_seconds() - a.w0;
+  if (!cold.usable()) {
+    // Kept: it takes w's place, with w's held rows, then the interval's record, then its own.
+    a.interval_iterations += cold.iterations;
+    std::vector<HeldRow> own = std::move(b.held);
+    b.held = std::move(w.held);
+    b.branch = w.branch;
+    record(b, i, q.t, a, wall);
+    for (HeldRow& row : own) emit(b, row.table, std::move(row.values));
+    if (!b.branch) run_.flush();
+    w = std::move(b);
+    *k = kb;
+    *from = fb;
+    return;
+  }
+  // The cold retry has the plan: back to the interval, as if no branch had flown.
+  ++rolled_back_;
+  std::size_t at = 0;
+  for (PlaneSolvers& o : solvers_) {
+    o.optimizer->set_multipliers(saved[at++]);
+    if (o.retry_optimizer) o.retry_optimizer->set_multipliers(saved[at++]);
+  }
+  // As if the cold attempt had run on the warm optimizer and nothing after it.
+  s.optimizer->set_multipliers(s.cold_optimizer->multipliers());
+  if (q.kept) s.retry_optimizer->set_multipliers(*q.kept);
+  Attempts c = std::move(q.a);
+  c.r = std::move(cold);
+  c.interval_iterations += c.r.iterations;
+  ++c.attempts;
+  ++w.planes[i].summary.retries;
+  share(w, i, q.t, &c);
+  record(w, i, q.t, c, wall);
+  finish_cycle(w, i, q.t, q.out);
+  *k = q.k;
+  *from = i + 1;
+}
+
+}  // namespace
+
+SimResult run_simulation(const SimConfig& config) {
+  config.validate();
+  Flight flight(config);
+  return flight.fly();
 }
 
 }  // namespace wingswarm::sim
@@ -937,7 +1249,7 @@ std::string paper_text(double value, int digits) {
 
 std::string summary_text(const SimConfig& config, const SimResult& r) {
   std::ostringstream o;
-  char line[256];
+  char line[512];
   std::snprintf(line, sizeof line, "%s, %d plane(s), %.1f s virtual, seed %llu, loss %.2f\n",
                 config.scenario.name.c_str(), config.scenario.planes, r.duration,
                 static_cast<unsigned long long>(config.seed), config.messages.loss);
@@ -980,11 +1292,13 @@ std::string summary_text(const SimConfig& config, const SimResult& r) {
   }
   std::snprintf(line, sizeof line,
                 "  altitude violations %llu, geofence violations %llu, solver overruns (> T) "
-                "%llu\n  wall time %.1f s, real-time factor %.2f (CPU time %.1f s, all threads)\n",
+                "%llu\n  wall time %.1f s, real-time factor %.2f (CPU time %.1f s, all threads; %llu "
+                "branches flown ahead of a cold retry, %llu thrown away)\n",
                 static_cast<unsigned long long>(r.altitude_violations()),
                 static_cast<unsigned long long>(r.geofence_violations()),
                 static_cast<unsigned long long>(r.overruns()), r.wall_time, r.real_time_factor(),
-                r.cpu_time);
+                r.cpu_time, static_cast<unsigned long long>(r.speculations),
+                static_cast<unsigned long long>(r.speculations_rolled_back));
   o << line;
   return o.str();
 }
@@ -995,6 +1309,8 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
   o << "scenario: " << config.scenario.name << "\nplanes: " << config.scenario.planes
     << "\nseed: " << config.seed << "\nduration: " << r.duration << "\nwall_time: " << r.wall_time
     << "\nreal_time_factor: " << r.real_time_factor() << "\ncpu_time: " << r.cpu_time
+    << "\nspeculations: " << r.speculations
+    << "\nspeculations_rolled_back: " << r.speculations_rolled_back
     << "\ntracking_fraction: " << r.tracking_fraction()
     << "\nmin_distance: " << (std::isfinite(r.min_distance) ? r.min_distance : -1.0)
     << "\nmean_closest_pair: " << r.mean_closest_pair

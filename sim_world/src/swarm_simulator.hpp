@@ -59,6 +59,18 @@ struct ScenarioSettings {
   double corner_radius = 1.5;   ///< box corners [m]
 };
 
+/// What the simulator does while an interval waits for its cold retry (SimConfig::speculation).
+enum class Speculation {
+  kOff,     ///< waits
+  kOn,      ///< flies on in a branch as if the cold retry fails, kept if it does
+  kAlways,  ///< kOn, also when the cold retry has already ended, each branch flown one interval
+            ///< on at least (for tests: both ways out of a branch, whatever the machine's speed)
+};
+
+const char* to_string(Speculation s);
+/// "off", "on" or "always". @throws std::invalid_argument naming the text otherwise.
+Speculation parse_speculation(const std::string& text);
+
 struct SimConfig {
   std::string aircraft_file;
   std::uint64_t seed = 1;
@@ -79,6 +91,13 @@ struct SimConfig {
   /// the next warm start and every count: runs are identical bit for bit, only sooner on a
   /// machine with a second core. Not with MUMPS, which is not reentrant (one after the other).
   bool parallel_attempts = true;
+  /// With parallel attempts: when the warm attempt has failed and the retry at retry_separation
+  /// has ended while the cold retry still runs, the simulation flies on meanwhile in a copy (a
+  /// branch, its attempts one after the other on the first core) as if the cold retry fails,
+  /// which it mostly does after running to its limit. When it ends, the branch is kept if it
+  /// failed, and thrown away if it gave the plan (the flight goes back to that interval). Runs
+  /// are identical bit for bit to kOff but for the wall-clock columns and overrun events.
+  Speculation speculation = Speculation::kOn;
   /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
   /// stale plan running out and a fallback flying blind. Equal to the planner's separation: the
@@ -173,6 +192,9 @@ struct SimResult {
   std::uint64_t collisions = 0;
   std::uint64_t hull_contacts = 0;       ///< rising edges of airframe-box intersection
   std::uint64_t pair_crossings = 0;      ///< pairs coming within 1 m (rising edges)
+  /// SimConfig::speculation: branches flown while a cold retry ran, and of those thrown away.
+  std::uint64_t speculations = 0;
+  std::uint64_t speculations_rolled_back = 0;
   double real_time_factor() const { return wall_time > 0.0 ? duration / wall_time : 0.0; }
   std::uint64_t altitude_violations() const;
   std::uint64_t geofence_violations() const;

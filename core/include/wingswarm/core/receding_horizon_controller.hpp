@@ -118,6 +118,10 @@ class RecedingHorizonController {
   /// @throws std::invalid_argument for inconsistent settings or if trim at cruise speed fails.
   RecedingHorizonController(const FlightModel& model, AgentId id, RecedingHorizonSettings settings,
                             std::unique_ptr<ReferencePattern> reference);
+  /// A copy in the same state (its own reference pattern and obstacle map, the same model), that
+  /// flies on exactly as this one would: a simulator's speculative copy of a plane.
+  RecedingHorizonController(const RecedingHorizonController& other);
+  RecedingHorizonController& operator=(const RecedingHorizonController&) = delete;
 
   /// One control cycle at swarm time t [s] from the latest measurement (must be valid).
   /// Call every control_period. Never throws; the command is finite and within limits.

@@ -37,6 +37,8 @@ class ReferencePattern {
   virtual StateVector goal(double t0, const StateVector& x_start) = 0;
   /// A point on the pattern near which a plane can be launched, with its heading [rad].
   virtual void launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const = 0;
+  /// A copy with the same progress (a simulator's speculative copy of a plane).
+  virtual std::unique_ptr<ReferencePattern> clone() const = 0;
 };
 
 /// The box pattern: a 6.5 m x 4 m rectangle flown at constant speed, clockwise or
@@ -61,6 +63,7 @@ class BoxPattern final : public ReferencePattern {
   /// Projects x_start onto the path (near the last progress), goal = lookahead * speed further.
   StateVector goal(double t0, const StateVector& x_start) override;
   void launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const override;
+  std::unique_ptr<ReferencePattern> clone() const override;
 
   /// Point, heading and curvature at arc length s [m] (wrapped to the perimeter).
   void at(double s, Eigen::Vector3d* p_W, double* yaw, double* curvature) const;
@@ -113,6 +116,7 @@ class SearchPattern final : public ReferencePattern {
 
   StateVector goal(double t0, const StateVector& x_start) override;
   void launch_pose(double fraction, Eigen::Vector3d* p_W, double* yaw) const override;
+  std::unique_ptr<ReferencePattern> clone() const override;
 
   /// The point currently sought (xy) and how many were reached.
   const Eigen::Vector2d& target() const { return target_; }
