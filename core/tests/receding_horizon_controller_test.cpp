@@ -264,6 +264,55 @@ TEST(RecedingHorizonController, WithNoPlanTheGuessIsTheFallbackFlownFromThePredi
   EXPECT_EQ(loop.controller->planning_problem()->initial_guess, nullptr);
 }
 
+TEST(RecedingHorizonController, ACopyMadeWithAProblemPendingFliesOnExactlyAsTheOriginal) {
+  // GIVEN a controller tracking the box, copied in a cycle that posed a problem
+  Loop loop;
+  bool ok = true;
+  loop.fly(0.0, 1.0, true, &ok);
+  double t = 1.0;
+  ControlOutput out;
+  for (;; t += loop.settings.control_period) {
+    out = loop.controller->update(t, from_state_vector(1, t, loop.truth));
+    if (out.planning_due) break;
+    loop.truth = rk4_integrate(loop.model, loop.truth, out.u, loop.settings.control_period, 5e-3);
+  }
+  RecedingHorizonController copy(*loop.controller);
+  TrajectoryOptimizer optimizer(loop.model, PlannerSettings::defaults(loop.model.parameters()));
+  optimizer.set_multipliers(loop.optimizer->multipliers());
+  const StateVector truth_at_copy = loop.truth;
+  ASSERT_NE(copy.planning_problem(), nullptr);
+  EXPECT_EQ(copy.planning_problem()->obstacles, &copy.obstacles());
+  ASSERT_NE(copy.planning_problem()->initial_guess, nullptr);
+  EXPECT_NE(copy.planning_problem()->initial_guess,
+            loop.controller->planning_problem()->initial_guess);
+
+  // WHEN each flies on for 2 s from the same state (the original first, which changes its own
+  // map, guess and plans), planning with optimizers that hold the same multipliers
+  auto fly_on = [&](RecedingHorizonController& c, TrajectoryOptimizer& o, StateVector x) {
+    std::vector<InputVector> inputs;
+    ControlOutput cycle = out;  // the cycle in which the copy was made
+    double tc = t;
+    for (int i = 0; i < 100; ++i) {
+      if (cycle.planning_due) c.accept(o.solve(*c.planning_problem()), tc);
+      inputs.push_back(cycle.u);
+      x = rk4_integrate(loop.model, x, cycle.u, loop.settings.control_period, 5e-3);
+      tc += loop.settings.control_period;
+      cycle = c.update(tc, from_state_vector(1, tc, x));
+    }
+    return inputs;
+  };
+  const std::vector<InputVector> original = fly_on(*loop.controller, *loop.optimizer, truth_at_copy);
+  const std::vector<InputVector> copied = fly_on(copy, optimizer, truth_at_copy);
+
+  // THEN the inputs agree bit for bit, through the plans of 10 more intervals
+  ASSERT_EQ(original.size(), copied.size());
+  for (std::size_t i = 0; i < original.size(); ++i) {
+    EXPECT_EQ(original[i], copied[i]) << "cycle " << i;
+  }
+  EXPECT_EQ(loop.controller->stats().accepted, copy.stats().accepted);
+  EXPECT_GE(copy.stats().accepted, 14u);
+}
+
 TEST(RecedingHorizonController, InvalidSettingsThrow) {
   RecedingHorizonSettings s;
   s.replan_interval = 0.21;

@@ -119,6 +119,27 @@ TEST(SearchPattern, SameSeedGivesTheSameSequenceOfGridPoints) {
   EXPECT_EQ(c.reached(), 1);
 }
 
+TEST(SearchPattern, AClonePicksTheSameNextPointsAsTheOriginal) {
+  SearchPatternSettings s;
+  s.seed = 7;
+  SearchPattern original(s, shape());
+  // Each goal asked for at the current target reaches it, and a new point is drawn.
+  auto reach = [](ReferencePattern& p, const Eigen::Vector2d& target, double t0) {
+    return p.goal(t0, at_position({target.x(), target.y(), 2.0}, 0.0));
+  };
+  for (int i = 0; i < 5; ++i) reach(original, original.target(), 0.2 * i);
+  const std::unique_ptr<ReferencePattern> clone = original.clone();
+  const auto* copy = dynamic_cast<const SearchPattern*>(clone.get());
+  ASSERT_NE(copy, nullptr);
+  for (int i = 5; i < 25; ++i) {
+    const Eigen::Vector2d target = original.target();
+    EXPECT_EQ(copy->target(), target) << "point " << i;
+    EXPECT_EQ(reach(original, target, 0.2 * i), reach(*clone, target, 0.2 * i)) << "goal " << i;
+  }
+  EXPECT_EQ(copy->reached(), original.reached());
+  EXPECT_EQ(original.reached(), 25);
+}
+
 TEST(SearchPattern, GoalTurnsTowardTheTargetByAtMostTheLimitAtLookaheadDistance) {
   SearchPatternSettings s;
   s.containment_margin = 10.0;  // far from any edge: only the turn limit acts

@@ -115,6 +115,7 @@ class AttemptThread {
     cancel_.store(false);
     usable_.store(false);
     done_.store(false);
+    also_.store(nullptr);
     problem_ = problem;
     obstacles_.reset();
     guess_.reset();
@@ -134,7 +135,10 @@ class AttemptThread {
         result_ = core::PlanResult{};
         result_.message = std::string("the attempt threw: ") + e.what();
       }
-      if (result_.usable()) usable_.store(true);
+      if (result_.usable()) {
+        usable_.store(true);
+        if (std::atomic<bool>* also = also_.load()) also->store(true);
+      }
       done_.store(true);
     });
   }
@@ -144,6 +148,11 @@ class AttemptThread {
   const std::atomic<bool>* usable_flag() const { return &usable_; }
   /// Whether the last attempt has ended (true before the first).
   bool done() const { return done_.load(); }
+  /// Sets *flag too once the attempt has a usable plan (now, if it has one already); null: not.
+  void signal_when_usable(std::atomic<bool>* flag) {
+    also_.store(flag);
+    if (flag != nullptr && usable_.load()) flag->store(true);
+  }
   /// Waits for the attempt and hands over its result.
   core::PlanResult result() {
     join();
@@ -156,6 +165,7 @@ class AttemptThread {
   }
   std::thread thread_;
   std::atomic<bool> cancel_{false}, usable_{false}, done_{true};
+  std::atomic<std::atomic<bool>*> also_{nullptr};
   core::PlanningProblem problem_;
   std::optional<core::TrajectoryObstacleMap> obstacles_;
   std::optional<core::HermiteTrajectory> guess_;
@@ -517,7 +527,12 @@ class Flight {
   std::uint64_t speculations_ = 0;
   std::uint64_t rolled_back_ = 0;
   // The cold retries awaited by the branches being flown, outermost first.
-  std::vector<const AttemptThread*> awaited_;
+  std::vector<AttemptThread*> awaited_;
+  // Set when one of them has a plan, which dooms the branch being flown (and any inside it):
+  // the attempts of a branch stop at their next iteration then. Never set otherwise, so that a
+  // branch that is kept never had an attempt stopped.
+  std::atomic<bool> doom_{false};
+  void stop_awaiting();  // the innermost awaited cold retry has been taken
 };
 
 Flight::Flight(const SimConfig& config)
@@ -696,6 +711,13 @@ bool Flight::awaited(const AttemptThread& attempt) const {
   return std::find(awaited_.begin(), awaited_.end(), &attempt) != awaited_.end();
 }
 
+void Flight::stop_awaiting() {
+  awaited_.back()->signal_when_usable(nullptr);
+  awaited_.pop_back();
+  doom_.store(std::any_of(awaited_.begin(), awaited_.end(),
+                          [](const AttemptThread* a) { return a->usable_flag()->load(); }));
+}
+
 bool Flight::second_core_free() const {
   return std::all_of(awaited_.begin(), awaited_.end(),
                      [](const AttemptThread* a) { return a->done(); });
@@ -843,6 +865,11 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
   core::PlanningProblem relaxed = *problem;
   relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
   relaxed.max_iterations = config_.relaxed_max_iterations;
+  if (w.branch) {
+    // A doomed branch's attempts stop at their next iteration (those on a thread of their own,
+    // or beside one, stop on that thread's flags instead).
+    first.cancel = cold.cancel = relaxed.cancel = &doom_;
+  }
   // The cold retry runs on the plane's thread unless that thread's attempt is awaited by a
   // branch (Flight::resolve); it starts beside the warm attempt if no awaited cold retry still
   // holds the second core, else only once the warm attempt has failed.
@@ -1154,6 +1181,7 @@ void Flight::resolve(World& w, Waiting&& q, long* k, std::size_t* from) {
                          ? q.k + std::lround(big_t_ / dt_)
                          : q.k;
   awaited_.push_back(s.cold_attempt.get());
+  s.cold_attempt->signal_when_usable(&doom_);
   while (kb <= steps_ && (kb < until || !s.cold_attempt->done()) &&
          !s.cold_attempt->usable_flag()->load() && !doomed()) {
     Waiting inner;  // a branch may wait for a cold retry of its own, in a branch of its own
@@ -1168,11 +1196,11 @@ void Flight::resolve(World& w, Waiting&& q, long* k, std::size_t* from) {
     // An enclosing branch is thrown away, and this one with it.
     s.cold_attempt->cancel();
     s.cold_attempt->result();
-    awaited_.pop_back();
+    stop_awaiting();
     return;
   }
   core::PlanResult cold = s.cold_attempt->result();
-  awaited_.pop_back();
+  stop_awaiting();
   const double wall = wall_seconds() - a.w0;
   if (!cold.usable()) {
     // Kept: it takes w's place, with w's held rows, then the interval's record, then its own.

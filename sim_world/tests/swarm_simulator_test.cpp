@@ -199,62 +199,119 @@ std::vector<std::string> csv_without(const std::string& path, const std::vector<
   return lines;
 }
 
+// The events of a run folder but overruns of T (event 7), which are measured in wall time.
+std::vector<std::string> events_but_overruns(const std::string& dir) {
+  std::vector<std::string> kept;
+  for (const std::string& line : csv_without(dir + "/events.csv", {})) {
+    // t,plane,other,event,value
+    std::size_t at = 0;
+    for (int comma = 0; comma < 3; ++comma) at = line.find(',', at) + 1;
+    if (line.compare(at, 2, "7,") != 0) kept.push_back(line);
+  }
+  return kept;
+}
+
+// Two runs flew the same flight: the same counts, and run folders that agree bit for bit but for
+// the wall-clock columns and overrun events.
+void expect_same_flight(const SimResult& a, const std::string& dir_a, const SimResult& b,
+                        const std::string& dir_b) {
+  ASSERT_EQ(a.planes.size(), b.planes.size());
+  for (std::size_t i = 0; i < a.planes.size(); ++i) {
+    const PlaneSummary& pa = a.planes[i];
+    const PlaneSummary& pb = b.planes[i];
+    EXPECT_EQ(pa.solves, pb.solves);
+    EXPECT_EQ(pa.retries, pb.retries);
+    EXPECT_EQ(pa.separation_retries, pb.separation_retries);
+    EXPECT_EQ(pa.separation_rescues, pb.separation_rescues);
+    EXPECT_EQ(pa.iterations_mean, pb.iterations_mean);
+    EXPECT_EQ(pa.tracking_error_mean, pb.tracking_error_mean);
+    EXPECT_EQ(pa.plans_lost, pb.plans_lost);
+    EXPECT_EQ(pa.republished, pb.republished);
+  }
+  EXPECT_EQ(a.min_distance, b.min_distance);
+  for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
+                        "distances.csv"}) {
+    EXPECT_EQ(csv_without(dir_a + "/" + f, {}), csv_without(dir_b + "/" + f, {})) << f;
+  }
+  const std::vector<std::string> clocks = {"solve_wall_time", "solver_time", "overrun"};
+  const std::vector<std::string> plans = csv_without(dir_a + "/plans.csv", clocks);
+  EXPECT_EQ(plans, csv_without(dir_b + "/plans.csv", clocks));
+  EXPECT_GT(plans.size(), 20u);
+  EXPECT_EQ(events_but_overruns(dir_a), events_but_overruns(dir_b));
+}
+
+// Seed 1's 3-plane box over 4 s (loss 0.1): in it warm attempts fail and cold retries give the
+// plan (the retries at the smaller separation started beside them are stopped), the next warm
+// attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other intervals
+// need all three attempts.
+SimConfig four_seconds_of_box3(const std::string& dir) {
+  SimConfig c = short_config(3, 4.0);
+  c.messages.loss = 0.1;
+  c.out_dir = dir;
+  std::filesystem::remove_all(c.out_dir);
+  return c;
+}
+
 TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
-  // Seed 1's 3-plane box: in its first 4 s warm attempts fail and cold retries give the plan
-  // (the retries at the smaller separation started beside them are stopped), the next warm
-  // attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other intervals
-  // need all three attempts.
   const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_attempts").string();
-  SimResult results[2];
-  for (int parallel = 0; parallel < 2; ++parallel) {
-    SimConfig c = short_config(3, 4.0);
-    c.messages.loss = 0.1;
-    c.parallel_attempts = parallel == 1;
-    c.out_dir = base + (parallel ? "_beside" : "_after");
-    std::filesystem::remove_all(c.out_dir);
-    results[parallel] = run_simulation(c);
-  }
+  SimConfig c = four_seconds_of_box3(base + "_after");
+  c.parallel_attempts = false;
+  const SimResult after = run_simulation(c);
+  c = four_seconds_of_box3(base + "_beside");
+  c.speculation = Speculation::kOff;
+  const SimResult beside = run_simulation(c);
+  expect_same_flight(after, base + "_after", beside, base + "_beside");
   std::uint64_t retries = 0, separation_retries = 0, rescues = 0;
-  for (std::size_t i = 0; i < results[0].planes.size(); ++i) {
-    const PlaneSummary& a = results[0].planes[i];
-    const PlaneSummary& b = results[1].planes[i];
-    EXPECT_EQ(a.solves, b.solves);
-    EXPECT_EQ(a.retries, b.retries);
-    EXPECT_EQ(a.separation_retries, b.separation_retries);
-    EXPECT_EQ(a.separation_rescues, b.separation_rescues);
-    EXPECT_EQ(a.iterations_mean, b.iterations_mean);
-    EXPECT_EQ(a.tracking_error_mean, b.tracking_error_mean);
-    retries += a.retries;
-    separation_retries += a.separation_retries;
-    rescues += a.separation_rescues;
+  for (const PlaneSummary& p : after.planes) {
+    retries += p.retries;
+    separation_retries += p.separation_retries;
+    rescues += p.separation_rescues;
   }
-  EXPECT_EQ(results[0].min_distance, results[1].min_distance);
   // Both paths were taken: a cold retry that gave the plan, and the retry after a failed one.
   EXPECT_GT(retries, separation_retries);
   EXPECT_GT(separation_retries, 0u);
   EXPECT_GT(rescues, 0u);
-  // The run folders agree bit for bit but for the wall-clock columns and overrun events.
-  for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
-                        "distances.csv"}) {
-    EXPECT_EQ(csv_without(base + "_after/" + f, {}), csv_without(base + "_beside/" + f, {})) << f;
-  }
-  const std::vector<std::string> clocks = {"solve_wall_time", "solver_time", "overrun"};
-  const std::vector<std::string> plans = csv_without(base + "_after/plans.csv", clocks);
-  EXPECT_EQ(plans, csv_without(base + "_beside/plans.csv", clocks));
-  EXPECT_GT(plans.size(), 20u);
-  std::vector<std::string> events[2];
-  for (int parallel = 0; parallel < 2; ++parallel) {
-    for (const std::string& line :
-         csv_without(base + (parallel ? "_beside" : "_after") + "/events.csv", {})) {
-      // t,plane,other,event,value: event 7 is an overrun of T, measured in wall time.
-      std::size_t at = 0;
-      for (int comma = 0; comma < 3; ++comma) at = line.find(',', at) + 1;
-      if (line.compare(at, 2, "7,") != 0) events[parallel].push_back(line);
-    }
-  }
-  EXPECT_EQ(events[0], events[1]);
+  EXPECT_EQ(after.speculations, 0u);
+  EXPECT_EQ(beside.speculations, 0u);
   std::filesystem::remove_all(base + "_after");
   std::filesystem::remove_all(base + "_beside");
+}
+
+TEST(SwarmSimulator, BranchesFlownAheadOfAColdRetryLeaveTheRunAsItWas) {
+  // kAlways branches at every interval that waits for a cold retry, whether or not it has ended,
+  // and flies each branch at least one interval on: the cold retries that fail keep their
+  // branches, those that give the plan throw theirs away, on any machine. kOn branches only
+  // where the cold retry is still running (this machine's speed decides where).
+  const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_branches").string();
+  SimConfig c = four_seconds_of_box3(base + "_off");
+  c.speculation = Speculation::kOff;
+  const SimResult off = run_simulation(c);
+  for (Speculation mode : {Speculation::kAlways, Speculation::kOn}) {
+    const std::string dir = base + "_" + to_string(mode);
+    c = four_seconds_of_box3(dir);
+    c.speculation = mode;
+    const SimResult r = run_simulation(c);
+    expect_same_flight(off, base + "_off", r, dir);
+    if (mode == Speculation::kAlways) {
+      EXPECT_GT(r.speculations, r.speculations_rolled_back) << "no branch kept";
+      EXPECT_GT(r.speculations_rolled_back, 0u) << "no branch thrown away";
+    }
+    std::filesystem::remove_all(dir);
+  }
+  EXPECT_EQ(off.speculations, 0u);
+  std::filesystem::remove_all(base + "_off");
+}
+
+TEST(SwarmSimulator, SpeculationIsReadFromItsNames) {
+  for (Speculation s : {Speculation::kOff, Speculation::kOn, Speculation::kAlways}) {
+    EXPECT_EQ(parse_speculation(to_string(s)), s);
+  }
+  try {
+    parse_speculation("sometimes");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'sometimes'"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SwarmSimulator, ModelErrorNeverMakesAnUnphysicalTruthAirframe) {
