@@ -444,8 +444,7 @@ struct World {
   std::map<std::pair<int, int>, bool> in_contact, in_hull_contact, in_crossing;
   double closest_sum = 0.0;
   std::uint64_t closest_samples = 0;
-  // A branch holds its rows (written when it is kept) and runs the attempts of an interval one
-  // after the other (the second core is the awaited cold retry's).
+  // A branch holds its rows, written when it is kept.
   bool branch = false;
   std::vector<HeldRow> held;
 };

@@ -93,10 +93,10 @@ struct SimConfig {
   bool parallel_attempts = true;
   /// With parallel attempts: when the warm attempt has failed and the retry at retry_separation
   /// has ended while the cold retry still runs, the simulation flies on meanwhile in a copy (a
-  /// branch, its attempts one after the other on the first core) as if the cold retry fails,
-  /// which it mostly does after running to its limit. When it ends, the branch is kept if it
-  /// failed, and thrown away if it gave the plan (the flight goes back to that interval). Runs
-  /// are identical bit for bit to kOff but for the wall-clock columns and overrun events.
+  /// branch, planning on the first core) as if the cold retry fails, which it mostly does after
+  /// running to its limit. When it ends, the branch is kept if it failed, and thrown away if it
+  /// gave the plan (the flight goes back to that interval). Runs are identical bit for bit to
+  /// kOff but for the wall-clock columns and overrun events (docs/controller.md).
   Speculation speculation = Speculation::kOn;
   /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
