@@ -1163,9 +1163,11 @@ void Flight::resolve(World& w, Waiting&& q, long* k, std::size_t* from) {
   // As if the cold retry fails: the retry at the smaller separation is taken, and the flight
   // goes on from the plane's cycle, with the cold retry's iterations and the interval's wall
   // time (both only counted and logged) filled in when it ends. The branch holds its rows.
+  std::vector<HeldRow> w_held = std::move(w.held);  // not copied: they stay w's
+  w.held.clear();
   World b = w;
+  w.held = std::move(w_held);
   b.branch = true;
-  b.held.clear();
   Attempts a = q.a;
   ++a.attempts;
   ++b.planes[i].summary.retries;
