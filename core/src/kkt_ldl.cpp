@@ -214,23 +214,26 @@ Scratch& scratch() {
 
 // The inner loops, compiled for AVX2 where the processor has it (selected at load time). They are
 // element-wise (or a maximum), and the file is compiled without contraction into fused
-// multiply-adds, so both versions give the same bits.
-__attribute__((target_clones("avx2", "default"))) void sub_scaled(double* y, const double* x,
-                                                                  double a, int n) {
+// multiply-adds, so both versions give the same bits. Not under ThreadSanitizer: its
+// instrumented load-time selector runs before the sanitizer is up and crashes the process.
+#if defined(__SANITIZE_THREAD__)
+#define WINGSWARM_KERNEL
+#else
+#define WINGSWARM_KERNEL __attribute__((target_clones("avx2", "default")))
+#endif
+WINGSWARM_KERNEL void sub_scaled(double* y, const double* x, double a, int n) {
   for (int i = 0; i < n; ++i) y[i] -= a * x[i];
 }
 
-__attribute__((target_clones("avx2", "default"))) void sub_scaled2(double* y, const double* x1,
-                                                                   double a1, const double* x2,
-                                                                   double a2, int n) {
+WINGSWARM_KERNEL void sub_scaled2(double* y, const double* x1, double a1, const double* x2,
+                                   double a2, int n) {
   for (int i = 0; i < n; ++i) y[i] -= a1 * x1[i] + a2 * x2[i];
 }
 
 // y -= sum over s (in order) of c[s] x[s], eight rows at a time held in registers: per entry
 // the same sequence of subtractions as sub_scaled once per term.
-__attribute__((target_clones("avx2", "default"))) void sub_products(double* y, int n,
-                                                                    const double* const* x,
-                                                                    const double* c, int terms) {
+WINGSWARM_KERNEL void sub_products(double* y, int n, const double* const* x, const double* c,
+                                    int terms) {
   int i = 0;
   for (; i + 8 <= n; i += 8) {
     double acc[8];
@@ -249,7 +252,7 @@ __attribute__((target_clones("avx2", "default"))) void sub_products(double* y, i
   }
 }
 
-__attribute__((target_clones("avx2", "default"))) double abs_max(const double* x, int n) {
+WINGSWARM_KERNEL double abs_max(const double* x, int n) {
   double m = 0.0;
   for (int i = 0; i < n; ++i) m = std::max(m, std::abs(x[i]));
   return m;
