@@ -177,6 +177,8 @@ class RecedingHorizonController {
   StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;
 
+  // The copy constructor copies every member below by name: a new member goes there too (the
+  // test ACopyMadeWithAProblemPendingFliesOnExactlyAsTheOriginal compares a copy's flight).
   const FlightModel& model_;
   AgentId id_;
   RecedingHorizonSettings settings_;
