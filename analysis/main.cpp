@@ -103,6 +103,14 @@ int main(int argc, char** argv) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
       ->check(CLI::IsMember({"box1", "box3"}));
   paper->add_option("--aircraft", po.aircraft, "aircraft file")->check(CLI::ExistingFile);
+  paper
+      ->add_option("--model-error", po.model_error,
+                   "truth parameters scaled by 1 + U(-e, e) (default: the simulator's)")
+      ->check(CLI::Range(0.0, 0.49));
+  paper
+      ->add_option("--gust", po.gust_sigma,
+                   "wind gust sigma per axis [m/s] (default: the simulator's)")
+      ->check(CLI::Range(0.0, 5.0));
   paper->add_option("--merge", po.merge, "merge these study folders (fly nothing)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   paper->add_option("--split-seed", po.split_seed, "seed of the bound / check split");
@@ -121,6 +129,8 @@ int main(int argc, char** argv) {
   flight->add_option("--seed", job.seed)->required();
   flight->add_option("--out", job.dir)->required();
   flight->add_option("--aircraft", flight_aircraft);
+  flight->add_option("--model-error", job.model_error)->required()->check(CLI::Range(0.0, 0.49));
+  flight->add_option("--gust", job.gust_sigma)->required()->check(CLI::Range(0.0, 5.0));
 
   CLI11_PARSE(app, argc, argv);
 

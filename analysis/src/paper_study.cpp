@@ -67,6 +67,22 @@ std::string flight_name(const std::string& key, double duration, std::uint64_t s
   return buf;
 }
 
+bool same_disturbance(const FlightJob& a, const FlightJob& b) {
+  return a.model_error == b.model_error && a.gust_sigma == b.gust_sigma;
+}
+
+std::string disturbance_text(const FlightJob& j) {
+  return "model error " + format_number(j.model_error) + ", gusts " + format_number(j.gust_sigma) +
+         " m/s";
+}
+
+// A number for a child's command line, exactly.
+std::string number_arg(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 bool read_outcome(const fs::path& file, FlightOutcome* out) {
   try {
     const core::ConfigNode n = core::ConfigNode::load_file(file.string());
@@ -79,6 +95,10 @@ bool read_outcome(const fs::path& file, FlightOutcome* out) {
     out->violations = static_cast<std::uint64_t>(n.number("violations"));
     out->wall_time = n.number_or("wall_time", 0.0);
     out->cpu_time = n.number_or("cpu_time", 0.0);
+    // Files written before the study took these were flown with the simulator's defaults.
+    const sim::WorldSettings world;
+    out->flight.model_error = n.number_or("model_error", world.model_error);
+    out->flight.gust_sigma = n.number_or("gust_sigma", world.gust_sigma);
     out->flight.dir = file.parent_path().string();
     return true;
   } catch (const std::exception&) {
@@ -153,7 +173,8 @@ void write_trials_yaml(const FlightOutcome& o, const std::string& dir) {
     f << "key: " << o.flight.key << "\nscenario: " << o.flight.scenario
       << "\nplanes: " << o.flight.planes << "\nseed: " << o.flight.seed
       << "\nduration: " << o.flight.duration << "\ntrials: " << o.trials
-      << "\nviolations: " << o.violations << "\nwall_time: " << o.wall_time
+      << "\nviolations: " << o.violations << "\nmodel_error: " << o.flight.model_error
+      << "\ngust_sigma: " << o.flight.gust_sigma << "\nwall_time: " << o.wall_time
       << "\ncpu_time: " << o.cpu_time << "\n";
   }
   fs::rename(tmp, dir + "/trials.yaml");  // complete flights only: the marker for a resume
@@ -180,6 +201,13 @@ std::vector<FlightJob> plan_study(const PaperStudyOptions& options) {
       options.shard_index > options.shard_count) {
     throw std::invalid_argument("--shard k/n needs 1 <= k <= n");
   }
+  const sim::WorldSettings world;
+  if (options.model_error && !(*options.model_error >= 0.0 && *options.model_error < 0.5)) {
+    throw std::invalid_argument("--model-error must be in [0, 0.5)");
+  }
+  if (options.gust_sigma && !(*options.gust_sigma >= 0.0 && *options.gust_sigma <= 5.0)) {
+    throw std::invalid_argument("--gust must be in [0, 5] m/s");
+  }
   std::vector<FlightJob> all;
   for (const StudyScenario& s : study_scenarios()) {
     if (!options.scenarios.empty() && std::find(options.scenarios.begin(), options.scenarios.end(),
@@ -197,8 +225,11 @@ std::vector<FlightJob> plan_study(const PaperStudyOptions& options) {
     }
     for (std::uint64_t seed = from; seed <= to; ++seed) {
       const std::string name = flight_name(s.key, options.flight_duration, seed);
-      all.push_back({s.key, s.scenario, s.planes, seed, options.flight_duration,
-                     (fs::path(options.out_dir) / "flights" / name).string()});
+      FlightJob j{s.key, s.scenario, s.planes, seed, options.flight_duration,
+                  (fs::path(options.out_dir) / "flights" / name).string()};
+      j.model_error = options.model_error.value_or(world.model_error);
+      j.gust_sigma = options.gust_sigma.value_or(world.gust_sigma);
+      all.push_back(j);
     }
   }
   std::vector<FlightJob> mine;
@@ -220,6 +251,8 @@ FlightOutcome fly_study_flight(const FlightJob& job, const std::string& aircraft
   config.scenario.name = job.scenario;
   config.scenario.planes = job.planes;
   config.scenario.duration = job.duration;
+  config.world.model_error = job.model_error;
+  config.world.gust_sigma = job.gust_sigma;
   config.out_dir = job.dir;
   fs::create_directories(job.dir);
   sim::run_simulation(config);
@@ -240,6 +273,8 @@ FlightOutcome fly_study_flight(const FlightJob& job, const std::string& aircraft
 std::vector<FlightOutcome> collect_outcomes(const std::vector<std::string>& study_dirs) {
   std::vector<FlightOutcome> out;
   std::set<std::string> seen;
+  FlightOutcome first_outcome;
+  const FlightOutcome* first = nullptr;
   for (const std::string& d : study_dirs) {
     if (!fs::is_directory(d)) throw std::runtime_error("study folder " + d + ": not a folder");
     std::vector<fs::path> files;
@@ -252,6 +287,15 @@ std::vector<FlightOutcome> collect_outcomes(const std::vector<std::string>& stud
       if (!read_outcome(f, &o)) {
         std::fprintf(stderr, "wingswarm paper: skipping unreadable %s\n", f.string().c_str());
         continue;
+      }
+      if (first == nullptr) {
+        first_outcome = o;
+        first = &first_outcome;
+      } else if (!same_disturbance(o.flight, first->flight)) {
+        throw std::runtime_error(
+            "study flights under different disturbances: " + first->flight.dir + " (" +
+            disturbance_text(first->flight) + ") and " + o.flight.dir + " (" +
+            disturbance_text(o.flight) + "); a bound is of one condition, study them apart");
       }
       if (seen.insert(flight_name(o.flight.key, o.flight.duration, o.flight.seed)).second)
         out.push_back(o);
@@ -272,7 +316,12 @@ std::string study_table(const std::vector<FlightOutcome>& outcomes,
      << "Trial: one plan with a complete tube window [t0, t0 + 2T]; X = 1 if the flown path left "
         "the tube (rho over the first T, rho + epsilon over the second). Bound from a random "
         "part of the flights (the paper's share of trials), sample mean of the rest; "
-     << "confidence " << format_number(1.0 - options.delta, 2) << ".\n\n";
+     << "confidence " << format_number(1.0 - options.delta, 2) << ".";
+  if (!outcomes.empty()) {
+    md << " Flown with " << disturbance_text(outcomes.front().flight)
+       << " (the truth model's parameters scaled by 1 + U(-e, e); wind per axis).";
+  }
+  md << "\n\n";
   md << "| Maneuver | Flights | Bound (trials) | Sample mean (trials) | Holds | "
         "Paper bound | Paper sample mean |\n"
      << "|---|---|---|---|---|---|---|\n";
@@ -475,19 +524,30 @@ int run_paper_study(const PaperStudyOptions& options) {
     return 0;
   }
   const std::vector<FlightJob> planned = plan_study(options);
+  // A study folder holds flights of one condition: refuse to add others before flying any.
+  if (!planned.empty() && fs::is_directory(options.out_dir)) {
+    const std::vector<FlightOutcome> held = collect_outcomes({options.out_dir});
+    if (!held.empty() && !same_disturbance(held.front().flight, planned.front())) {
+      throw std::runtime_error("study folder " + options.out_dir + " holds flights under " +
+                               disturbance_text(held.front().flight) + "; this study asks for " +
+                               disturbance_text(planned.front()) + ": fly it into another --out");
+    }
+  }
   std::vector<FlightJob> jobs;
   std::size_t reused = 0;
   for (const FlightJob& j : planned) {
     FlightOutcome o;
-    if (read_outcome(fs::path(j.dir) / "trials.yaml", &o)) {
-      ++reused;  // flown by an earlier, interrupted invocation
+    if (read_outcome(fs::path(j.dir) / "trials.yaml", &o) && same_disturbance(o.flight, j)) {
+      ++reused;  // flown by an earlier, interrupted invocation (under the same disturbances)
     } else {
       jobs.push_back(j);
     }
   }
-  std::printf("wingswarm paper: %zu flight(s) of %g s (%zu already flown), %d job(s), into %s\n",
+  std::printf("wingswarm paper: %zu flight(s) of %g s (%zu already flown), %d job(s), into %s",
               planned.size(), options.flight_duration, reused, std::max(1, options.jobs),
               options.out_dir.c_str());
+  if (!planned.empty()) std::printf(", %s", disturbance_text(planned.front()).c_str());
+  std::printf("\n");
   std::fflush(stdout);
   jobs = interleave_maneuvers(jobs);
   const std::string exe = own_executable();
@@ -502,12 +562,11 @@ int run_paper_study(const PaperStudyOptions& options) {
       const FlightJob& j = jobs[next];
       fs::remove_all(j.dir);  // a partial run folder of an interrupted flight
       fs::create_directories(j.dir);
-      char dur[32];
-      std::snprintf(dur, sizeof dur, "%.17g", j.duration);
       std::vector<std::string> argv = {
           exe,        "paper-flight",           "--scenario", j.scenario,
-          "--planes", std::to_string(j.planes), "--duration", dur,
-          "--seed",   std::to_string(j.seed),   "--out",      j.dir};
+          "--planes", std::to_string(j.planes), "--duration", number_arg(j.duration),
+          "--seed",   std::to_string(j.seed),   "--out",      j.dir,
+          "--model-error", number_arg(j.model_error), "--gust", number_arg(j.gust_sigma)};
       if (!options.aircraft.empty()) {
         argv.push_back("--aircraft");
         argv.push_back(options.aircraft);

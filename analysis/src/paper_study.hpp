@@ -6,6 +6,7 @@
 // Flights are independent, so a study can be split (--seeds, --shard) and merged (--merge).
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,8 @@ struct PaperStudyOptions {
   int jobs = 1;                        ///< parallel child processes
   std::vector<std::string> scenarios;  ///< keys to fly (empty: all)
   std::string aircraft;                ///< aircraft file (empty: the default)
+  std::optional<double> model_error;   ///< the simulator's --model-error (empty: its default)
+  std::optional<double> gust_sigma;    ///< the simulator's --gust [m/s] (empty: its default)
   std::vector<std::string> merge;      ///< study folders to merge instead of flying
   std::uint64_t split_seed = 1;        ///< of the bound / check split and the folds
   double delta = 0.01;
@@ -50,6 +53,8 @@ struct FlightJob {
   std::uint64_t seed = 1;
   double duration = 0.0;
   std::string dir;  ///< its run folder
+  double model_error = 0.0;  ///< truth parameters scaled by 1 + U(-e, e) (the simulator's world)
+  double gust_sigma = 0.0;   ///< wind gust sigma per axis [m/s]
 };
 
 /// Flights per scenario so that the study has about the paper's trials (planes x plans with a
@@ -74,6 +79,8 @@ FlightOutcome fly_study_flight(const FlightJob& job, const std::string& aircraft
 
 /// Every flight with a trials.yaml under the study folders (duplicates of key, seed and duration
 /// counted once), sorted by key and seed.
+/// @throws std::runtime_error if they were flown under different model errors or gusts (a bound
+/// is of one condition), naming two such flights.
 std::vector<FlightOutcome> collect_outcomes(const std::vector<std::string>& study_dirs);
 
 /// The study's table (Markdown) beside the paper's numbers, from the outcomes.

@@ -74,6 +74,48 @@ TEST_F(PaperStudy, TinyStudyWritesBothManeuversAndShardsMergeToTheSameTrials) {
   EXPECT_EQ(bound_tables(slurp(kRoot / "merged" / "paper.md")), bound_tables(md));
 }
 
+// A study flies under one model error and one gust level: the flights take them, the table
+// names them, and a study folder or a merge that would mix two conditions is refused.
+TEST_F(PaperStudy, DisturbancesReachTheFlightsAndStudiesOfTwoConditionsAreKeptApart) {
+  const std::string one = " --flights 1 --flight-duration 3 --maneuvers box1 ";
+  const fs::path hard = kRoot / "hard";
+  const fs::path plain = kRoot / "plain";
+  ASSERT_EQ(tool(one + "--model-error 0.2 --gust 0.3 --out " + hard.string()), 0)
+      << slurp(kRoot / "last.log");
+  ASSERT_EQ(tool(one + "--out " + plain.string()), 0) << slurp(kRoot / "last.log");
+
+  const std::vector<FlightOutcome> h = collect_outcomes({hard.string()});
+  const std::vector<FlightOutcome> p = collect_outcomes({plain.string()});
+  ASSERT_EQ(h.size(), 1u);
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_DOUBLE_EQ(h[0].flight.model_error, 0.2);
+  EXPECT_DOUBLE_EQ(h[0].flight.gust_sigma, 0.3);
+  EXPECT_DOUBLE_EQ(p[0].flight.model_error, 0.05);  // the simulator's defaults
+  EXPECT_DOUBLE_EQ(p[0].flight.gust_sigma, 0.1);
+  EXPECT_NE(slurp(fs::path(h[0].flight.dir) / "config.yaml").find("model_error: 0.2"),
+            std::string::npos);
+  // The same seed under another condition is another flight.
+  EXPECT_NE(slurp(fs::path(h[0].flight.dir) / "truth.csv"),
+            slurp(fs::path(p[0].flight.dir) / "truth.csv"));
+  EXPECT_NE(slurp(hard / "paper.md").find("model error 0.2, gusts 0.3 m/s"), std::string::npos);
+
+  // More flights of the default condition into the hard study's folder: refused, nothing flown.
+  EXPECT_NE(tool(one + "--out " + hard.string()), 0);
+  EXPECT_NE(slurp(kRoot / "last.log").find("holds flights under model error 0.2, gusts 0.3 m/s"),
+            std::string::npos)
+      << slurp(kRoot / "last.log");
+  EXPECT_DOUBLE_EQ(collect_outcomes({hard.string()})[0].flight.model_error, 0.2);
+
+  // Merging the two: refused, naming both.
+  EXPECT_NE(tool("--merge " + hard.string() + " " + plain.string() + " --out " +
+                 (kRoot / "mixed").string()),
+            0);
+  const std::string log = slurp(kRoot / "last.log");
+  EXPECT_NE(log.find("different disturbances"), std::string::npos) << log;
+  EXPECT_NE(log.find("model error 0.05, gusts 0.1 m/s"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(kRoot / "mixed" / "paper.md"));
+}
+
 TEST(PaperStudyPlan, ShardsPartitionTheFlightsAndDefaultsMatchThePaperTrials) {
   PaperStudyOptions o;
   o.out_dir = "x";
