@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -202,8 +203,8 @@ std::vector<FlightJob> plan_study(const PaperStudyOptions& options) {
     throw std::invalid_argument("--shard k/n needs 1 <= k <= n");
   }
   const sim::WorldSettings world;
-  if (options.model_error && !(*options.model_error >= 0.0 && *options.model_error < 0.5)) {
-    throw std::invalid_argument("--model-error must be in [0, 0.5)");
+  if (options.model_error && !(*options.model_error >= 0.0 && *options.model_error <= 0.49)) {
+    throw std::invalid_argument("--model-error must be in [0, 0.49]");
   }
   if (options.gust_sigma && !(*options.gust_sigma >= 0.0 && *options.gust_sigma <= 5.0)) {
     throw std::invalid_argument("--gust must be in [0, 5] m/s");
@@ -273,8 +274,7 @@ FlightOutcome fly_study_flight(const FlightJob& job, const std::string& aircraft
 std::vector<FlightOutcome> collect_outcomes(const std::vector<std::string>& study_dirs) {
   std::vector<FlightOutcome> out;
   std::set<std::string> seen;
-  FlightOutcome first_outcome;
-  const FlightOutcome* first = nullptr;
+  std::optional<FlightOutcome> first;  // every other flight's condition must be its
   for (const std::string& d : study_dirs) {
     if (!fs::is_directory(d)) throw std::runtime_error("study folder " + d + ": not a folder");
     std::vector<fs::path> files;
@@ -288,9 +288,8 @@ std::vector<FlightOutcome> collect_outcomes(const std::vector<std::string>& stud
         std::fprintf(stderr, "wingswarm paper: skipping unreadable %s\n", f.string().c_str());
         continue;
       }
-      if (first == nullptr) {
-        first_outcome = o;
-        first = &first_outcome;
+      if (!first) {
+        first = o;
       } else if (!same_disturbance(o.flight, first->flight)) {
         throw std::runtime_error(
             "study flights under different disturbances: " + first->flight.dir + " (" +
@@ -537,8 +536,8 @@ int run_paper_study(const PaperStudyOptions& options) {
   std::size_t reused = 0;
   for (const FlightJob& j : planned) {
     FlightOutcome o;
-    if (read_outcome(fs::path(j.dir) / "trials.yaml", &o) && same_disturbance(o.flight, j)) {
-      ++reused;  // flown by an earlier, interrupted invocation (under the same disturbances)
+    if (read_outcome(fs::path(j.dir) / "trials.yaml", &o)) {
+      ++reused;  // flown by an earlier, interrupted invocation
     } else {
       jobs.push_back(j);
     }

@@ -1,15 +1,19 @@
 // `wingswarm paper` with tiny settings: it flies both maneuvers in parallel child processes,
-// writes its table with both rows, and two shards merged equal the unsharded study.
+// writes its table with both rows, two shards merged equal the unsharded study, and studies
+// under two conditions (model error, gusts) are kept apart.
 
 #include "paper_study.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+
+#include "swarm_simulator.hpp"
 
 namespace wingswarm::analysis {
 namespace {
@@ -28,6 +32,13 @@ int tool(const std::string& args) {
   const std::string cmd = std::string(WINGSWARM_TOOL) + " paper --no-progress " + args + " > " +
                           (kRoot / "last.log").string() + " 2>&1";
   return std::system(cmd.c_str());
+}
+
+// A number as the study prints it (%.3g).
+std::string format(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
 }
 
 // The table part of paper.md (the time table depends on the machine).
@@ -90,8 +101,9 @@ TEST_F(PaperStudy, DisturbancesReachTheFlightsAndStudiesOfTwoConditionsAreKeptAp
   ASSERT_EQ(p.size(), 1u);
   EXPECT_DOUBLE_EQ(h[0].flight.model_error, 0.2);
   EXPECT_DOUBLE_EQ(h[0].flight.gust_sigma, 0.3);
-  EXPECT_DOUBLE_EQ(p[0].flight.model_error, 0.05);  // the simulator's defaults
-  EXPECT_DOUBLE_EQ(p[0].flight.gust_sigma, 0.1);
+  const sim::WorldSettings defaults;
+  EXPECT_DOUBLE_EQ(p[0].flight.model_error, defaults.model_error);
+  EXPECT_DOUBLE_EQ(p[0].flight.gust_sigma, defaults.gust_sigma);
   EXPECT_NE(slurp(fs::path(h[0].flight.dir) / "config.yaml").find("model_error: 0.2"),
             std::string::npos);
   // The same seed under another condition is another flight.
@@ -112,7 +124,11 @@ TEST_F(PaperStudy, DisturbancesReachTheFlightsAndStudiesOfTwoConditionsAreKeptAp
             0);
   const std::string log = slurp(kRoot / "last.log");
   EXPECT_NE(log.find("different disturbances"), std::string::npos) << log;
-  EXPECT_NE(log.find("model error 0.05, gusts 0.1 m/s"), std::string::npos) << log;
+  EXPECT_NE(log.find("model error 0.2, gusts 0.3 m/s"), std::string::npos) << log;
+  EXPECT_NE(log.find("model error " + format(defaults.model_error) + ", gusts " +
+                     format(defaults.gust_sigma) + " m/s"),
+            std::string::npos)
+      << log;
   EXPECT_FALSE(fs::exists(kRoot / "mixed" / "paper.md"));
 }
 
