@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -68,20 +69,24 @@ std::string flight_name(const std::string& key, double duration, std::uint64_t s
   return buf;
 }
 
+// The shortest text that reads back as exactly v (for trials.yaml, a child's command line and
+// messages that must tell two conditions apart).
+std::string exact_number(double v) {
+  char buf[32];
+  for (int digits = 1; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
 bool same_disturbance(const FlightJob& a, const FlightJob& b) {
   return a.model_error == b.model_error && a.gust_sigma == b.gust_sigma;
 }
 
 std::string disturbance_text(const FlightJob& j) {
-  return "model error " + format_number(j.model_error) + ", gusts " + format_number(j.gust_sigma) +
+  return "model error " + exact_number(j.model_error) + ", gusts " + exact_number(j.gust_sigma) +
          " m/s";
-}
-
-// A number for a child's command line, exactly.
-std::string number_arg(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
 }
 
 bool read_outcome(const fs::path& file, FlightOutcome* out) {
@@ -174,8 +179,8 @@ void write_trials_yaml(const FlightOutcome& o, const std::string& dir) {
     f << "key: " << o.flight.key << "\nscenario: " << o.flight.scenario
       << "\nplanes: " << o.flight.planes << "\nseed: " << o.flight.seed
       << "\nduration: " << o.flight.duration << "\ntrials: " << o.trials
-      << "\nviolations: " << o.violations << "\nmodel_error: " << o.flight.model_error
-      << "\ngust_sigma: " << o.flight.gust_sigma << "\nwall_time: " << o.wall_time
+      << "\nviolations: " << o.violations << "\nmodel_error: " << exact_number(o.flight.model_error)
+      << "\ngust_sigma: " << exact_number(o.flight.gust_sigma) << "\nwall_time: " << o.wall_time
       << "\ncpu_time: " << o.cpu_time << "\n";
   }
   fs::rename(tmp, dir + "/trials.yaml");  // complete flights only: the marker for a resume
@@ -563,9 +568,9 @@ int run_paper_study(const PaperStudyOptions& options) {
       fs::create_directories(j.dir);
       std::vector<std::string> argv = {
           exe,        "paper-flight",           "--scenario", j.scenario,
-          "--planes", std::to_string(j.planes), "--duration", number_arg(j.duration),
+          "--planes", std::to_string(j.planes), "--duration", exact_number(j.duration),
           "--seed",   std::to_string(j.seed),   "--out",      j.dir,
-          "--model-error", number_arg(j.model_error), "--gust", number_arg(j.gust_sigma)};
+          "--model-error", exact_number(j.model_error), "--gust", exact_number(j.gust_sigma)};
       if (!options.aircraft.empty()) {
         argv.push_back("--aircraft");
         argv.push_back(options.aircraft);

@@ -111,6 +111,14 @@ TEST_F(PaperStudy, DisturbancesReachTheFlightsAndStudiesOfTwoConditionsAreKeptAp
             slurp(fs::path(p[0].flight.dir) / "truth.csv"));
   EXPECT_NE(slurp(hard / "paper.md").find("model error 0.2, gusts 0.3 m/s"), std::string::npos);
 
+  // The same study again, at a value with more digits than a short print keeps: resumed, not
+  // refused (trials.yaml keeps the condition exactly).
+  const std::string odd = one + "--model-error 0.123456789012 --out " + (kRoot / "odd").string();
+  ASSERT_EQ(tool(odd), 0) << slurp(kRoot / "last.log");
+  ASSERT_EQ(tool(odd), 0) << slurp(kRoot / "last.log");
+  EXPECT_NE(slurp(kRoot / "last.log").find("(1 already flown)"), std::string::npos)
+      << slurp(kRoot / "last.log");
+
   // More flights of the default condition into the hard study's folder: refused, nothing flown.
   EXPECT_NE(tool(one + "--out " + hard.string()), 0);
   EXPECT_NE(slurp(kRoot / "last.log").find("holds flights under model error 0.2, gusts 0.3 m/s"),
