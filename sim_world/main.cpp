@@ -146,6 +146,24 @@ int main(int argc, char** argv) {
                  "trajectory-obstacle rows at interval midpoints too: on or off (default: the "
                  "planner's)")
       ->check(CLI::IsMember({"on", "off"}));
+  double lane[4] = {-1.0, -1.0, -1.0, -1.0};
+  app.add_option("--lane-margin", lane[0],
+                 "vertical lanes: the tracking margin added to two airframes' vertical extents "
+                 "when one passes above the other [m] (0: off, the sphere everywhere; default: "
+                 "the planner's)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--lane-roll", lane[1], "vertical lanes: roll bound of a lane's knots [rad]")
+      ->check(CLI::Range(1e-3, 1.5708));
+  app.add_option("--lane-pitch", lane[2], "vertical lanes: pitch bound of a lane's knots [rad]")
+      ->check(CLI::Range(1e-3, 1.5708));
+  app.add_option("--lane-reach", lane[3],
+                 "vertical lanes: rows whose guess passes within this of the peer horizontally "
+                 "take the lane [m]")
+      ->check(CLI::Range(0.0, 100.0));
+  int lane_first_knot = -1;
+  app.add_option("--lane-first-knot", lane_first_knot,
+                 "vertical lanes: the first knot whose rows may take a lane")
+      ->check(CLI::Range(1, 100));
   std::string linear_solver;
   app.add_option("--linear-solver", linear_solver,
                  "factorization of the planner's KKT systems: structured (ours) or mumps "
@@ -180,6 +198,11 @@ int main(int argc, char** argv) {
       config.planner.separation_recovery_acceleration = recovery_acceleration;
     }
     if (!midpoint_rows.empty()) config.planner.midpoint_collision_rows = midpoint_rows == "on";
+    if (lane[0] >= 0.0) config.planner.lane_margin = lane[0];
+    if (lane[1] >= 0.0) config.planner.lane_roll_limit = lane[1];
+    if (lane[2] >= 0.0) config.planner.lane_pitch_limit = lane[2];
+    if (lane[3] >= 0.0) config.planner.lane_reach = lane[3];
+    if (lane_first_knot > 0) config.planner.lane_first_knot = lane_first_knot;
     if (!linear_solver.empty()) {
       config.planner.linear_solver = linear_solver == "mumps" ? wingswarm::core::LinearSolver::kMumps
                                                               : wingswarm::core::LinearSolver::kStructured;

@@ -90,7 +90,7 @@ std::string derivative_check_name(
 // Runs Ipopt's derivative checker (first and second order) on a 5-interval problem against `peer`
 // and expects no error; returns the solve's result.
 PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer,
-                             bool midpoints = false) {
+                             bool midpoints = false, double lane_margin = 0.0) {
   Fixture f;
   TrajectoryObstacleMap map(1);
   map.update(peer);
@@ -98,6 +98,7 @@ PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const
   s.collision_form = form;
   s.pairing = pairing;
   s.midpoint_collision_rows = midpoints;
+  s.lane_margin = lane_margin;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
@@ -173,6 +174,26 @@ TEST(DerivativeCheckMidpoints, MidpointRowsHaveExactDerivativesInBothForms) {
         form, CollisionPairing::kInterpolated,
         straight_peer(2, 0.0, {0.0, 0.5, 2.1}, {4.0, -0.3, 0.0}), true);
     EXPECT_EQ(recovering.recovering_peers, 1);
+  }
+}
+
+// Vertical lanes (rows in the metric diag(1, 1, w), their inflation scaled by sqrt(w)), at the
+// knots and midpoints, with the peer head on 0.3 m above and with a peer inside the lane at the
+// start (recovery rows in the lane's metric).
+TEST(DerivativeCheckLanes, LaneRowsHaveExactDerivativesInBothFormsWithMidpointsAndRecovery) {
+  for (CollisionForm form : {CollisionForm::kHalfSpace, CollisionForm::kSphere}) {
+    for (bool midpoints : {false, true}) {
+      const PlanResult plain = check_derivatives(
+          form, CollisionPairing::kInterpolated,
+          straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}), midpoints, 0.2);
+      EXPECT_GT(plain.lane_rows, 0);
+      EXPECT_LT(plain.lane_rows, plain.collision_constraints);
+      const PlanResult recovering = check_derivatives(
+          form, CollisionPairing::kInterpolated,
+          straight_peer(2, 0.0, {0.0, 0.1, 2.3}, {4.0, -0.1, 0.0}), midpoints, 0.2);
+      EXPECT_EQ(recovering.recovering_peers, 1);
+      EXPECT_GT(recovering.lane_rows, 0);
+    }
   }
 }
 
@@ -264,6 +285,104 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<Encounter>& param) {
       return param.index == 0 ? std::string("HeadOn") : std::string("Crossing");
     });
+
+// The 3-plane box's encounter: a peer head on, 0.2 m above, replanned every 0.2 s with warm
+// starts as the controller does (the start is where the last plan says). With the sphere every
+// plan keeps d; with a vertical lane a plan may pass closer, above or below, by the lane's
+// ellipsoid (semi-axes d, d and D_v) at and between its knots, with the lane's attitude at every
+// knot inside d.
+struct HeadOnRun {
+  int failed = 0, iterations = 0, lane_rows = 0;
+  double closest = 1e9;       // centre distance [m]
+  double worst_lane = 1e9;    // min of |dh|^2 / d^2 + dz^2 / D_v^2 over every plan
+  double worst_sphere = 1e9;  // min centre distance over the plans that took no lane row [m]
+  double worst_attitude = 0.0;  // largest |roll| or |pitch| beyond the lane's, at knots inside d
+};
+
+HeadOnRun fly_head_on(const Fixture& f, const PlannerSettings& settings, double d_v) {
+  TrajectoryOptimizer optimizer(f.model, settings);
+  HeadOnRun run;
+  HermiteTrajectory previous;
+  StateVector start = f.trim.x;
+  start.segment<3>(ix::kPx) << 0.0, 0.0, 2.0;
+  for (int i = 0; i <= 12; ++i) {
+    const double t0 = 0.2 * i;
+    TrajectoryObstacleMap map(1);
+    SharedPlan peer = straight_peer(2, t0, {12.0 - 4.0 * t0, 0.0, 2.2}, {-4.0, 0.0, 0.0});
+    peer.sequence = static_cast<std::uint32_t>(i + 1);
+    EXPECT_EQ(map.update(peer), PlanRejection::kAccepted);
+    PlanningProblem p = f.straight_problem(start.segment<3>(ix::kPx), t0);
+    p.x_start = start;
+    p.x_goal.segment<3>(ix::kPx) << start(ix::kPx) + 4.0, 0.0, 2.0;
+    p.obstacles = &map;
+    if (i > 0) {
+      p.initial_guess = &previous;
+      p.warm_start_multipliers = true;
+      p.multiplier_shift = 0.2;
+    }
+    const PlanResult r = optimizer.solve(p);
+    run.iterations += r.iterations;
+    if (!r.usable()) {
+      ++run.failed;
+    } else if (r.recovering_peers > 0) {
+      previous = r.plan;  // started inside the separation: its rows ask for an opening gap
+    } else {
+      EXPECT_LT(r.max_defect, 1e-6);
+      run.lane_rows += r.lane_rows;
+      const double d = settings.separation;
+      for (double t = r.plan.start_time(); t <= r.plan.end_time() + 1e-12; t += 1e-3) {
+        const Eigen::Vector3d delta = r.plan.state(t).segment<3>(ix::kPx) - map.sample(2, t)->p_W;
+        if (d_v > 0.0) {
+          run.worst_lane = std::min(run.worst_lane, delta.head<2>().squaredNorm() / (d * d) +
+                                                        delta.z() * delta.z() / (d_v * d_v));
+        }
+        if (r.lane_rows == 0) run.worst_sphere = std::min(run.worst_sphere, delta.norm());
+        run.closest = std::min(run.closest, delta.norm());
+      }
+      for (int k = 0; k <= r.plan.intervals(); ++k) {
+        const StateVector& x = r.plan.knot_states()[k];
+        if ((x.segment<3>(ix::kPx) - map.sample(2, r.plan.knot_time(k))->p_W).norm() >= d) continue;
+        run.worst_attitude = std::max({run.worst_attitude, std::abs(x(ix::kRoll)) - settings.lane_roll_limit,
+                                       std::abs(x(ix::kPitch)) - settings.lane_pitch_limit});
+      }
+      previous = r.plan;
+    }
+    if (previous.empty()) break;
+    start = previous.state(std::min(t0 + 0.2, previous.end_time()));
+  }
+  return run;
+}
+
+TEST(TrajectoryOptimizer, AVerticalLaneLetsAHeadOnEncounterPassAboveOrBelowWithinItsEllipsoid) {
+  Fixture f;
+  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  settings.separation = 0.9;
+  // The goal, 4 m ahead at the start's height, meets the peer at the horizon's end: the goal box
+  // lets the plan end up to 0.7 m above or below it.
+  settings.final_box(ix::kPz) = 0.7;
+  const HeadOnRun sphere = fly_head_on(f, settings, 0.0);
+  EXPECT_EQ(sphere.lane_rows, 0);
+  EXPECT_GE(sphere.worst_sphere, settings.separation - 1e-6);
+
+  settings.lane_margin = 0.1;
+  // The peer flies level, thinner than the lane's bound: both planes are taken at the bound.
+  const double e = settings.airframe.max_vertical_extent(settings.lane_roll_limit, settings.lane_pitch_limit);
+  const double d_v = settings.lane_margin + 2.0 * e;
+  ASSERT_LT(d_v, settings.separation);
+  const HeadOnRun lane = fly_head_on(f, settings, d_v);
+  EXPECT_EQ(lane.failed, 0);
+  EXPECT_GT(lane.lane_rows, 0);
+  EXPECT_GE(lane.worst_lane, 1.0 - 1e-6) << "inside the lane's ellipsoid";
+  EXPECT_GE(lane.worst_sphere, settings.separation - 1e-6) << "a plan without lane rows inside d";
+  EXPECT_LT(lane.closest, settings.separation) << "the lane was not used";
+  EXPECT_LE(lane.worst_attitude, 1e-6) << "a knot inside d beyond the lane's attitude";
+  EXPECT_LT(lane.iterations, sphere.iterations);
+  std::printf("  head on 0.2 m above, 13 replans: sphere %d failed, %d its, closest %.3f m; "
+              "lane (D_v %.3f m) %d failed, %d its, closest %.3f m\n",
+              sphere.failed, sphere.iterations, sphere.closest, d_v, lane.failed, lane.iterations,
+              lane.closest);
+}
 
 TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncounter) {
   // The same problems (a cold solve, then warm replans with multipliers) with each linear solver:
@@ -610,13 +729,28 @@ TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {
   const std::string good = (dir / ("wingswarm_planner_" + std::to_string(::getpid()) + ".yaml")).string();
   EXPECT_EQ(PlannerSettings::defaults(f.model.parameters()).linear_solver, LinearSolver::kStructured);
   std::ofstream(good) << "intervals: 12\npairing: window\npairing_window: 0.3\ncollision_form: sphere\n"
-                         "linear_solver: mumps\n";
+                         "linear_solver: mumps\nlane_margin: 0.25\nlane_roll_limit: 0.5\n"
+                         "lane_pitch_limit: 0.3\nlane_reach: 1.2\nlane_first_knot: 3\nlane_climb_rate: 2.5\n";
   const PlannerSettings s = load_planner_settings(good, f.model.parameters());
   EXPECT_EQ(s.linear_solver, LinearSolver::kMumps);
   EXPECT_EQ(s.intervals, 12);
   EXPECT_EQ(s.pairing, CollisionPairing::kWindow);
   EXPECT_DOUBLE_EQ(s.pairing_window, 0.3);
   EXPECT_EQ(s.collision_form, CollisionForm::kSphere);
+  EXPECT_DOUBLE_EQ(s.lane_margin, 0.25);
+  EXPECT_DOUBLE_EQ(s.lane_roll_limit, 0.5);
+  EXPECT_DOUBLE_EQ(s.lane_pitch_limit, 0.3);
+  EXPECT_DOUBLE_EQ(s.lane_reach, 1.2);
+  EXPECT_EQ(s.lane_first_knot, 3);
+  EXPECT_DOUBLE_EQ(s.lane_climb_rate, 2.5);
+  std::ofstream(good) << "intervals: 4\nlane_first_knot: 5\n";
+  try {
+    load_planner_settings(good, f.model.parameters());
+    ADD_FAILURE() << "a lane beyond the horizon was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("lane_first_knot must be in [1, intervals]"), std::string::npos)
+        << e.what();
+  }
   std::ofstream(good) << "pairing: nearest\n";
   try {
     load_planner_settings(good, f.model.parameters());

@@ -397,6 +397,9 @@ std::string to_yaml(const SimConfig& c) {
     << "\n  separation_recovery_acceleration: " << p.separation_recovery_acceleration << "\n  pairing: "
     << (p.pairing == core::CollisionPairing::kInterpolated ? "interpolated" : "window")
     << "\n  midpoint_collision_rows: " << (p.midpoint_collision_rows ? "true" : "false")
+    << "\n  lane_margin: " << p.lane_margin << "\n  lane_roll_limit: " << p.lane_roll_limit
+    << "\n  lane_pitch_limit: " << p.lane_pitch_limit << "\n  lane_reach: " << p.lane_reach
+    << "\n  lane_first_knot: " << p.lane_first_knot << "\n  lane_climb_rate: " << p.lane_climb_rate
     << "\n  linear_solver: "
     << (p.linear_solver == core::LinearSolver::kStructured ? "structured" : "mumps")
     << "\n  max_iterations: " << p.max_iterations << "\n  cpu_time_budget: " << p.cpu_time_budget
@@ -570,7 +573,7 @@ Flight::Flight(const SimConfig& config)
                           "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
                           "min_clearance_margin", "collision_constraints", "peers_considered",
                           "peers_total", "h", "sequence", "attempts", "relaxed",
-                          "recovering_peers", "first_status", "iterations_all"});
+                          "recovering_peers", "first_status", "iterations_all", "lane_rows"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -991,7 +994,8 @@ void Flight::record(World& w, std::size_t i, double t, const Attempts& a, double
                     static_cast<double>(a.attempts), a.relaxed_used ? 1.0 : 0.0,
                     static_cast<double>(r.recovering_peers),
                     static_cast<double>(static_cast<int>(a.first_status)),
-                    static_cast<double>(a.interval_iterations)});
+                    static_cast<double>(a.interval_iterations),
+                    static_cast<double>(r.lane_rows)});
   if (!a.fresh) return;
   const auto& xs = r.plan.knot_states();
   const auto& us = r.plan.knot_inputs();

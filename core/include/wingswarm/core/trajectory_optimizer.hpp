@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "wingswarm/core/airframe_contact.hpp"
 #include "wingswarm/core/flight_model.hpp"
 #include "wingswarm/core/trajectory.hpp"
 #include "wingswarm/core/trajectory_obstacle_map.hpp"
@@ -89,6 +90,28 @@ struct PlannerSettings {
   /// (V h/2)^2, which at d = 0.9 m, h = 0.1 s and a closing speed bound of 12.5 m/s asks 0.96-0.98 m
   /// of the knots and midpoints instead of 1.11 m of the knots (docs/planner.md).
   bool midpoint_collision_rows = false;
+  /// Vertical lanes (kInterpolated pairing; 0: off, every row keeps the sphere). Two planes
+  /// that pass one above the other need less than d between their centres: their vertical
+  /// extents and a tracking margin. With lane_margin > 0, a row whose initial guess passes within
+  /// lane_reach of the peer horizontally, at knots from lane_first_knot on (from the start when
+  /// the start's attitude is inside the lane's limits), asks for the ellipsoid of semi-axes d, d
+  /// and D_v = lane_margin + E + max(E, E_peer) instead of the sphere: E the airframe's largest
+  /// vertical extent (AirframeShape::max_vertical_extent) within |roll| <= lane_roll_limit and
+  /// |pitch| <= lane_pitch_limit, which then bound that row's knots (a peer in a lane bounds
+  /// itself alike), and E_peer the largest extent of the peer's planned attitudes over the
+  /// horizon. The row is the sphere of radius d in the metric diag(1, 1, w), w = (d / D_v)^2,
+  /// its between-knot inflation taken in that metric: the speed bound sqrt(V^2 + w V_z^2) with
+  /// V_z = min(V, lane_climb_rate + the peer's largest planned vertical speed), and sqrt(w) a
+  /// for the acceleration. Rows whose guess is farther out keep the sphere and the state's
+  /// attitude bounds. Measured and not adopted: docs/planner.md, "Vertical lanes".
+  double lane_margin = 0.0;          ///< [m]
+  double lane_roll_limit = 0.5;      ///< [rad]
+  double lane_pitch_limit = 0.5;     ///< [rad] (level trim at 4 m/s: 0.35)
+  double lane_reach = 1.5;           ///< [m]
+  int lane_first_knot = 2;
+  double lane_climb_rate = 3.0;      ///< own vertical speed bound, for the lane's margin [m/s]
+  /// The airframe whose vertical extent the lanes use (defaults(): the aircraft's parts).
+  AirframeShape airframe = AirframeShape::box_only(AirframeBox{});
   double own_speed_bound = 8.0;      ///< for the between-knot margin [m/s]
   double acceleration_bound = 15.0;  ///< relative acceleration bound for the margin [m/s^2]
   double broad_phase_slack = 2.0;    ///< how far a solution may move from its initial guess [m]
@@ -169,6 +192,8 @@ struct PlanResult {
   /// Peers that were inside the separation at the start, whose rows asked for a growing gap
   /// (PlannerSettings::separation_recovery_rate).
   int recovering_peers = 0;
+  /// Trajectory-obstacle rows that took a vertical lane (PlannerSettings::lane_margin).
+  int lane_rows = 0;
   double cost = 0.0;
   std::string message;
   bool usable() const {
