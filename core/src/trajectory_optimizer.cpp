@@ -874,6 +874,20 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     // Outside the plan's span the map holds the peer's last state; its attitude is the last knot's.
     e_peer = std::max(e_peer, extent(knots.back()));
+    // A lane is a promise of both planes. The pair takes it only while both plans' knots over the
+    // horizon (the peer's, and our guess, which the peer holds as our plan) are within the lane's
+    // attitude: then the peer, deciding from the same two plans, takes it too. A plane turning
+    // a corner beyond the limits keeps the sphere with everyone, and so does everyone with it.
+    double peer_knots = 0.0, own_knots = 0.0;
+    for (const PlanKnot& k : knots) {
+      const double t = plan->start + k.t;
+      if (t >= from && t <= to) peer_knots = std::max(peer_knots, extent(k));
+    }
+    for (int k = 0; k < n_knots_; ++k) {
+      own_knots = std::max(own_knots, s_.airframe.vertical_extent(guess_(kNz * k + ix::kRoll),
+                                                                  guess_(kNz * k + ix::kPitch)));
+    }
+    if (peer_knots > lane_own_extent_ || own_knots > lane_own_extent_) return 1.0;
     // A peer in the lane bounds its own attitude as we do ours, so both planes of a pair ask the
     // same D_v of each other; its plan can only make that larger.
     const double d_v = s_.lane_margin + lane_own_extent_ + std::max(lane_own_extent_, e_peer);

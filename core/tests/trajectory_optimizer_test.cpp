@@ -384,6 +384,43 @@ TEST(TrajectoryOptimizer, AVerticalLaneLetsAHeadOnEncounterPassAboveOrBelowWithi
               lane.closest);
 }
 
+// A lane is taken only while both plans keep the lane's attitude: a peer whose plan banks beyond
+// it, or a guess of ours that does, leaves the pair on the sphere (each plane decides from the
+// same two plans, so the peer decides alike).
+TEST(TrajectoryOptimizer, AVerticalLaneNeedsBothPlansWithinItsAttitude) {
+  Fixture f;
+  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  settings.cpu_time_budget = 60.0;
+  settings.separation = 0.9;
+  settings.lane_margin = 0.1;
+  TrajectoryOptimizer optimizer(f.model, settings);
+  auto lane_rows = [&](double peer_roll, double own_roll) {
+    TrajectoryObstacleMap map(1);
+    SharedPlan peer = straight_peer(2, 0.0, {5.0, 0.0, 2.2}, {-4.0, 0.0, 0.0});
+    for (PlanKnot& k : peer.knots) k.euler_zyx(0) = peer_roll;
+    EXPECT_EQ(map.update(peer), PlanRejection::kAccepted);
+    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+    p.obstacles = &map;
+    std::vector<StateVector> xs;
+    std::vector<InputVector> us;
+    std::vector<StateVector> fs;
+    for (int k = 0; k <= settings.intervals; ++k) {
+      StateVector x = f.trim.x;
+      x.segment<3>(ix::kPx) << 0.4 * k, 0.0, 2.0;
+      x(ix::kRoll) = own_roll;
+      xs.push_back(x);
+      us.push_back(f.trim.u);
+      fs.push_back(f.model.f(x, f.trim.u));
+    }
+    const HermiteTrajectory guess(0.0, 0.1, xs, us, fs);
+    p.initial_guess = &guess;
+    return optimizer.solve(p).lane_rows;
+  };
+  EXPECT_GT(lane_rows(0.0, 0.0), 0);
+  EXPECT_EQ(lane_rows(0.8, 0.0), 0) << "the peer banks beyond the lane";
+  EXPECT_EQ(lane_rows(0.0, 0.8), 0) << "our guess banks beyond the lane";
+}
+
 TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncounter) {
   // The same problems (a cold solve, then warm replans with multipliers) with each linear solver:
   // the same local optimum to the solver's tolerance, in a similar number of iterations.

@@ -99,7 +99,9 @@ struct PlannerSettings {
   /// vertical extent (AirframeShape::max_vertical_extent) within |roll| <= lane_roll_limit and
   /// |pitch| <= lane_pitch_limit, which then bound that row's knots (a peer in a lane bounds
   /// itself alike), and E_peer the largest extent of the peer's planned attitudes over the
-  /// horizon. The row is the sphere of radius d in the metric diag(1, 1, w), w = (d / D_v)^2,
+  /// horizon. A pair takes lanes only while both plans' knots (the peer's and our guess) are
+  /// within the lane's attitude, so that the peer decides alike. The row is the sphere of
+  /// radius d in the metric diag(1, 1, w), w = (d / D_v)^2,
   /// its between-knot inflation taken in that metric: the speed bound sqrt(V^2 + w V_z^2) with
   /// V_z = min(V, lane_climb_rate + the peer's largest planned vertical speed), and sqrt(w) a
   /// for the acceleration. Rows whose guess is farther out keep the sphere and the state's
