@@ -746,6 +746,13 @@ class TrajectoryNlp : public Ipopt::TNLP {
   void build_collision_rows() {
     lane_knot_.assign(static_cast<std::size_t>(n_knots_), 0);
     if (p_.obstacles == nullptr || s_.separation <= 0.0) return;
+    if (s_.lane_margin > 0.0) {
+      for (int k = 0; k < n_knots_; ++k) {
+        own_guess_extent_ = std::max(own_guess_extent_,
+                                     s_.airframe.vertical_extent(guess_(kNz * k + ix::kRoll),
+                                                                 guess_(kNz * k + ix::kPitch)));
+      }
+    }
     const TrajectoryObstacleMap& map = *p_.obstacles;
     const double h = guess_(h_index_);
     const double horizon = h * s_.intervals;
@@ -854,40 +861,32 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (s_.lane_margin <= 0.0 || !interpolated()) return 1.0;
     const SharedPlan* plan = p_.obstacles->plan(peer);
     if (plan == nullptr || plan->knots.empty()) return 1.0;
-    const double from = p_.t0, to = p_.t0 + s_.intervals * s_.h_max;
-    const double lipschitz = s_.airframe.vertical_extent_lipschitz();
-    auto extent = [&](const PlanKnot& k) {
-      return s_.airframe.vertical_extent(k.euler_zyx(0), k.euler_zyx(1));
-    };
-    const std::vector<PlanKnot>& knots = plan->knots;
-    double e_peer = 0.0;
-    for (std::size_t i = 0; i < knots.size(); ++i) {
-      const double ti = plan->start + knots[i].t;
-      const double tn = i + 1 < knots.size() ? plan->start + knots[i + 1].t : ti;
-      if (tn < from || ti > to) continue;
-      e_peer = std::max(e_peer, extent(knots[i]));
-      if (i + 1 < knots.size()) {
-        const Eigen::Vector3d step = knots[i + 1].euler_zyx - knots[i].euler_zyx;
-        e_peer = std::max(e_peer, std::min(extent(knots[i]), extent(knots[i + 1])) +
-                                      0.5 * lipschitz * (std::abs(step(0)) + std::abs(step(1))));
-      }
-    }
-    // Outside the plan's span the map holds the peer's last state; its attitude is the last knot's.
-    e_peer = std::max(e_peer, extent(knots.back()));
     // A lane is a promise of both planes. The pair takes it only while both plans' knots over the
     // horizon (the peer's, and our guess, which the peer holds as our plan) are within the lane's
     // attitude: then the peer, deciding from the same two plans, takes it too. A plane turning
     // a corner beyond the limits keeps the sphere with everyone, and so does everyone with it.
-    double peer_knots = 0.0, own_knots = 0.0;
-    for (const PlanKnot& k : knots) {
-      const double t = plan->start + k.t;
-      if (t >= from && t <= to) peer_knots = std::max(peer_knots, extent(k));
+    if (own_guess_extent_ > lane_own_extent_) return 1.0;
+    const double from = p_.t0, to = p_.t0 + s_.intervals * s_.h_max;
+    const double lipschitz = s_.airframe.vertical_extent_lipschitz();
+    const std::vector<PlanKnot>& knots = plan->knots;
+    std::vector<double> extent(knots.size());
+    for (std::size_t i = 0; i < knots.size(); ++i) {
+      extent[i] = s_.airframe.vertical_extent(knots[i].euler_zyx(0), knots[i].euler_zyx(1));
     }
-    for (int k = 0; k < n_knots_; ++k) {
-      own_knots = std::max(own_knots, s_.airframe.vertical_extent(guess_(kNz * k + ix::kRoll),
-                                                                  guess_(kNz * k + ix::kPitch)));
+    // Outside the plan's span the map holds the peer's last state; its attitude is the last knot's.
+    double e_peer = extent.back();
+    for (std::size_t i = 0; i < knots.size(); ++i) {
+      const double ti = plan->start + knots[i].t;
+      if (ti >= from && ti <= to && extent[i] > lane_own_extent_) return 1.0;
+      const double tn = i + 1 < knots.size() ? plan->start + knots[i + 1].t : ti;
+      if (tn < from || ti > to) continue;
+      e_peer = std::max(e_peer, extent[i]);
+      if (i + 1 < knots.size()) {
+        const Eigen::Vector3d step = knots[i + 1].euler_zyx - knots[i].euler_zyx;
+        e_peer = std::max(e_peer, std::min(extent[i], extent[i + 1]) +
+                                      0.5 * lipschitz * (std::abs(step(0)) + std::abs(step(1))));
+      }
     }
-    if (peer_knots > lane_own_extent_ || own_knots > lane_own_extent_) return 1.0;
     // A peer in the lane bounds its own attitude as we do ours, so both planes of a pair ask the
     // same D_v of each other; its plan can only make that larger.
     const double d_v = s_.lane_margin + lane_own_extent_ + std::max(lane_own_extent_, e_peer);
@@ -902,6 +901,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     lane_speed_[peer] = std::sqrt(v * v + w * v_z * v_z);
     return w;
   }
+
 
   // A row takes the lane where its guess passes within lane_reach of the peer horizontally and
   // the lane's attitude bounds fit the knots' own bounds: from lane_first_knot on, or from the
@@ -1331,7 +1331,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::map<AgentId, Recovery> lane_recovery_;  // in the peer's lane metric
   std::map<AgentId, double> lane_speed_;       // the relative speed bound in that metric [m/s]
   std::vector<char> lane_knot_;                // knots whose roll and pitch a lane row bounds
-  double lane_own_extent_ = 0.0;               // E_own [m]
+  double lane_own_extent_ = 0.0;               // E, the lane's bound [m]
+  double own_guess_extent_ = 0.0;              // the largest at the guess's knots [m]
   std::vector<int> hess_rows_, hess_cols_;
   std::vector<int> hess_lookup_;  ///< lower triangle by lower(r, c): entry number, -1 if none
   std::vector<int> interval_index_;
