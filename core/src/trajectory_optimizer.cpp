@@ -284,7 +284,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     for (const auto& [peer, r] : lane_recovery_) peers.insert(peer);
     return static_cast<int>(peers.size());
   }
-  /// Rows that asked for a vertical lane, and the knots whose attitude they bound.
+  /// Rows that took a vertical lane (their knots' roll and pitch are bounded: lane_knot_).
   int lane_rows() const {
     return static_cast<int>(std::count_if(rows_.begin(), rows_.end(),
                                           [](const CollisionRow& r) { return r.vertical_weight > 1.0; }));
