@@ -106,6 +106,11 @@ int main(int argc, char** argv) {
   app.add_option("--relaxed-iterations", attempt_iterations[2],
                  "iteration limit of the retry at --retry-separation (0: --max-iterations)")
       ->check(CLI::Range(0, 10000));
+  int cold_gate = -1;
+  app.add_option("--cold-gate", cold_gate,
+                 "the cold retry goes on past this many iterations only if the retry at "
+                 "--retry-separation found no plan (0: no gate; default: the simulator's)")
+      ->check(CLI::Range(0, 10000));
   int stall_iterations[2] = {-1, -1};
   app.add_option("--warm-stall", stall_iterations[0],
                  "the warm attempt gives way to the cold retry when still infeasible after this "
@@ -220,6 +225,7 @@ int main(int argc, char** argv) {
     if (attempt_iterations[0] >= 0) config.warm_max_iterations = attempt_iterations[0];
     if (attempt_iterations[1] >= 0) config.cold_max_iterations = attempt_iterations[1];
     if (attempt_iterations[2] >= 0) config.relaxed_max_iterations = attempt_iterations[2];
+    if (cold_gate >= 0) config.cold_gate_iterations = cold_gate;
     std::printf("wingswarm-sim %s: %d plane(s), %.1f s, seed %llu%s%s\n", scenario.c_str(),
                 config.scenario.planes, config.scenario.duration,
                 static_cast<unsigned long long>(config.seed), out_dir.empty() ? "" : ", run folder ",

@@ -306,6 +306,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool stopped_by_budget() const { return stopped_by_budget_; }
   bool stalled() const { return stalled_; }
   bool cancelled() const { return cancelled_; }
+  bool gated() const { return gated_; }
   double final_cost() const { return final_cost_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
@@ -618,6 +619,17 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (p_.cancel != nullptr && p_.cancel->load(std::memory_order_relaxed)) {
       cancelled_ = true;
       return false;
+    }
+    if (p_.gate_iterations > 0 && p_.gate && iteration >= p_.gate_iterations && !gate_checked_) {
+      gate_checked_ = true;
+      if (!p_.gate(p_.cancel)) {
+        if (p_.cancel != nullptr && p_.cancel->load(std::memory_order_relaxed)) {
+          cancelled_ = true;
+        } else {
+          stopped_by_budget_ = gated_ = true;
+        }
+        return false;
+      }
     }
     if (iteration == 0 && mode == Ipopt::RegularMode) initial_infeasibility_ = inf_pr;
     if (p_.stall_iterations > 0 && iteration >= p_.stall_iterations && !stall_checked_) {
@@ -1351,6 +1363,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   double final_cost_ = 0.0;
   bool stopped_by_budget_ = false;
   bool stalled_ = false, stall_checked_ = false, cancelled_ = false;
+  bool gated_ = false, gate_checked_ = false;
   double initial_infeasibility_ = 0.0;
 
  public:
@@ -1491,6 +1504,11 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     result.message = "max_iterations must be >= 0 (0: the settings' limit)";
     return result;
   }
+  if (problem.gate_iterations < 0) {
+    result.status = SolveStatus::kFailed;
+    result.message = "gate_iterations must be >= 0 (0: no gate)";
+    return result;
+  }
   if (problem.stall_iterations < 0 || !(problem.stall_fraction > 0.0 && problem.stall_fraction <= 1.0)) {
     result.status = SolveStatus::kFailed;
     result.message = "stall_iterations must be >= 0 and stall_fraction in (0, 1]";
@@ -1563,6 +1581,11 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   }
   result.message = "Ipopt status " + std::to_string(static_cast<int>(status));
   if (nlp->cancelled()) result.message += "; cancelled";
+  result.stopped_at_gate = nlp->gated();
+  if (nlp->gated()) {
+    result.message += "; stopped at the gate after " + std::to_string(problem.gate_iterations) +
+                      " iterations";
+  }
   if (nlp->stalled()) {
     result.message += "; stalled: still infeasible after " + std::to_string(problem.stall_iterations) +
                       " iterations";

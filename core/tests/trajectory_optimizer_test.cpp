@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <time.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -758,6 +759,62 @@ TEST(TrajectoryOptimizer, AStallingSolveGivesWayAtItsCheckAndAConvergingOneDoesN
   const PlanResult bad = optimizer.solve(p);
   EXPECT_EQ(bad.status, SolveStatus::kFailed);
   EXPECT_NE(bad.message.find("stall_iterations"), std::string::npos) << bad.message;
+}
+
+// The gate is asked once, at its iteration: a gate that lets the solve go on leaves it as it was,
+// one that does not stops it there, and a gate waiting for an answer gives way to a cancel.
+TEST(TrajectoryOptimizer, AGateIsAskedOnceAtItsIterationAndStopsTheSolveOnlyIfItSaysSo) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  TrajectoryOptimizer optimizer(f.model, s);
+  TrajectoryObstacleMap head_on(1);
+  head_on.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}));
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  p.obstacles = &head_on;
+  const PlanResult plain = optimizer.solve(p);
+  ASSERT_TRUE(plain.usable()) << to_string(plain.status);
+  ASSERT_GT(plain.iterations, 6);
+
+  int asked = 0;
+  p.gate_iterations = 6;
+  p.gate = [&asked](const std::atomic<bool>*) { return ++asked, true; };
+  const PlanResult open = optimizer.solve(p);
+  EXPECT_EQ(asked, 1);
+  ASSERT_TRUE(open.usable()) << to_string(open.status);
+  EXPECT_EQ(open.iterations, plain.iterations) << "an open gate does not change the solve";
+  EXPECT_EQ(open.plan.knot_states().back(), plain.plan.knot_states().back());
+
+  asked = 0;
+  p.gate = [&asked](const std::atomic<bool>*) { return ++asked, false; };
+  const PlanResult shut = optimizer.solve(p);
+  EXPECT_EQ(asked, 1);
+  EXPECT_EQ(shut.status, SolveStatus::kBudgetExceeded) << to_string(shut.status);
+  EXPECT_EQ(shut.iterations, 6);
+  EXPECT_TRUE(shut.plan.empty());
+  EXPECT_NE(shut.message.find("gate"), std::string::npos) << shut.message;
+
+  // A gate that would wait for ever returns once the solve is cancelled (from another thread).
+  std::atomic<bool> cancel{false};
+  p.cancel = &cancel;
+  p.gate = [](const std::atomic<bool>* c) {
+    while (!c->load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return false;
+  };
+  std::thread canceller([&cancel] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    cancel.store(true);
+  });
+  const PlanResult cancelled = optimizer.solve(p);
+  canceller.join();
+  EXPECT_FALSE(cancelled.usable());
+  EXPECT_NE(cancelled.message.find("cancelled"), std::string::npos) << cancelled.message;
+
+  p.cancel = nullptr;
+  p.gate_iterations = -1;
+  const PlanResult bad = optimizer.solve(p);
+  EXPECT_EQ(bad.status, SolveStatus::kFailed);
+  EXPECT_NE(bad.message.find("gate_iterations"), std::string::npos) << bad.message;
 }
 
 TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {

@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -99,6 +101,36 @@ struct PendingMessage {
 // One planning attempt on a thread of its own (SimConfig::parallel_attempts). It solves a copy
 // of the problem, with copies of the peers' plans and of the guess it points to, so that the
 // simulation may go on while an attempt whose result is no longer needed winds down.
+// The outcome of an interval's retry at retry_separation, for the cold retry's gate
+// (SimConfig::cold_gate_iterations): set once on the simulation thread, waited for on the cold
+// retry's. The gate's answer depends only on that outcome, never on when it is asked.
+class RelaxedOutcome {
+ public:
+  void set(bool usable) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      state_ = usable ? kUsable : kNone;
+    }
+    changed_.notify_all();
+  }
+  /// Whether the cold retry goes on past its gate: only if the retry found no plan. Waits for
+  /// the outcome, or until *cancel is set (then false: the attempt is no longer needed).
+  bool cold_goes_on(const std::atomic<bool>* cancel) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (state_ == kUnknown) {
+      if (cancel != nullptr && cancel->load()) return false;
+      changed_.wait_for(lock, std::chrono::milliseconds(1));  // polls the cancel flag
+    }
+    return state_ == kNone;
+  }
+
+ private:
+  enum State { kUnknown, kUsable, kNone };
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  State state_ = kUnknown;
+};
+
 class AttemptThread {
  public:
   AttemptThread() = default;
@@ -292,6 +324,7 @@ void SimConfig::validate() const {
       !(stall_fraction > 0.0 && stall_fraction <= 1.0)) {
     fail("warm_ and cold_stall_iterations must be >= 0 and stall_fraction in (0, 1]");
   }
+  if (cold_gate_iterations < 0) fail("cold_gate_iterations must be >= 0 (0: no gate)");
   if (warm_max_iterations < 0 || cold_max_iterations < 0 || relaxed_max_iterations < 0) {
     fail("warm_, cold_ and relaxed_max_iterations must be >= 0 (0: the planner's limit)");
   }
@@ -419,6 +452,7 @@ std::string to_yaml(const SimConfig& c) {
     << "  # [m]\nretry_goal_box: " << c.retry_goal_box
     << "  # [m]\nwarm_max_iterations: " << c.warm_max_iterations
     << "\ncold_max_iterations: " << c.cold_max_iterations
+    << "\ncold_gate_iterations: " << c.cold_gate_iterations
     << "\nrelaxed_max_iterations: " << c.relaxed_max_iterations
     << "\nwarm_stall_iterations: " << c.warm_stall_iterations
     << "\ncold_stall_iterations: " << c.cold_stall_iterations << "\nstall_fraction: " << c.stall_fraction
@@ -867,6 +901,13 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
   core::PlanningProblem relaxed = *problem;
   relaxed.warm_start_multipliers = false;  // that optimizer's last multipliers are old
   relaxed.max_iterations = config_.relaxed_max_iterations;
+  // The cold retry's gate: past it only if the retry at retry_separation has no plan.
+  std::shared_ptr<RelaxedOutcome> outcome;
+  if (config_.cold_gate_iterations > 0 && s.retry_optimizer) {
+    outcome = std::make_shared<RelaxedOutcome>();
+    cold.gate_iterations = config_.cold_gate_iterations;
+    cold.gate = [outcome](const std::atomic<bool>* c) { return outcome->cold_goes_on(c); };
+  }
   if (w.branch) {
     // A doomed branch's attempts stop at their next iteration (those on a thread of their own,
     // or beside one, stop on that thread's flags instead).
@@ -893,6 +934,7 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
         core::PlanningProblem p = relaxed;
         p.cancel = s.cold_attempt->usable_flag();
         relaxed_result = s.retry_optimizer->solve(p);
+        if (outcome) outcome->set(relaxed_result->usable());
       }
       // The cold retry still running, and what follows if it fails known: fly on meanwhile.
       const bool wait = config_.speculation == Speculation::kAlways ||
@@ -914,11 +956,24 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
         if (kept) s.retry_optimizer->set_multipliers(*kept);
       }
     } else {
+      // One after the other. With the gate the retry at retry_separation comes first (it does not
+      // depend on the cold retry), and is taken only if the cold retry fails, as above.
+      std::optional<core::TrajectoryOptimizer::Multipliers> kept;
+      if (outcome) {
+        kept = s.retry_optimizer->multipliers();
+        relaxed_result = s.retry_optimizer->solve(relaxed);
+        outcome->set(relaxed_result->usable());
+      }
       a.r = s.optimizer->solve(cold);
+      if (a.r.usable() && kept) {
+        s.retry_optimizer->set_multipliers(*kept);
+        relaxed_result.reset();
+      }
     }
     a.interval_iterations += a.r.iterations;
     ++a.attempts;
     ++pl.summary.retries;
+    if (a.r.stopped_at_gate) ++pl.summary.retries_gated;
     if (!a.r.usable() && relaxed_result) take_relaxed(w, i, &a, std::move(*relaxed_result));
   } else if (early) {
     s.cold_attempt->cancel();
@@ -1210,6 +1265,7 @@ void Flight::resolve(World& w, Waiting&& q, long* k, std::size_t* from) {
   if (!cold.usable()) {
     // Kept: it takes w's place, with w's held rows, then the interval's record, then its own.
     a.interval_iterations += cold.iterations;
+    if (cold.stopped_at_gate) ++b.planes[i].summary.retries_gated;
     std::vector<HeldRow> own = std::move(b.held);
     b.held = std::move(w.held);
     b.branch = w.branch;
@@ -1368,6 +1424,7 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
       << "\n    solves: " << p.solves << "\n    solve_wall_mean: " << p.solve_wall_mean
       << "\n    solve_wall_max: " << p.solve_wall_max << "\n    iterations_mean: " << p.iterations_mean
       << "\n    overruns: " << p.overruns << "\n    retries: " << p.retries
+      << "\n    retries_gated: " << p.retries_gated
       << "\n    separation_retries: " << p.separation_retries
       << "\n    separation_rescues: " << p.separation_rescues
       << "\n    republished: " << p.republished << "\n    fallback_plans: " << p.fallback_plans << "\n    altitude_violations: " << p.altitude_violations

@@ -116,6 +116,11 @@ struct SimConfig {
   int warm_max_iterations = 0;
   int cold_max_iterations = 0;
   int relaxed_max_iterations = 0;
+  /// The cold retry's gate (PlanningProblem::gate_iterations; 0: none): after this many
+  /// iterations the cold retry goes on only if the retry at retry_separation found no plan. With
+  /// that retry's plan in hand, a cold retry this long has mostly run to its limit without one;
+  /// without it, the cold retry keeps the full limit, as the interval has nothing else to fly.
+  int cold_gate_iterations = 0;
   /// The stall tests of the warm attempt and of the cold retry (PlanningProblem::stall_iterations,
   /// stall_fraction; 0: none): an attempt that has not removed most of its guess's infeasibility
   /// after this many iterations gives way to the next attempt. The last attempt never stalls.
@@ -157,6 +162,7 @@ struct PlaneSummary {
   std::uint64_t solves = 0;
   std::uint64_t overruns = 0;            ///< solves whose wall time exceeded T
   std::uint64_t retries = 0;             ///< cold retries after a failed warm solve
+  std::uint64_t retries_gated = 0;       ///< of which stopped at their gate (cold_gate_iterations)
   std::uint64_t separation_retries = 0;  ///< retries at retry_separation
   std::uint64_t separation_rescues = 0;  ///< of which gave a usable plan
   std::uint64_t republished = 0;         ///< current plans sent again after a failed solve

@@ -174,6 +174,13 @@ struct PlanningProblem {
   /// kFailed, "cancelled"). For a caller running attempts on other threads whose result it may
   /// no longer need.
   const std::atomic<bool>* cancel = nullptr;
+  /// A gate, for a caller with another attempt whose outcome decides how long this one may run:
+  /// at iteration `gate_iterations` (0: never) the solve calls gate(cancel) once, from the
+  /// solving thread, and stops (status kBudgetExceeded) if it returns false. The gate may block
+  /// until that outcome is known; it must return once *cancel is set. Up to the gate the solve is
+  /// the same as one without it, and what the gate decides does not depend on when it is asked.
+  int gate_iterations = 0;
+  std::function<bool(const std::atomic<bool>* cancel)> gate;
 };
 
 enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
@@ -197,6 +204,7 @@ struct PlanResult {
   /// Trajectory-obstacle rows that took a vertical lane (PlannerSettings::lane_margin).
   int lane_rows = 0;
   double cost = 0.0;
+  bool stopped_at_gate = false;   ///< PlanningProblem::gate said no
   std::string message;
   bool usable() const {
     return status == SolveStatus::kSolved || status == SolveStatus::kAcceptable;
