@@ -98,9 +98,6 @@ struct PendingMessage {
   core::SharedPlan plan;
 };
 
-// One planning attempt on a thread of its own (SimConfig::parallel_attempts). It solves a copy
-// of the problem, with copies of the peers' plans and of the guess it points to, so that the
-// simulation may go on while an attempt whose result is no longer needed winds down.
 // The outcome of an interval's retry at retry_separation, for the cold retry's gate
 // (SimConfig::cold_gate_iterations): set once on the simulation thread, waited for on the cold
 // retry's. The gate's answer depends only on that outcome, never on when it is asked.
@@ -131,6 +128,9 @@ class RelaxedOutcome {
   State state_ = kUnknown;
 };
 
+// One planning attempt on a thread of its own (SimConfig::parallel_attempts). It solves a copy
+// of the problem, with copies of the peers' plans and of the guess it points to, so that the
+// simulation may go on while an attempt whose result is no longer needed winds down.
 class AttemptThread {
  public:
   AttemptThread() = default;
