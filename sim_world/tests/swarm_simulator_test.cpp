@@ -252,42 +252,49 @@ SimConfig four_seconds_of_box3(const std::string& dir) {
   return c;
 }
 
-// With and without the cold retry's gate (at 40 iterations, so that it stops some in 4 s): the
-// gate waits for the retry at the smaller separation run beside the cold retry, and one after
-// the other that retry runs first; either way the same attempts are taken.
-TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
-  const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_attempts").string();
-  for (int gate : {0, 40}) {
-    SimConfig c = four_seconds_of_box3(base + "_after");
-    c.cold_gate_iterations = gate;
-    c.parallel_attempts = false;
-    const SimResult after = run_simulation(c);
-    c = four_seconds_of_box3(base + "_beside");
-    c.cold_gate_iterations = gate;
-    c.speculation = Speculation::kOff;
-    const SimResult beside = run_simulation(c);
-    expect_same_flight(after, base + "_after", beside, base + "_beside");
-    std::uint64_t retries = 0, gated = 0, separation_retries = 0, rescues = 0;
-    for (const PlaneSummary& p : after.planes) {
-      retries += p.retries;
-      gated += p.retries_gated;
-      separation_retries += p.separation_retries;
-      rescues += p.separation_rescues;
-    }
-    // Both paths were taken: a cold retry that gave the plan, and the retry after a failed one.
-    EXPECT_GT(retries, separation_retries);
-    EXPECT_GT(separation_retries, 0u);
-    EXPECT_GT(rescues, 0u);
-    if (gate > 0) {
-      EXPECT_GT(gated, 0u) << "no cold retry stopped at its gate";
-    } else {
-      EXPECT_EQ(gated, 0u);
-    }
-    EXPECT_EQ(after.speculations, 0u);
-    EXPECT_EQ(beside.speculations, 0u);
-    std::filesystem::remove_all(base + "_after");
-    std::filesystem::remove_all(base + "_beside");
+// 4 s of the 3-plane box side by side and one after the other, with the cold retry's gate at
+// `gate` iterations (0: none): the gate waits for the retry at the smaller separation run beside
+// the cold retry, and one after the other that retry runs first; either way the same attempts
+// are taken. Returns the cold retries stopped at the gate.
+std::uint64_t expect_attempts_side_by_side_as_one_after_the_other(int gate) {
+  // A folder of its own per gate: ctest runs the tests as processes side by side.
+  const std::string base = (std::filesystem::temp_directory_path() /
+                            ("wingswarm_sim_attempts_gate" + std::to_string(gate))).string();
+  SimConfig c = four_seconds_of_box3(base + "_after");
+  c.cold_gate_iterations = gate;
+  c.parallel_attempts = false;
+  const SimResult after = run_simulation(c);
+  c = four_seconds_of_box3(base + "_beside");
+  c.cold_gate_iterations = gate;
+  c.speculation = Speculation::kOff;
+  const SimResult beside = run_simulation(c);
+  expect_same_flight(after, base + "_after", beside, base + "_beside");
+  std::uint64_t retries = 0, gated = 0, separation_retries = 0, rescues = 0;
+  for (const PlaneSummary& p : after.planes) {
+    retries += p.retries;
+    gated += p.retries_gated;
+    separation_retries += p.separation_retries;
+    rescues += p.separation_rescues;
   }
+  // Both paths were taken: a cold retry that gave the plan, and the retry after a failed one.
+  EXPECT_GT(retries, separation_retries);
+  EXPECT_GT(separation_retries, 0u);
+  EXPECT_GT(rescues, 0u);
+  EXPECT_EQ(after.speculations, 0u);
+  EXPECT_EQ(beside.speculations, 0u);
+  std::filesystem::remove_all(base + "_after");
+  std::filesystem::remove_all(base + "_beside");
+  return gated;
+}
+
+TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
+  EXPECT_EQ(expect_attempts_side_by_side_as_one_after_the_other(0), 0u);
+}
+
+// At 40 iterations, so that the gate stops some cold retries within 4 s.
+TEST(SwarmSimulator, AttemptsBesideEachOtherStopAtTheColdRetrysGateAsOneAfterTheOther) {
+  EXPECT_GT(expect_attempts_side_by_side_as_one_after_the_other(40), 0u)
+      << "no cold retry stopped at its gate";
 }
 
 TEST(SwarmSimulator, BranchesFlownAheadOfAColdRetryLeaveTheRunAsItWas) {
