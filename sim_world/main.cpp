@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
   int cold_gate = -1;
   app.add_option("--cold-gate", cold_gate,
                  "the cold retry goes on past this many iterations only if the retry at "
-                 "--retry-separation found no plan (0: no gate; default: the simulator's)")
+                 "--retry-separation found no plan (0: no gate; default 1: that retry comes first)")
       ->check(CLI::Range(0, 10000));
   int stall_iterations[2] = {-1, -1};
   app.add_option("--warm-stall", stall_iterations[0],

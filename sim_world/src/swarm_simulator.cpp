@@ -244,6 +244,9 @@ struct PlaneSolvers {
   // SimConfig::parallel_attempts: the cold retry's optimizer (the planner's settings) and its
   // thread, declared after it so that the thread is joined before the optimizer goes.
   std::unique_ptr<core::TrajectoryOptimizer> cold_optimizer;
+  // With the cold retry's gate, the retry at retry_separation runs beside the warm attempt
+  // instead, on the same thread, with this optimizer of its own (retry_optimizer's settings).
+  std::unique_ptr<core::TrajectoryOptimizer> relaxed_optimizer;
   std::unique_ptr<AttemptThread> cold_attempt;
 };
 
@@ -705,6 +708,9 @@ Flight::Flight(const SimConfig& config)
         relaxed.final_box(kPx + a) = std::max(relaxed.final_box(kPx + a), config_.retry_goal_box);
       }
       s.retry_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, relaxed);
+      if (attempts_side_by_side(config_) && config_.cold_gate_iterations > 0) {
+        s.relaxed_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, relaxed);
+      }
     }
     if (attempts_side_by_side(config_)) {
       s.cold_optimizer = std::make_unique<core::TrajectoryOptimizer>(nominal_, config_.planner);
@@ -918,14 +924,33 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
   // holds the second core, else only once the warm attempt has failed.
   const bool threaded = cold_due && s.cold_attempt != nullptr && !awaited(*s.cold_attempt);
   const bool early = threaded && second_core_free();
-  if (early) s.cold_attempt->start(s.cold_optimizer.get(), cold);
+  // With the gate, the retry at retry_separation is wanted whenever the warm attempt fails (the
+  // cold retry goes past its gate only if that retry has no plan), so it is the one started
+  // beside the warm attempt, and the cold retry runs after it, on this thread, as one after the
+  // other. No branch is flown: nothing is left running once the interval's attempts are known.
+  const bool relaxed_early = early && outcome != nullptr && s.relaxed_optimizer != nullptr;
+  if (relaxed_early) {
+    s.cold_attempt->start(s.relaxed_optimizer.get(), relaxed);
+  } else if (early) {
+    s.cold_attempt->start(s.cold_optimizer.get(), cold);
+  }
 
   a.r = s.optimizer->solve(first);
   a.first_status = a.r.status;
   a.interval_iterations = a.r.iterations;
   if (!a.r.usable() && cold_due) {
     std::optional<core::PlanResult> relaxed_result;  // run beside the cold attempt
-    if (threaded) {
+    if (relaxed_early) {
+      relaxed_result = s.cold_attempt->result();
+      outcome->set(relaxed_result->usable());
+      a.r = s.optimizer->solve(cold);  // stops at its gate if the retry has a plan
+      if (a.r.usable()) {
+        relaxed_result.reset();
+      } else if (relaxed_result->usable()) {
+        // As if the retry had run on its usual optimizer.
+        s.retry_optimizer->set_multipliers(s.relaxed_optimizer->multipliers());
+      }
+    } else if (threaded) {
       if (!early) s.cold_attempt->start(s.cold_optimizer.get(), cold);
       // The last attempt beside the cold one, stopped as soon as that one has a plan.
       std::optional<core::TrajectoryOptimizer::Multipliers> kept;

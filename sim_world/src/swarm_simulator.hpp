@@ -90,13 +90,17 @@ struct SimConfig {
   /// one after the other (the first usable, in that order), and so are the multipliers left for
   /// the next warm start and every count: runs are identical bit for bit, only sooner on a
   /// machine with a second core. Not with MUMPS, which is not reentrant (one after the other).
+  /// With the cold retry's gate (the default) it is the retry at retry_separation that starts
+  /// beside the warm attempt, and the cold retry runs after it (cold_gate_iterations).
   bool parallel_attempts = true;
   /// With parallel attempts: when the warm attempt has failed and the retry at retry_separation
   /// has ended while the cold retry still runs, the simulation flies on meanwhile in a copy (a
   /// branch, planning on the first core) as if the cold retry fails, which it mostly does after
   /// running to its limit. When it ends, the branch is kept if it failed, and thrown away if it
   /// gave the plan (the flight goes back to that interval). Runs are identical bit for bit to
-  /// kOff but for the wall-clock columns and overrun events (docs/controller.md).
+  /// kOff but for the wall-clock columns and overrun events (docs/controller.md). Only without
+  /// the cold retry's gate (cold_gate_iterations = 0): with it, the cold retry runs after the
+  /// retry at retry_separation and no interval waits for a cold retry on another thread.
   Speculation speculation = Speculation::kOn;
   /// A solve still failed (after the cold retry) is retried once more, from the same guess, at
   /// this smaller separation (a second optimizer per plane): a plan that keeps 0.7 m beats a
@@ -120,7 +124,12 @@ struct SimConfig {
   /// iterations the cold retry goes on only if the retry at retry_separation found no plan. With
   /// that retry's plan in hand, a cold retry this long has mostly run to its limit without one;
   /// without it, the cold retry keeps the full limit, as the interval has nothing else to fly.
-  int cold_gate_iterations = 0;
+  /// At 1, the default, a failed warm attempt is followed by the retry at retry_separation, and
+  /// the cold retry runs on only if that one fails: an encounter the warm attempt cannot solve
+  /// is flown at the paper's 2 rho = 0.7 m rather than after a cold retry that mostly runs to its
+  /// limit. Over seeds 1-5 of the 3- and 4-plane boxes this took a third of the iterations and
+  /// left no collision (docs/controller.md, "The retry at 0.7 m before the cold one").
+  int cold_gate_iterations = 1;
   /// The stall tests of the warm attempt and of the cold retry (PlanningProblem::stall_iterations,
   /// stall_fraction; 0: none): an attempt that has not removed most of its guess's infeasibility
   /// after this many iterations gives way to the next attempt. The last attempt never stalls.

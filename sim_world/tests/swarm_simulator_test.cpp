@@ -240,8 +240,9 @@ void expect_same_flight(const SimResult& a, const std::string& dir_a, const SimR
   EXPECT_EQ(events_but_overruns(dir_a), events_but_overruns(dir_b));
 }
 
-// Seed 1's 3-plane box over 4 s (loss 0.1): in it warm attempts fail and cold retries give the
-// plan (the retries at the smaller separation started beside them are stopped), the next warm
+// Seed 1's 3-plane box over 4 s (loss 0.1): in it, without the cold retry's default gate (at 1,
+// which takes the retry at the smaller separation first), warm attempts fail and cold retries
+// give the plan (the retries at the smaller separation started beside them are stopped), the next warm
 // attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other intervals
 // need all three attempts.
 SimConfig four_seconds_of_box3(const std::string& dir) {
@@ -301,14 +302,19 @@ TEST(SwarmSimulator, BranchesFlownAheadOfAColdRetryLeaveTheRunAsItWas) {
   // kAlways branches at every interval that waits for a cold retry, whether or not it has ended,
   // and flies each branch at least one interval on: the cold retries that fail keep their
   // branches, those that give the plan throw theirs away, on any machine. kOn branches only
-  // where the cold retry is still running (this machine's speed decides where).
+  // where the cold retry is still running (this machine's speed decides where). Without the
+  // cold retry's gate, so that cold retries give plans after failed warm attempts (with the
+  // default gate they do so only where the retry at retry_separation fails, which these 4 s of
+  // flight never see) and branches are thrown away too.
   const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_branches").string();
   SimConfig c = four_seconds_of_box3(base + "_off");
+  c.cold_gate_iterations = 0;
   c.speculation = Speculation::kOff;
   const SimResult off = run_simulation(c);
   for (Speculation mode : {Speculation::kAlways, Speculation::kOn}) {
     const std::string dir = base + "_" + to_string(mode);
     c = four_seconds_of_box3(dir);
+    c.cold_gate_iterations = 0;
     c.speculation = mode;
     const SimResult r = run_simulation(c);
     expect_same_flight(off, base + "_off", r, dir);
