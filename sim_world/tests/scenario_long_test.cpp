@@ -1,6 +1,7 @@
 // The result targets: 120 s flights, seeds 1-5, moderate noise and 5 % model error,
 // plan messages lost (10 %), delayed (10-20 ms) and reordered (5 %) (label scenario-long; not
-// run by CI: 5-15 minutes per multi-plane flight on the shared development machine today).
+// run by CI: half a minute to two minutes per multi-plane flight on the development machine on
+// 17 Dec, two at a time).
 // The real-time target (a 3-plane box at least 3x faster than real time) is a performance
 // figure, not a test: it depends on the machine and its load, so the flight prints its ratio
 // (summary_text) and docs/controller.md records it with the load.
