@@ -939,7 +939,7 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
   a.first_status = a.r.status;
   a.interval_iterations = a.r.iterations;
   if (!a.r.usable() && cold_due) {
-    std::optional<core::PlanResult> relaxed_result;  // run beside the cold attempt
+    std::optional<core::PlanResult> relaxed_result;  // beside the warm or the cold attempt
     if (relaxed_early) {
       relaxed_result = s.cold_attempt->result();
       outcome->set(relaxed_result->usable());

@@ -242,9 +242,9 @@ void expect_same_flight(const SimResult& a, const std::string& dir_a, const SimR
 
 // Seed 1's 3-plane box over 4 s (loss 0.1): in it, without the cold retry's default gate (at 1,
 // which takes the retry at the smaller separation first), warm attempts fail and cold retries
-// give the plan (the retries at the smaller separation started beside them are stopped), the next warm
-// attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other intervals
-// need all three attempts.
+// give the plan (the retries at the smaller separation started beside them are stopped), the
+// next warm attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other
+// intervals need all three attempts.
 SimConfig four_seconds_of_box3(const std::string& dir) {
   SimConfig c = short_config(3, 4.0);
   c.messages.loss = 0.1;
