@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <limits>
 #include <sstream>
 
 #include "wingswarm/dds/conversions.hpp"
@@ -44,9 +45,10 @@ void Gateway::run(const std::atomic<bool>& stop) {
   while (!stop.load()) step(kPollInterval);
 }
 
-bool Gateway::stream_alive(double now) const {
-  const double last = natnet_ ? natnet_->last_frame_receipt() : vrpn_->last_pose_receipt();
-  return now - last <= config_.silence_timeout();
+double Gateway::stream_receipt() const {
+  if (natnet_) return natnet_->last_frame_receipt();
+  // A closed connection is a stopped stream, however recent its last pose.
+  return vrpn_->connected() ? vrpn_->last_pose_receipt() : -std::numeric_limits<double>::infinity();
 }
 
 void Gateway::step(double max_wait) {
@@ -56,7 +58,9 @@ void Gateway::step(double max_wait) {
     vrpn_->poll(max_wait, *this);
   }
   const double now = clock_();
-  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_alive(now))) {
+  // Half a frame: the bodies of one frame arrive together, the next frame a period later.
+  const double margin = 0.5 / config_.frame_rate;
+  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_receipt(), margin)) {
     publish(s);
   }
 }

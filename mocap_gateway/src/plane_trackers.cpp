@@ -77,10 +77,13 @@ std::optional<core::MeasuredState> PlaneTrackers::observe(const RigidBodyObserva
 }
 
 std::vector<core::MeasuredState> PlaneTrackers::check_silence(double now, double timeout,
-                                                              bool stream_alive) {
+                                                              double stream_receipt, double margin) {
   std::vector<core::MeasuredState> out;
-  const auto quality = stream_alive ? core::StateQuality::kTrackingLost : core::StateQuality::kStale;
+  const bool stream_alive = now - stream_receipt <= timeout;
   for (auto& plane : planes_) {
+    const bool others_went_on = stream_receipt - plane.estimator.last_receipt() >= margin;
+    const auto quality = stream_alive && others_went_on ? core::StateQuality::kTrackingLost
+                                                        : core::StateQuality::kStale;
     if (auto s = plane.estimator.check_silence(now, timeout, quality)) out.push_back(*s);
   }
   return out;

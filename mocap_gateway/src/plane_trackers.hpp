@@ -55,9 +55,14 @@ class PlaneTrackers {
   /// The state of the plane this rigid body is bound to, if any and if publishable.
   std::optional<core::MeasuredState> observe(const RigidBodyObservation& body);
 
-  /// Invalid states for planes silent for longer than `timeout` [s] at swarm time `now` [s]:
-  /// kTrackingLost if the stream itself is alive, kStale if it is silent too.
-  std::vector<core::MeasuredState> check_silence(double now, double timeout, bool stream_alive);
+  /// Invalid states for planes silent for longer than `timeout` [s] at swarm time `now` [s].
+  /// `stream_receipt` is when the stream last delivered anything (-infinity once its connection
+  /// is closed). A plane is kTrackingLost if the stream went on for at least `margin` [s] after
+  /// the plane's last sample and is itself not silent; otherwise the whole stream stopped and
+  /// the plane is kStale. The margin keeps a stream that stops mid-frame (VRPN sends each body
+  /// in its own message) from calling the bodies sent first lost.
+  std::vector<core::MeasuredState> check_silence(double now, double timeout, double stream_receipt,
+                                                 double margin);
 
   /// Every plane restarts differentiation (server restarted, new connection).
   void restart();

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "plane_trackers.hpp"
 
 namespace wingswarm::mocap {
@@ -71,16 +73,44 @@ TEST(PlaneTrackers, SilenceIsTrackingLostWhileTheStreamLivesAndStaleWhenItDies) 
   t.set_rigid_body_names({{3, "Alpha"}});
   t.observe(natnet_body(3, 1.0, 0.0));
   t.observe(natnet_body(7, 1.0, 0.0));
-  EXPECT_TRUE(t.check_silence(101.010, 0.015, true).empty());
+  EXPECT_TRUE(t.check_silence(101.010, 0.015, 101.001, 0.005).empty());
   t.observe(natnet_body(7, 1.01, 0.0));  // only body 7 keeps coming
-  const auto lost = t.check_silence(101.0175, 0.015, true);
+  const auto lost = t.check_silence(101.0175, 0.015, 101.011, 0.005);
   ASSERT_EQ(lost.size(), 1u);
   EXPECT_EQ(lost[0].agent_id, 1u);
   EXPECT_EQ(lost[0].quality, core::StateQuality::kTrackingLost);
-  const auto stale = t.check_silence(101.03, 0.015, false);
+  const auto stale = t.check_silence(101.03, 0.015, 101.011, 0.005);
   ASSERT_EQ(stale.size(), 1u);
   EXPECT_EQ(stale[0].agent_id, 2u);
   EXPECT_EQ(stale[0].quality, core::StateQuality::kStale);
+}
+
+TEST(PlaneTrackers, AStreamThatStopsMidFrameIsStaleForTheBodiesSentFirst) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  auto alpha = natnet_body(3, 1.0, 0.0);
+  auto bravo = natnet_body(7, 1.0, 0.0);
+  bravo.receipt = alpha.receipt + 0.0003;  // VRPN: Bravo's message came in a later read
+  t.observe(alpha);
+  t.observe(bravo);
+  // Alpha times out first while the stream's last receipt (Bravo's) is not yet a timeout old.
+  const auto first = t.check_silence(alpha.receipt + 0.0151, 0.015, bravo.receipt, 0.005);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].agent_id, 1u);
+  EXPECT_EQ(first[0].quality, core::StateQuality::kStale);
+  const auto second = t.check_silence(bravo.receipt + 0.0151, 0.015, bravo.receipt, 0.005);
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].quality, core::StateQuality::kStale);
+}
+
+TEST(PlaneTrackers, AClosedConnectionIsStaleEvenRightAfterItsLastSample) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  auto bravo = natnet_body(7, 1.0, 0.0);
+  t.observe(bravo);
+  const double closed = -std::numeric_limits<double>::infinity();
+  const auto s = t.check_silence(bravo.receipt + 0.016, 0.015, closed, 0.005);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].quality, core::StateQuality::kStale);
 }
 
 TEST(PlaneTrackers, DuplicateBindingsAreAClearError) {
