@@ -252,6 +252,68 @@ WINGSWARM_KERNEL void sub_products(double* y, int n, const double* const* x, con
   }
 }
 
+// y_q -= a[q] x for four columns q at once, x loaded once per row: per entry the one
+// subtraction of sub_scaled.
+WINGSWARM_KERNEL void sub_scaled4(double* __restrict y0, double* __restrict y1,
+                                   double* __restrict y2, double* __restrict y3,
+                                   const double* __restrict x, const double* a, int n) {
+  const double a0 = a[0], a1 = a[1], a2 = a[2], a3 = a[3];
+  for (int i = 0; i < n; ++i) {
+    const double xi = x[i];
+    y0[i] -= a0 * xi;
+    y1[i] -= a1 * xi;
+    y2[i] -= a2 * xi;
+    y3[i] -= a3 * xi;
+  }
+}
+
+// Four doubles in a vector register (two under SSE2), loaded from and stored to any address;
+// element-wise arithmetic on them is that of the doubles, bit for bit.
+typedef double V4 __attribute__((vector_size(32), aligned(8), may_alias));
+
+// sub_products for four columns q at once over the same rows, each x[t] loaded once for all
+// four: y_q -= sum over t (in order) of c[4 t + q] x[t]. A zero coefficient leaves an entry as it
+// was (a Schur-complement entry is never -0: it starts as +0 or a sum and only ever has products
+// subtracted), so the terms may be the union of the four columns' own.
+WINGSWARM_KERNEL void sub_products4(double* const* y, int n, const double* const* x,
+                                     const double* c, int terms) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    V4 a0 = *reinterpret_cast<const V4*>(y[0] + i), b0 = *reinterpret_cast<const V4*>(y[0] + i + 4);
+    V4 a1 = *reinterpret_cast<const V4*>(y[1] + i), b1 = *reinterpret_cast<const V4*>(y[1] + i + 4);
+    V4 a2 = *reinterpret_cast<const V4*>(y[2] + i), b2 = *reinterpret_cast<const V4*>(y[2] + i + 4);
+    V4 a3 = *reinterpret_cast<const V4*>(y[3] + i), b3 = *reinterpret_cast<const V4*>(y[3] + i + 4);
+    for (int t = 0; t < terms; ++t) {
+      const V4 xa = *reinterpret_cast<const V4*>(x[t] + i);
+      const V4 xb = *reinterpret_cast<const V4*>(x[t] + i + 4);
+      const double* ct = c + 4 * t;
+      a0 -= ct[0] * xa;
+      b0 -= ct[0] * xb;
+      a1 -= ct[1] * xa;
+      b1 -= ct[1] * xb;
+      a2 -= ct[2] * xa;
+      b2 -= ct[2] * xb;
+      a3 -= ct[3] * xa;
+      b3 -= ct[3] * xb;
+    }
+    *reinterpret_cast<V4*>(y[0] + i) = a0;
+    *reinterpret_cast<V4*>(y[0] + i + 4) = b0;
+    *reinterpret_cast<V4*>(y[1] + i) = a1;
+    *reinterpret_cast<V4*>(y[1] + i + 4) = b1;
+    *reinterpret_cast<V4*>(y[2] + i) = a2;
+    *reinterpret_cast<V4*>(y[2] + i + 4) = b2;
+    *reinterpret_cast<V4*>(y[3] + i) = a3;
+    *reinterpret_cast<V4*>(y[3] + i + 4) = b3;
+  }
+  for (; i < n; ++i) {
+    for (int q = 0; q < 4; ++q) {
+      double acc = y[q][i];
+      for (int t = 0; t < terms; ++t) acc -= c[4 * t + q] * x[t][i];
+      y[q][i] = acc;
+    }
+  }
+}
+
 WINGSWARM_KERNEL double abs_max(const double* x, int n) {
   double m = 0.0;
   for (int i = 0; i < n; ++i) m = std::max(m, std::abs(x[i]));
@@ -310,13 +372,25 @@ class Front {
   // Eliminates the 1x1 pivot at position k for the columns before `cols` (f: all): they get
   // their Schur complement updates and column k its L entries in their rows. The rest waits for
   // update_trailing(). Returns 1 / d.
+  // Columns are updated four at a time where they can be (the rows all four share at once).
   double pivot1(int k, int cols) {
     const double inv = 1.0 / at(k, k);
+    int group[4];
+    double l[4];
+    int g = 0;
     for (int j = k + 1; j < cols; ++j) {
       const double ljk = at(j, k) * inv;
       if (ljk == 0.0) continue;
-      sub_scaled(&at(j, j), &at(j, k), ljk, f_ - j);
+      group[g] = j;
+      l[g] = ljk;
+      if (++g < 4) continue;
+      g = 0;
+      const int j3 = group[3];
+      for (int q = 0; q < 3; ++q) sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], j3 - group[q]);
+      sub_scaled4(&at(j3, group[0]), &at(j3, group[1]), &at(j3, group[2]), &at(j3, j3), &at(j3, k), l,
+                  f_ - j3);
     }
+    for (int q = 0; q < g; ++q) sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], f_ - group[q]);
     for (int j = k + 1; j < cols; ++j) at(j, k) *= inv;
     return inv;
   }
@@ -324,9 +398,38 @@ class Front {
   // After 1x1 pivots at positions [0, p) with inverses inv, made by pivot1(k, cols): the columns
   // [cols, f) get the updates of all p pivots, in pivot order (so every entry sees the same
   // operations as with pivot1(k, f)), then the pivots' columns their L entries in those rows.
+  // Four columns at a time share the loads of the pivots' columns below the fourth's diagonal.
   void update_trailing(int p, int cols, const double* inv, std::vector<const double*>* x,
                        std::vector<double>* c) {
-    for (int j = cols; j < f_; ++j) {
+    int j = cols;
+    for (; j + 4 <= f_; j += 4) {
+      x->clear();
+      c->clear();
+      for (int t = 0; t < p; ++t) {
+        double lq[4];
+        bool any = false;
+        for (int q = 0; q < 4; ++q) {
+          lq[q] = at(j + q, t) * inv[t];
+          any = any || lq[q] != 0.0;
+        }
+        if (!any) continue;
+        x->push_back(&at(0, t));
+        c->insert(c->end(), lq, lq + 4);
+      }
+      const int terms = static_cast<int>(x->size());
+      // The rows above the fourth column's diagonal, entry by entry.
+      for (int q = 0; q < 3; ++q) {
+        for (int i = j + q; i < j + 3; ++i) {
+          double acc = at(i, j + q);
+          for (int t = 0; t < terms; ++t) acc -= (*c)[4 * t + q] * (*x)[t][i];
+          at(i, j + q) = acc;
+        }
+      }
+      for (int t = 0; t < terms; ++t) (*x)[t] += j + 3;
+      double* y[4] = {&at(j + 3, j), &at(j + 3, j + 1), &at(j + 3, j + 2), &at(j + 3, j + 3)};
+      sub_products4(y, f_ - j - 3, x->data(), c->data(), terms);
+    }
+    for (; j < f_; ++j) {
       x->clear();
       c->clear();
       for (int t = 0; t < p; ++t) {
