@@ -914,6 +914,21 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
     cold.gate_iterations = config_.cold_gate_iterations;
     cold.gate = [outcome](const std::atomic<bool>* c) { return outcome->cold_goes_on(c); };
   }
+  // A gate of one iteration answered before the cold retry starts (it always is: the retry at
+  // retry_separation runs first or beside the warm attempt): with that retry's plan in hand, the
+  // cold retry would stop at its first iteration's callback, which Ipopt calls before it tests
+  // convergence, so it could give a plan only if the straight-line guess were already optimal.
+  // It is not started; it counts as a retry stopped at its gate, after no iterations.
+  auto cold_retry = [&](bool relaxed_usable) {
+    if (relaxed_usable && outcome != nullptr && cold.gate_iterations == 1) {
+      core::PlanResult r;
+      r.status = core::SolveStatus::kBudgetExceeded;
+      r.stopped_at_gate = true;
+      r.message = "not started: the retry at the retry separation has a plan (a gate of 1 iteration)";
+      return r;
+    }
+    return s.optimizer->solve(cold);
+  };
   if (w.branch) {
     // A doomed branch's attempts stop at their next iteration (those on a thread of their own,
     // or beside one, stop on that thread's flags instead).
@@ -943,7 +958,7 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
     if (relaxed_early) {
       relaxed_result = s.cold_attempt->result();
       outcome->set(relaxed_result->usable());
-      a.r = s.optimizer->solve(cold);  // stops at its gate if the retry has a plan
+      a.r = cold_retry(relaxed_result->usable());  // stops at its gate if the retry has a plan
       if (a.r.usable()) {
         relaxed_result.reset();
       } else if (relaxed_result->usable()) {
@@ -989,7 +1004,7 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
         relaxed_result = s.retry_optimizer->solve(relaxed);
         outcome->set(relaxed_result->usable());
       }
-      a.r = s.optimizer->solve(cold);
+      a.r = cold_retry(relaxed_result && relaxed_result->usable());
       if (a.r.usable() && kept) {
         s.retry_optimizer->set_multipliers(*kept);
         relaxed_result.reset();

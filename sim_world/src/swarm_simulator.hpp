@@ -127,7 +127,8 @@ struct SimConfig {
   /// At 1, the default, a failed warm attempt is followed by the retry at retry_separation, and
   /// the cold retry runs on only if that one fails: an encounter the warm attempt cannot solve
   /// is flown at the paper's 2 rho = 0.7 m rather than after a cold retry that mostly runs to its
-  /// limit. Over seeds 1-5 of the 3- and 4-plane boxes this took a third of the iterations and
+  /// limit. At 1 the gate's answer is known before the cold retry would start, and a cold retry
+  /// whose gate is closed is not started (its one iteration would end at the gate). Over seeds 1-5 of the 3- and 4-plane boxes this took a third of the iterations and
   /// left no collision (docs/controller.md, "The retry at 0.7 m before the cold one").
   int cold_gate_iterations = 1;
   /// The stall tests of the warm attempt and of the cold retry (PlanningProblem::stall_iterations,
@@ -171,7 +172,8 @@ struct PlaneSummary {
   std::uint64_t solves = 0;
   std::uint64_t overruns = 0;            ///< solves whose wall time exceeded T
   std::uint64_t retries = 0;             ///< cold retries after a failed warm solve
-  std::uint64_t retries_gated = 0;       ///< of which stopped at their gate (cold_gate_iterations)
+  /// Of which stopped at their gate, or not started behind a closed gate of 1 iteration.
+  std::uint64_t retries_gated = 0;
   std::uint64_t separation_retries = 0;  ///< retries at retry_separation
   std::uint64_t separation_rescues = 0;  ///< of which gave a usable plan
   std::uint64_t republished = 0;         ///< current plans sent again after a failed solve

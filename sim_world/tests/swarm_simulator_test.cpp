@@ -298,6 +298,44 @@ TEST(SwarmSimulator, AttemptsBesideEachOtherStopAtTheColdRetrysGateAsOneAfterThe
       << "no cold retry stopped at its gate";
 }
 
+// The default gate of 1 iteration: where the retry at the smaller separation has a plan, the cold
+// retry is not started. A gate of 2 starts it and stops it at its gate; the flight is the same,
+// every column of plans.csv but the wall clocks and iterations_all too, and the gate of 1 spends
+// fewer iterations.
+TEST(SwarmSimulator, AColdRetryBehindAClosedGateOfOneIsNotStartedAndFliesAsAGateOfTwo) {
+  const std::string base =
+      (std::filesystem::temp_directory_path() / "wingswarm_sim_gate_not_started").string();
+  SimConfig c = four_seconds_of_box3(base + "_1");
+  ASSERT_EQ(c.cold_gate_iterations, 1);
+  const SimResult one = run_simulation(c);
+  c = four_seconds_of_box3(base + "_2");
+  c.cold_gate_iterations = 2;
+  const SimResult two = run_simulation(c);
+  ASSERT_EQ(one.planes.size(), two.planes.size());
+  std::uint64_t gated = 0;
+  double iterations_one = 0.0, iterations_two = 0.0;
+  for (std::size_t i = 0; i < one.planes.size(); ++i) {
+    EXPECT_EQ(one.planes[i].solves, two.planes[i].solves);
+    EXPECT_EQ(one.planes[i].retries, two.planes[i].retries);
+    EXPECT_EQ(one.planes[i].retries_gated, two.planes[i].retries_gated);
+    EXPECT_EQ(one.planes[i].separation_rescues, two.planes[i].separation_rescues);
+    gated += one.planes[i].retries_gated;
+    iterations_one += one.planes[i].iterations_mean * static_cast<double>(one.planes[i].solves);
+    iterations_two += two.planes[i].iterations_mean * static_cast<double>(two.planes[i].solves);
+  }
+  EXPECT_GT(gated, 0u) << "no cold retry behind a closed gate";
+  // Each gated retry of the gate of 2 ran its two iterations; the gate of 1 ran none.
+  EXPECT_NEAR(iterations_two - iterations_one, 2.0 * static_cast<double>(gated), 1e-6);
+  for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
+                        "distances.csv"}) {
+    EXPECT_EQ(csv_without(base + "_1/" + f, {}), csv_without(base + "_2/" + f, {})) << f;
+  }
+  const std::vector<std::string> drop = {"solve_wall_time", "solver_time", "overrun", "iterations_all"};
+  EXPECT_EQ(csv_without(base + "_1/plans.csv", drop), csv_without(base + "_2/plans.csv", drop));
+  std::filesystem::remove_all(base + "_1");
+  std::filesystem::remove_all(base + "_2");
+}
+
 TEST(SwarmSimulator, BranchesFlownAheadOfAColdRetryLeaveTheRunAsItWas) {
   // kAlways branches at every interval that waits for a cold retry, whether or not it has ended,
   // and flies each branch at least one interval on: the cold retries that fail keep their
