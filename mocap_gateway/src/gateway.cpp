@@ -5,7 +5,6 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <limits>
 #include <sstream>
 
 #include "wingswarm/dds/conversions.hpp"
@@ -45,10 +44,10 @@ void Gateway::run(const std::atomic<bool>& stop) {
   while (!stop.load()) step(kPollInterval);
 }
 
-double Gateway::stream_receipt() const {
-  if (natnet_) return natnet_->last_frame_receipt();
+bool Gateway::stream_alive(double now) const {
+  if (natnet_) return now - natnet_->last_frame_receipt() <= config_.silence_timeout();
   // A closed connection is a stopped stream, however recent its last pose.
-  return vrpn_->connected() ? vrpn_->last_pose_receipt() : -std::numeric_limits<double>::infinity();
+  return vrpn_->connected() && now - vrpn_->last_pose_receipt() <= config_.silence_timeout();
 }
 
 void Gateway::step(double max_wait) {
@@ -58,9 +57,9 @@ void Gateway::step(double max_wait) {
     vrpn_->poll(max_wait, *this);
   }
   const double now = clock_();
-  // Half a frame: the bodies of one frame arrive together, the next frame a period later.
+  // Half a frame of the server's time: the bodies of one frame share it, the next is a period on.
   const double margin = 0.5 / config_.frame_rate;
-  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_receipt(), margin)) {
+  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_alive(now), margin)) {
     publish(s);
   }
 }

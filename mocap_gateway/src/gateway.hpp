@@ -63,8 +63,8 @@ class Gateway final : private MocapSink {
   void on_rigid_body_names(const std::map<std::int32_t, std::string>& names) override;
   void on_source_restart() override;
   void publish(const core::MeasuredState& s);
-  /// When the stream last delivered anything; -infinity while a VRPN connection is closed.
-  double stream_receipt() const;
+  /// Whether the stream delivered anything within the silence timeout (VRPN: and is connected).
+  bool stream_alive(double now) const;
 
   struct Dds;
   GatewayConfig config_;

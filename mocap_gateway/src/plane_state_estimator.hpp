@@ -76,8 +76,6 @@ class PlaneStateEstimator {
   core::AgentId agent_id() const noexcept { return agent_id_; }
   /// The last state returned (zero before the first).
   const core::MeasuredState& last() const noexcept { return last_; }
-  /// Swarm time of receipt of the last sample seen [s] (0 before the first).
-  double last_receipt() const noexcept { return last_receipt_; }
 
  private:
   core::MeasuredState invalid(double stamp, std::uint64_t frame, core::StateQuality q) noexcept;

@@ -1,5 +1,7 @@
 #include "plane_trackers.hpp"
 
+#include <cmath>
+#include <limits>
 #include <set>
 #include <stdexcept>
 #include <utility>
@@ -56,11 +58,13 @@ PlaneTrackers::Plane* PlaneTrackers::find(const RigidBodyObservation& body) {
 }
 
 std::optional<core::MeasuredState> PlaneTrackers::observe(const RigidBodyObservation& body) {
+  if (std::isfinite(body.source_time)) stream_time_ = body.source_time;
   Plane* plane = find(body);
   if (plane == nullptr) {
     ++unbound_;
     return std::nullopt;
   }
+  if (std::isfinite(body.source_time)) plane->last_time = body.source_time;
   PoseSample sample;
   sample.frame_number = body.frame_number;
   sample.source_time = body.source_time;
@@ -77,11 +81,11 @@ std::optional<core::MeasuredState> PlaneTrackers::observe(const RigidBodyObserva
 }
 
 std::vector<core::MeasuredState> PlaneTrackers::check_silence(double now, double timeout,
-                                                              double stream_receipt, double margin) {
+                                                              bool stream_alive, double margin) {
   std::vector<core::MeasuredState> out;
-  const bool stream_alive = now - stream_receipt <= timeout;
   for (auto& plane : planes_) {
-    const bool others_went_on = stream_receipt - plane.estimator.last_receipt() >= margin;
+    // -inf - -inf is NaN: nothing since the restart, so nothing went on.
+    const bool others_went_on = stream_time_ - plane.last_time >= margin;
     const auto quality = stream_alive && others_went_on ? core::StateQuality::kTrackingLost
                                                         : core::StateQuality::kStale;
     if (auto s = plane.estimator.check_silence(now, timeout, quality)) out.push_back(*s);
@@ -90,7 +94,11 @@ std::vector<core::MeasuredState> PlaneTrackers::check_silence(double now, double
 }
 
 void PlaneTrackers::restart() {
-  for (auto& plane : planes_) plane.estimator.restart();
+  stream_time_ = -std::numeric_limits<double>::infinity();
+  for (auto& plane : planes_) {
+    plane.estimator.restart();
+    plane.last_time = -std::numeric_limits<double>::infinity();
+  }
 }
 
 }  // namespace wingswarm::mocap

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -55,13 +56,15 @@ class PlaneTrackers {
   /// The state of the plane this rigid body is bound to, if any and if publishable.
   std::optional<core::MeasuredState> observe(const RigidBodyObservation& body);
 
-  /// Invalid states for planes silent for longer than `timeout` [s] at swarm time `now` [s].
-  /// `stream_receipt` is when the stream last delivered anything (-infinity once its connection
-  /// is closed). A plane is kTrackingLost if the stream went on for at least `margin` [s] after
-  /// the plane's last sample and is itself not silent; otherwise the whole stream stopped and
-  /// the plane is kStale. The margin keeps a stream that stops mid-frame (VRPN sends each body
-  /// in its own message) from calling the bodies sent first lost.
-  std::vector<core::MeasuredState> check_silence(double now, double timeout, double stream_receipt,
+  /// Invalid states for planes silent for longer than `timeout` [s] of receipt time at swarm
+  /// time `now` [s]. A plane is kTrackingLost if the stream is alive (`stream_alive`: its
+  /// connection open and something received within `timeout`) and has delivered a frame at least
+  /// `margin` [s] of the server's time after the plane's last one (or any frame since a restart
+  /// the plane has not been seen in); otherwise the whole stream stopped with the plane, and it
+  /// is kStale. Server times, not receipt times, tell the two apart: a stream that stops between
+  /// the bodies of one frame (VRPN sends each body in its own message) is stale for all of them,
+  /// and frames that arrive together after a delay are still frames apart.
+  std::vector<core::MeasuredState> check_silence(double now, double timeout, bool stream_alive,
                                                  double margin);
 
   /// Every plane restarts differentiation (server restarted, new connection).
@@ -80,12 +83,14 @@ class PlaneTrackers {
     std::optional<std::int32_t> id;  // NatNet id, configured or resolved from the name
     Eigen::Matrix3d R_RB;
     PlaneStateEstimator estimator;
+    double last_time = -std::numeric_limits<double>::infinity();  // server time, since restart
   };
   Plane* find(const RigidBodyObservation& body);
 
   AxisConversion axes_;
   std::vector<Plane> planes_;
   std::uint64_t unbound_ = 0;
+  double stream_time_ = -std::numeric_limits<double>::infinity();  // latest frame, since restart
 };
 
 }  // namespace wingswarm::mocap

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <limits>
-
 #include "plane_trackers.hpp"
 
 namespace wingswarm::mocap {
@@ -73,13 +71,13 @@ TEST(PlaneTrackers, SilenceIsTrackingLostWhileTheStreamLivesAndStaleWhenItDies) 
   t.set_rigid_body_names({{3, "Alpha"}});
   t.observe(natnet_body(3, 1.0, 0.0));
   t.observe(natnet_body(7, 1.0, 0.0));
-  EXPECT_TRUE(t.check_silence(101.010, 0.015, 101.001, 0.005).empty());
+  EXPECT_TRUE(t.check_silence(101.010, 0.015, true, 0.005).empty());
   t.observe(natnet_body(7, 1.01, 0.0));  // only body 7 keeps coming
-  const auto lost = t.check_silence(101.0175, 0.015, 101.011, 0.005);
+  const auto lost = t.check_silence(101.0175, 0.015, true, 0.005);
   ASSERT_EQ(lost.size(), 1u);
   EXPECT_EQ(lost[0].agent_id, 1u);
   EXPECT_EQ(lost[0].quality, core::StateQuality::kTrackingLost);
-  const auto stale = t.check_silence(101.03, 0.015, 101.011, 0.005);
+  const auto stale = t.check_silence(101.03, 0.015, false, 0.005);
   ASSERT_EQ(stale.size(), 1u);
   EXPECT_EQ(stale[0].agent_id, 2u);
   EXPECT_EQ(stale[0].quality, core::StateQuality::kStale);
@@ -93,23 +91,74 @@ TEST(PlaneTrackers, AStreamThatStopsMidFrameIsStaleForTheBodiesSentFirst) {
   bravo.receipt = alpha.receipt + 0.0003;  // VRPN: Bravo's message came in a later read
   t.observe(alpha);
   t.observe(bravo);
-  // Alpha times out first while the stream's last receipt (Bravo's) is not yet a timeout old.
-  const auto first = t.check_silence(alpha.receipt + 0.0151, 0.015, bravo.receipt, 0.005);
+  // Alpha times out first, the stream still alive by its last receipt (Bravo's): the same frame.
+  const auto first = t.check_silence(alpha.receipt + 0.0151, 0.015, true, 0.005);
   ASSERT_EQ(first.size(), 1u);
   EXPECT_EQ(first[0].agent_id, 1u);
   EXPECT_EQ(first[0].quality, core::StateQuality::kStale);
-  const auto second = t.check_silence(bravo.receipt + 0.0151, 0.015, bravo.receipt, 0.005);
+  const auto second = t.check_silence(bravo.receipt + 0.0151, 0.015, false, 0.005);
   ASSERT_EQ(second.size(), 1u);
   EXPECT_EQ(second[0].quality, core::StateQuality::kStale);
 }
 
+TEST(PlaneTrackers, FramesReceivedTogetherAreStillFramesApart) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  auto bravo = natnet_body(7, 1.0, 0.0);  // Bravo's last frame...
+  auto alpha = natnet_body(3, 1.01, 0.0);  // ... and the next, without Bravo, in the same read
+  alpha.receipt = bravo.receipt;
+  t.observe(bravo);
+  t.observe(alpha);
+  const auto lost = t.check_silence(bravo.receipt + 0.0151, 0.015, true, 0.005);
+  ASSERT_EQ(lost.size(), 2u);  // Alpha too: nothing of the stream came after
+  EXPECT_EQ(lost[0].agent_id, 1u);
+  EXPECT_EQ(lost[0].quality, core::StateQuality::kStale);
+  EXPECT_EQ(lost[1].agent_id, 2u);
+  EXPECT_EQ(lost[1].quality, core::StateQuality::kTrackingLost);
+}
+
+// A body observed at server time t, received at swarm time `receipt`.
+RigidBodyObservation received(std::int32_t id, double t, double receipt) {
+  auto b = natnet_body(id, t, 0.0);
+  b.receipt = receipt;
+  return b;
+}
+
+TEST(PlaneTrackers, APlaneNotSeenSinceARestartIsLostOnceTheStreamIsBack) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(received(3, 50.0, 200.0));
+  t.observe(received(7, 50.0, 200.0));
+  t.restart();  // the server restarted: its clock starts over
+  // Alpha comes back on the new clock, Bravo does not.
+  t.observe(received(3, 0.5, 200.005));
+  t.observe(received(3, 0.51, 200.010));
+  const auto s = t.check_silence(200.016, 0.015, true, 0.005);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].agent_id, 2u);
+  EXPECT_EQ(s[0].quality, core::StateQuality::kTrackingLost);
+}
+
+TEST(PlaneTrackers, NothingSinceARestartIsTheStreamsSilence) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(received(3, 50.0, 200.0));
+  t.observe(received(7, 50.01, 200.01));
+  t.restart();
+  const auto s = t.check_silence(200.03, 0.015, true, 0.005);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].quality, core::StateQuality::kStale);
+  EXPECT_EQ(s[1].quality, core::StateQuality::kStale);
+}
+
 TEST(PlaneTrackers, AClosedConnectionIsStaleEvenRightAfterItsLastSample) {
   PlaneTrackers t(bindings(), AxisConversion(), {});
-  auto bravo = natnet_body(7, 1.0, 0.0);
-  t.observe(bravo);
-  const double closed = -std::numeric_limits<double>::infinity();
-  const auto s = t.check_silence(bravo.receipt + 0.016, 0.015, closed, 0.005);
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(natnet_body(7, 1.0, 0.0));
+  t.observe(natnet_body(3, 1.01, 0.0));
+  const auto s = t.check_silence(101.001 + 0.016, 0.015, false, 0.005);
   ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].agent_id, 2u);
   EXPECT_EQ(s[0].quality, core::StateQuality::kStale);
 }
 
