@@ -386,11 +386,15 @@ class Front {
       if (++g < 4) continue;
       g = 0;
       const int j3 = group[3];
-      for (int q = 0; q < 3; ++q) sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], j3 - group[q]);
-      sub_scaled4(&at(j3, group[0]), &at(j3, group[1]), &at(j3, group[2]), &at(j3, j3), &at(j3, k), l,
-                  f_ - j3);
+      for (int q = 0; q < 3; ++q) {
+        sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], j3 - group[q]);
+      }
+      sub_scaled4(&at(j3, group[0]), &at(j3, group[1]), &at(j3, group[2]), &at(j3, j3), &at(j3, k),
+                  l, f_ - j3);
     }
-    for (int q = 0; q < g; ++q) sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], f_ - group[q]);
+    for (int q = 0; q < g; ++q) {
+      sub_scaled(&at(group[q], group[q]), &at(group[q], k), l[q], f_ - group[q]);
+    }
     for (int j = k + 1; j < cols; ++j) at(j, k) *= inv;
     return inv;
   }

@@ -59,7 +59,8 @@ void Gateway::step(double max_wait) {
   const double now = clock_();
   // Half a frame of the server's time: the bodies of one frame share it, the next is a period on.
   const double margin = 0.5 / config_.frame_rate;
-  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), stream_alive(now), margin)) {
+  const bool alive = stream_alive(now);
+  for (const auto& s : planes_.check_silence(now, config_.silence_timeout(), alive, margin)) {
     publish(s);
   }
 }

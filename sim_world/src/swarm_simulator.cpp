@@ -924,7 +924,7 @@ bool Flight::plan(World& w, std::size_t i, long k, double t, const core::Control
       core::PlanResult r;
       r.status = core::SolveStatus::kBudgetExceeded;
       r.stopped_at_gate = true;
-      r.message = "not started: the retry at the retry separation has a plan (a gate of 1 iteration)";
+      r.message = "not started: the retry at the retry separation has a plan (gate of 1)";
       return r;
     }
     return s.optimizer->solve(cold);

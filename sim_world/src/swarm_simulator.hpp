@@ -128,8 +128,9 @@ struct SimConfig {
   /// the cold retry runs on only if that one fails: an encounter the warm attempt cannot solve
   /// is flown at the paper's 2 rho = 0.7 m rather than after a cold retry that mostly runs to its
   /// limit. At 1 the gate's answer is known before the cold retry would start, and a cold retry
-  /// whose gate is closed is not started (its one iteration would end at the gate). Over seeds 1-5 of the 3- and 4-plane boxes this took a third of the iterations and
-  /// left no collision (docs/controller.md, "The retry at 0.7 m before the cold one").
+  /// whose gate is closed is not started (its one iteration would end at the gate). Over seeds
+  /// 1-5 of the 3- and 4-plane boxes this took a third of the iterations and left no collision
+  /// (docs/controller.md, "The retry at 0.7 m before the cold one").
   int cold_gate_iterations = 1;
   /// The stall tests of the warm attempt and of the cold retry (PlanningProblem::stall_iterations,
   /// stall_fraction; 0: none): an attempt that has not removed most of its guess's infeasibility

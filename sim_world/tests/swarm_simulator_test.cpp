@@ -330,7 +330,8 @@ TEST(SwarmSimulator, AColdRetryBehindAClosedGateOfOneIsNotStartedAndFliesAsAGate
                         "distances.csv"}) {
     EXPECT_EQ(csv_without(base + "_1/" + f, {}), csv_without(base + "_2/" + f, {})) << f;
   }
-  const std::vector<std::string> drop = {"solve_wall_time", "solver_time", "overrun", "iterations_all"};
+  const std::vector<std::string> drop = {"solve_wall_time", "solver_time", "overrun",
+                                         "iterations_all"};
   EXPECT_EQ(csv_without(base + "_1/plans.csv", drop), csv_without(base + "_2/plans.csv", drop));
   std::filesystem::remove_all(base + "_1");
   std::filesystem::remove_all(base + "_2");
