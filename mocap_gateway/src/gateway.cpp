@@ -99,7 +99,8 @@ std::string Gateway::summary() const {
   std::ostringstream o;
   o << "published " << counters_.published << " (invalid " << counters_.invalid_published
     << ", write failures " << counters_.write_failures << "), restarts " << counters_.restarts
-    << ", unbound bodies " << planes_.unbound_observations();
+    << " (clock resets " << planes_.clock_resets() << "), unbound bodies "
+    << planes_.unbound_observations();
   if (natnet_) {
     const auto& c = natnet_->counters();
     o << "; natnet packets " << c.packets << ", frames " << c.frames << ", dropped " << c.dropped

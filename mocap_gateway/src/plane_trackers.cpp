@@ -1,5 +1,6 @@
 #include "plane_trackers.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -10,7 +11,7 @@ namespace wingswarm::mocap {
 
 PlaneTrackers::PlaneTrackers(const std::vector<PlaneBinding>& planes, const AxisConversion& axes,
                              const EstimatorSettings& settings)
-    : axes_(axes) {
+    : axes_(axes), max_frame_gap_(settings.max_frame_gap) {
   std::set<core::AgentId> agents;
   std::set<std::pair<std::string, std::int32_t>> names;
   std::set<std::int32_t> ids;
@@ -58,7 +59,20 @@ PlaneTrackers::Plane* PlaneTrackers::find(const RigidBodyObservation& body) {
 }
 
 std::optional<core::MeasuredState> PlaneTrackers::observe(const RigidBodyObservation& body) {
-  if (std::isfinite(body.source_time)) stream_time_ = body.source_time;
+  if (std::isfinite(body.source_time)) {
+    if (body.source_time < stream_time_ - max_frame_gap_) {
+      // Much older than the stream's latest frame: the server's clock started over without a
+      // restart notice (the estimators see the same and restart differentiation). No plane has
+      // been seen on the new clock yet, so a plane's silence from here on is measured against
+      // it, as after restart().
+      ++clock_resets_;
+      stream_time_ = body.source_time;
+      for (auto& plane : planes_) plane.last_time = -std::numeric_limits<double>::infinity();
+    } else {
+      // A reordered, slightly older datagram does not take the stream's time back.
+      stream_time_ = std::max(stream_time_, body.source_time);
+    }
+  }
   Plane* plane = find(body);
   if (plane == nullptr) {
     ++unbound_;

@@ -72,6 +72,10 @@ class PlaneTrackers {
 
   std::size_t size() const noexcept { return planes_.size(); }
   const PlaneStateEstimator& estimator(std::size_t i) const { return planes_[i].estimator; }
+  /// Frames whose server time was more than max_frame_gap before the stream's latest: the
+  /// server's clock started over without a restart notice (the planes' silence is then measured
+  /// on the new clock, as after restart()).
+  std::uint64_t clock_resets() const noexcept { return clock_resets_; }
   /// Rigid bodies seen that no plane is bound to.
   std::uint64_t unbound_observations() const noexcept { return unbound_; }
   /// Whether plane i (configured by name) has been bound to a NatNet id.
@@ -88,8 +92,10 @@ class PlaneTrackers {
   Plane* find(const RigidBodyObservation& body);
 
   AxisConversion axes_;
+  double max_frame_gap_;  // EstimatorSettings::max_frame_gap: an older frame is a clock reset
   std::vector<Plane> planes_;
   std::uint64_t unbound_ = 0;
+  std::uint64_t clock_resets_ = 0;
   double stream_time_ = -std::numeric_limits<double>::infinity();  // latest frame, since restart
 };
 

@@ -162,6 +162,35 @@ TEST(PlaneTrackers, AClosedConnectionIsStaleEvenRightAfterItsLastSample) {
   EXPECT_EQ(s[0].quality, core::StateQuality::kStale);
 }
 
+TEST(PlaneTrackers, APlaneNotSeenSinceASilentClockResetIsLostOnceTheStreamGoesOn) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(received(3, 50.0, 200.0));
+  t.observe(received(7, 50.0, 200.0));
+  // No restart notice: the server's clock starts over, Alpha comes back on it, Bravo does not.
+  t.observe(received(3, 0.5, 200.005));
+  t.observe(received(3, 0.51, 200.010));
+  EXPECT_EQ(t.clock_resets(), 1u);
+  const auto s = t.check_silence(200.016, 0.015, true, 0.005);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].agent_id, 2u);
+  EXPECT_EQ(s[0].quality, core::StateQuality::kTrackingLost);
+}
+
+TEST(PlaneTrackers, AReorderedOlderFrameDoesNotTakeTheStreamsTimeBack) {
+  PlaneTrackers t(bindings(), AxisConversion(), {});
+  t.set_rigid_body_names({{3, "Alpha"}});
+  t.observe(received(7, 1.0, 100.0));    // Bravo's last frame
+  t.observe(received(3, 1.01, 100.01));  // the stream went on without Bravo...
+  t.observe(received(3, 0.999, 100.011));  // ... and an older datagram of Alpha's arrives late
+  EXPECT_EQ(t.clock_resets(), 0u);
+  EXPECT_EQ(t.estimator(0).counters().out_of_order, 1u);
+  const auto s = t.check_silence(100.0151, 0.015, true, 0.005);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].agent_id, 2u);
+  EXPECT_EQ(s[0].quality, core::StateQuality::kTrackingLost);
+}
+
 TEST(PlaneTrackers, DuplicateBindingsAreAClearError) {
   auto b = bindings();
   b[1].agent_id = 1;
