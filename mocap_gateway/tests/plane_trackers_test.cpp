@@ -124,20 +124,31 @@ RigidBodyObservation received(std::int32_t id, double t, double receipt) {
   return b;
 }
 
-TEST(PlaneTrackers, APlaneNotSeenSinceARestartIsLostOnceTheStreamIsBack) {
+// The server's clock starts over, after a restart notice (a new connection, a NatNet server
+// change: the parameter is true) or without one (a silent reset, seen as a much older frame).
+class ClockStartsOver : public ::testing::TestWithParam<bool> {};
+
+TEST_P(ClockStartsOver, APlaneNotSeenSinceIsLostOnceTheStreamIsBack) {
+  const bool notice = GetParam();
   PlaneTrackers t(bindings(), AxisConversion(), {});
   t.set_rigid_body_names({{3, "Alpha"}});
   t.observe(received(3, 50.0, 200.0));
   t.observe(received(7, 50.0, 200.0));
-  t.restart();  // the server restarted: its clock starts over
+  if (notice) t.restart();
   // Alpha comes back on the new clock, Bravo does not.
   t.observe(received(3, 0.5, 200.005));
   t.observe(received(3, 0.51, 200.010));
+  EXPECT_EQ(t.clock_resets(), notice ? 0u : 1u);  // a restart already started the clock over
   const auto s = t.check_silence(200.016, 0.015, true, 0.005);
   ASSERT_EQ(s.size(), 1u);
   EXPECT_EQ(s[0].agent_id, 2u);
   EXPECT_EQ(s[0].quality, core::StateQuality::kTrackingLost);
 }
+
+INSTANTIATE_TEST_SUITE_P(PlaneTrackers, ClockStartsOver, ::testing::Values(true, false),
+                         [](const ::testing::TestParamInfo<bool>& i) {
+                           return i.param ? "AfterARestart" : "SilentlyWithoutOne";
+                         });
 
 TEST(PlaneTrackers, NothingSinceARestartIsTheStreamsSilence) {
   PlaneTrackers t(bindings(), AxisConversion(), {});
@@ -160,21 +171,6 @@ TEST(PlaneTrackers, AClosedConnectionIsStaleEvenRightAfterItsLastSample) {
   ASSERT_EQ(s.size(), 1u);
   EXPECT_EQ(s[0].agent_id, 2u);
   EXPECT_EQ(s[0].quality, core::StateQuality::kStale);
-}
-
-TEST(PlaneTrackers, APlaneNotSeenSinceASilentClockResetIsLostOnceTheStreamGoesOn) {
-  PlaneTrackers t(bindings(), AxisConversion(), {});
-  t.set_rigid_body_names({{3, "Alpha"}});
-  t.observe(received(3, 50.0, 200.0));
-  t.observe(received(7, 50.0, 200.0));
-  // No restart notice: the server's clock starts over, Alpha comes back on it, Bravo does not.
-  t.observe(received(3, 0.5, 200.005));
-  t.observe(received(3, 0.51, 200.010));
-  EXPECT_EQ(t.clock_resets(), 1u);
-  const auto s = t.check_silence(200.016, 0.015, true, 0.005);
-  ASSERT_EQ(s.size(), 1u);
-  EXPECT_EQ(s[0].agent_id, 2u);
-  EXPECT_EQ(s[0].quality, core::StateQuality::kTrackingLost);
 }
 
 TEST(PlaneTrackers, AReorderedOlderFrameDoesNotTakeTheStreamsTimeBack) {
