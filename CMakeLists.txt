@@ -51,7 +51,7 @@ endforeach()
 
 add_subdirectory(core)
 add_subdirectory(idl)
-foreach(component IN ITEMS sim_world agent mocap_gateway rc_gateway tests)
+foreach(component IN ITEMS agent sim_world mocap_gateway rc_gateway tests)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

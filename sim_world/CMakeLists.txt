@@ -1,11 +1,11 @@
 # sim_world: the physical world for N planes. wingswarm-sim flies a swarm in one process in
 # virtual time (box and search scenarios) or the trimmed demonstration flights of one plane.
 
-add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/run_folder.cpp
+add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/world.cpp src/run_folder.cpp
   src/demo_flight.cpp)
 add_library(wingswarm::sim_world ALIAS wingswarm_sim_world)
 target_include_directories(wingswarm_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core PRIVATE Threads::Threads wingswarm::warnings)
+target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core wingswarm::planning_agent PRIVATE Threads::Threads wingswarm::warnings)
 
 add_executable(wingswarm-sim main.cpp)
 target_link_libraries(wingswarm-sim PRIVATE wingswarm::sim_world CLI11::CLI11 wingswarm::warnings)

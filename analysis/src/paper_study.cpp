@@ -102,7 +102,7 @@ bool read_outcome(const fs::path& file, FlightOutcome* out) {
     out->wall_time = n.number_or("wall_time", 0.0);
     out->cpu_time = n.number_or("cpu_time", 0.0);
     // Files written before the study took these were flown with the simulator's defaults.
-    const sim::WorldSettings world;
+    const agent::WorldSettings world;
     out->flight.model_error = n.number_or("model_error", world.model_error);
     out->flight.gust_sigma = n.number_or("gust_sigma", world.gust_sigma);
     out->flight.dir = file.parent_path().string();
@@ -207,7 +207,7 @@ std::vector<FlightJob> plan_study(const PaperStudyOptions& options) {
       options.shard_index > options.shard_count) {
     throw std::invalid_argument("--shard k/n needs 1 <= k <= n");
   }
-  const sim::WorldSettings world;
+  const agent::WorldSettings world;
   if (options.model_error && !(*options.model_error >= 0.0 && *options.model_error <= 0.49)) {
     throw std::invalid_argument("--model-error must be in [0, 0.49]");
   }

@@ -101,7 +101,7 @@ TEST_F(PaperStudy, DisturbancesReachTheFlightsAndStudiesOfTwoConditionsAreKeptAp
   ASSERT_EQ(p.size(), 1u);
   EXPECT_DOUBLE_EQ(h[0].flight.model_error, 0.2);
   EXPECT_DOUBLE_EQ(h[0].flight.gust_sigma, 0.3);
-  const sim::WorldSettings defaults;
+  const agent::WorldSettings defaults;
   EXPECT_DOUBLE_EQ(p[0].flight.model_error, defaults.model_error);
   EXPECT_DOUBLE_EQ(p[0].flight.gust_sigma, defaults.gust_sigma);
   EXPECT_NE(slurp(fs::path(h[0].flight.dir) / "config.yaml").find("model_error: 0.2"),

@@ -86,7 +86,7 @@ SharedPlan peer_plan(int i, int peers, double t0) {
 void BM_RecedingHorizonSolve(benchmark::State& state) {
   const int intervals = static_cast<int>(state.range(0));
   const int peers = static_cast<int>(state.range(1));
-  const bool warm = state.range(2) != 0;          // 1: plan + multipliers, 2: plan only
+  const bool warm_starts = state.range(2) != 0;         // 1: plan + multipliers, 2: plan only
   const bool multipliers = state.range(2) == 1;
   const int pairing = static_cast<int>(state.range(3));
   const bool mumps = state.range(4) == 1;
@@ -113,6 +113,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     unusable = 0;
     TrajectoryOptimizer optimizer(model, settings, now);
     HermiteTrajectory previous;
+    WarmStart warm;
     StateVector start = trim.x;
     start.segment<3>(ix::kPx) << 0.0, -kRadius, 2.0;
     for (int i = 0; i <= steps; ++i) {
@@ -130,10 +131,10 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
       p.u_ref = trim.u;
       p.h_guess = 1.0 / intervals;
       p.obstacles = &map;
-      const bool use_warm = warm && !previous.empty();
+      const bool use_warm = warm_starts && !previous.empty();
       if (use_warm) {
         p.initial_guess = &previous;
-        p.warm_start_multipliers = multipliers;
+        if (multipliers) p.warm_start = &warm;
         p.multiplier_shift = kT;
       }
       PlanResult r;
@@ -159,6 +160,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
           min_separation = std::min(min_separation, map.clearance(r.plan.state(t).segment<3>(ix::kPx), t));
         }
         previous = r.plan;
+        warm = r.warm_start;
         start = previous.state(t0 + kT);
       } else {
         ++unusable;

@@ -4,12 +4,10 @@
 #include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
-#include <cmath>
 #include <limits>
 #include <memory>
 
 #include "wingswarm/core/aircraft.hpp"
-#include "wingswarm/core/frames.hpp"
 
 namespace wingswarm::core {
 namespace {
@@ -120,39 +118,6 @@ double airframe_distance(const AirframeShape& shape_a, const AirframePose& a,
     }
   }
   return best;
-}
-
-double AirframeShape::vertical_extent(double roll, double pitch) const {
-  const Eigen::RowVector3d r = rotation_matrix(Eigen::Vector3d(roll, pitch, 0.0)).row(2);
-  double e = 0.0;
-  for (const Part& part : parts) {
-    const Eigen::Vector3d half = 0.5 * Eigen::Vector3d(part.box.length, part.box.span, part.box.height);
-    e = std::max(e, std::abs(r.dot(part.centre_B)) + r.cwiseAbs().dot(half.transpose()));
-  }
-  return e;
-}
-
-double AirframeShape::max_vertical_extent(double roll_limit, double pitch_limit) const {
-  constexpr int kSteps = 64;
-  double best = 0.0;
-  for (int i = 0; i <= kSteps; ++i) {
-    for (int j = 0; j <= kSteps; ++j) {
-      const double roll = roll_limit * (2.0 * i / kSteps - 1.0);
-      const double pitch = pitch_limit * (2.0 * j / kSteps - 1.0);
-      best = std::max(best, vertical_extent(roll, pitch));
-    }
-  }
-  // Every point of the box is within one half step of a grid point in each angle.
-  return best + vertical_extent_lipschitz() * (roll_limit + pitch_limit) / kSteps;
-}
-
-double AirframeShape::vertical_extent_lipschitz() const {
-  double lipschitz = 0.0;
-  for (const Part& part : parts) {
-    lipschitz = std::max(lipschitz, part.centre_B.cwiseAbs().sum() +
-                                        0.5 * (part.box.length + part.box.span + part.box.height));
-  }
-  return lipschitz;
 }
 
 }  // namespace wingswarm::core

@@ -203,15 +203,10 @@ void RecedingHorizonController::pose_problem(Law law, double t, const StateVecto
     const double shift = t0 - policy_.start_time();
     guess_ = policy_.plan().shifted(shift);
     problem_.initial_guess = &guess_;
-    problem_.warm_start_multipliers = last_solve_usable_ && std::abs(shift - big_t) < 1e-6;
-    problem_.multiplier_shift = shift;
-  } else if (settings_.guess_from_fallback && active_) {
-    // No plan to shift: what the fallback would fly from x_hat_0 (defects near zero, the start
-    // box met) rather than a straight line through attitudes and speeds no plane flies.
-    if (std::optional<HermiteTrajectory> flight = fallback_flight(t0, t0, x_hat)) {
-      guess_ = std::move(*flight);
-      problem_.initial_guess = &guess_;
+    if (last_solve_usable_ && warm_.valid && std::abs(shift - big_t) < 1e-6) {
+      problem_.warm_start = &warm_;
     }
+    problem_.multiplier_shift = shift;
   }
   pending_ = true;
   ++stats_.requests;
@@ -342,36 +337,6 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
   return out;
 }
 
-RecedingHorizonController::RecedingHorizonController(const RecedingHorizonController& other)
-    : model_(other.model_),
-      id_(other.id_),
-      settings_(other.settings_),
-      reference_(other.reference_->clone()),
-      obstacles_(other.obstacles_),
-      trim_x_(other.trim_x_),
-      trim_u_(other.trim_u_),
-      fallback_k_(other.fallback_k_),
-      actuators_(other.actuators_),
-      mode_(other.mode_),
-      active_(other.active_),
-      next_switch_(other.next_switch_),
-      policy_(other.policy_),
-      stats_(other.stats_),
-      pending_(other.pending_),
-      problem_(other.problem_),
-      guess_(other.guess_),
-      answer_(other.answer_),
-      last_solve_usable_(other.last_solve_usable_),
-      sequence_(other.sequence_),
-      answer_sequence_(other.answer_sequence_),
-      policy_sequence_(other.policy_sequence_),
-      last_estimate_(other.last_estimate_),
-      last_update_time_(other.last_update_time_) {
-  // The pending problem points into its own controller: at this copy's map and guess.
-  if (problem_.obstacles != nullptr) problem_.obstacles = &obstacles_;
-  if (problem_.initial_guess != nullptr) problem_.initial_guess = &guess_;
-}
-
 const PlanningProblem* RecedingHorizonController::planning_problem() const {
   return pending_ ? &problem_ : nullptr;
 }
@@ -379,6 +344,7 @@ const PlanningProblem* RecedingHorizonController::planning_problem() const {
 std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& result, double now) {
   if (!pending_) return std::nullopt;  // late: the switch time has passed (counted there)
   pending_ = false;
+  if (result.usable() && result.warm_start.valid) warm_ = result.warm_start;
   if (!result.usable() || result.plan.empty() ||
       std::abs(result.plan.start_time() - problem_.t0) > 1e-6) {
     ++stats_.failed;

@@ -16,7 +16,6 @@
 #include <optional>
 #include <random>
 #include <cmath>
-#include <set>
 #include <stdexcept>
 
 #include "wingswarm/core/frames.hpp"
@@ -39,17 +38,6 @@ struct CollisionRow {
   int peer_knot = -1;       // kWindow: the peer's knot l; kInterpolated: -1
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // kHalfSpace: unit normal, from the guess
   bool recovery = false;    // the peer is inside the separation: the row asks for an opening gap
-  // A midpoint row (kInterpolated with midpoint_collision_rows): the chord midpoint
-  // (p_k + p_{k+1}) / 2 against the peer at t0 + (k + 1/2) h.
-  bool midpoint = false;
-  // The metric's vertical weight w: the row is ||diag(1, 1, w)^(1/2) (p - q)|| >= D. 1: the
-  // sphere; > 1: a vertical lane (PlannerSettings::lane_margin), whose knots' roll and pitch are
-  // bounded.
-  double vertical_weight = 1.0;
-  Eigen::Vector3d metric() const { return {1.0, 1.0, vertical_weight}; }
-  double weight() const { return midpoint ? 0.5 : 0.0; }  // of p_{k+1} in the row's position
-  double tau() const { return knot + weight(); }           // the row's time is t0 + tau h
-  int slot() const { return 2 * knot + (midpoint ? 1 : 0); }  // warm-start key
 };
 
 // The opening gap asked of a peer inside the separation: c0 + c1 t + c2 t^2, t = k h.
@@ -125,7 +113,6 @@ PlannerSettings PlannerSettings::defaults(const AircraftParameters& aircraft) {
   const double rl = aircraft.surface_rate_limit;
   s.u_min << -rl, -rl, -rl, 0.0;
   s.u_max << rl, rl, rl, 1.0;
-  s.airframe = AirframeShape::of(aircraft);
   return s;
 }
 
@@ -146,15 +133,6 @@ void PlannerSettings::validate() const {
   if (!(separation_recovery_acceleration >= 0.0)) {
     fail("separation_recovery_acceleration must not be negative");
   }
-  if (!(lane_margin >= 0.0)) fail("lane_margin must not be negative");
-  if (!(lane_roll_limit > 0.0 && lane_roll_limit <= 1.5708) ||
-      !(lane_pitch_limit > 0.0 && lane_pitch_limit <= 1.5708)) {
-    fail("lane_roll_limit and lane_pitch_limit must be in (0, pi/2]");
-  }
-  if (!(lane_reach >= 0.0)) fail("lane_reach must not be negative");
-  if (!(lane_climb_rate >= 0.0)) fail("lane_climb_rate must not be negative");
-  if (lane_first_knot < 1 || lane_first_knot > intervals) fail("lane_first_knot must be in [1, intervals]");
-  if (airframe.parts.empty()) fail("airframe needs at least one part");
   if (!(pairing_window > 0.0)) fail("pairing_window must be positive");
   if (max_iterations < 1) fail("max_iterations must be >= 1");
   if (!(cpu_time_budget > 0.0) || wall_time_budget < 0.0) fail("budgets must be positive");
@@ -166,8 +144,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
                     "x_min", "x_max", "u_min", "u_max", "separation", "separation_recovery_acceleration",
                     "pairing", "pairing_window",
-                    "collision_form", "midpoint_collision_rows", "lane_margin", "lane_roll_limit",
-                    "lane_pitch_limit", "lane_reach", "lane_first_knot", "lane_climb_rate",
+                    "collision_form",
                     "own_speed_bound", "acceleration_bound", "broad_phase_slack",
                     "max_iterations", "cpu_time_budget", "wall_time_budget", "tolerance",
                     "constraint_tolerance", "acceptable_tolerance", "acceptable_objective_change",
@@ -215,14 +192,6 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   choice("collision_form", {"auto", "half_space", "sphere"},
          std::array{CollisionForm::kAuto, CollisionForm::kHalfSpace, CollisionForm::kSphere},
          &s.collision_form);
-  s.midpoint_collision_rows = root.boolean_or("midpoint_collision_rows", s.midpoint_collision_rows);
-  s.lane_margin = root.number_in_or("lane_margin", 0.0, 10.0, s.lane_margin);
-  s.lane_roll_limit = root.number_in_or("lane_roll_limit", 1e-3, 1.5708, s.lane_roll_limit);
-  s.lane_pitch_limit = root.number_in_or("lane_pitch_limit", 1e-3, 1.5708, s.lane_pitch_limit);
-  s.lane_reach = root.number_in_or("lane_reach", 0.0, 100.0, s.lane_reach);
-  s.lane_first_knot = root.integer_in_or("lane_first_knot", 1, static_cast<int>(kMaxPlanKnots) - 1,
-                                         s.lane_first_knot);
-  s.lane_climb_rate = root.number_in_or("lane_climb_rate", 0.0, 100.0, s.lane_climb_rate);
   s.own_speed_bound = root.number_in_or("own_speed_bound", 0.0, 100.0, s.own_speed_bound);
   s.acceleration_bound = root.number_in_or("acceleration_bound", 0.0, 1000.0, s.acceleration_bound);
   s.broad_phase_slack = root.number_in_or("broad_phase_slack", 0.0, 100.0, s.broad_phase_slack);
@@ -251,10 +220,9 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
 class TrajectoryNlp : public Ipopt::TNLP {
  public:
   TrajectoryNlp(const FlightModel& model, const ModelPattern& pattern, const PlannerSettings& s,
-                const PlanningProblem& p, const TrajectoryOptimizer::Multipliers* warm, Clock clock,
-                double start_time, double lane_own_extent)
+                const PlanningProblem& p, const WarmStart* warm, Clock clock, double start_time)
       : model_(model), pattern_(pattern), s_(s), p_(p), warm_(warm), clock_(std::move(clock)),
-        start_time_(start_time), lane_own_extent_(lane_own_extent) {
+        start_time_(start_time) {
     n_knots_ = s_.intervals + 1;
     n_ = kNz * n_knots_ + 1;
     h_index_ = kNz * n_knots_;
@@ -278,23 +246,13 @@ class TrajectoryNlp : public Ipopt::TNLP {
   }
 
   int peers_considered() const { return static_cast<int>(peers_.size()); }
-  int recovering_peers() const {
-    std::set<AgentId> peers;
-    for (const auto& [peer, r] : recovery_) peers.insert(peer);
-    for (const auto& [peer, r] : lane_recovery_) peers.insert(peer);
-    return static_cast<int>(peers.size());
-  }
-  /// Rows that took a vertical lane (their knots' roll and pitch are bounded: lane_knot_).
-  int lane_rows() const {
-    return static_cast<int>(std::count_if(rows_.begin(), rows_.end(),
-                                          [](const CollisionRow& r) { return r.vertical_weight > 1.0; }));
-  }
-  /// The final multipliers of the trajectory-obstacle rows, by (CollisionRow::slot, peer).
+  int recovering_peers() const { return static_cast<int>(recovery_.size()); }
+  /// The final multipliers of the trajectory-obstacle rows, by (own knot, peer).
   std::map<std::pair<int, AgentId>, double> collision_multipliers() const {
     std::map<std::pair<int, AgentId>, double> out;
     if (!interpolated() || lambda_.size() == 0) return out;
     for (std::size_t r = 0; r < rows_.size(); ++r) {
-      out[{rows_[r].slot(), rows_[r].peer}] = lambda_(kNx * s_.intervals + static_cast<Eigen::Index>(r));
+      out[{rows_[r].knot, rows_[r].peer}] = lambda_(kNx * s_.intervals + static_cast<Eigen::Index>(r));
     }
     return out;
   }
@@ -306,7 +264,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool stopped_by_budget() const { return stopped_by_budget_; }
   bool stalled() const { return stalled_; }
   bool cancelled() const { return cancelled_; }
-  bool gated() const { return gated_; }
+  bool deadline_hit() const { return deadline_hit_; }
   double final_cost() const { return final_cost_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
@@ -328,8 +286,15 @@ class TrajectoryNlp : public Ipopt::TNLP {
     (void)n;
     for (int k = 0; k < n_knots_; ++k) {
       for (int i = 0; i < kNx; ++i) {
-        double lo, hi;
-        state_bounds(k, i, lane_knot_[static_cast<std::size_t>(k)] != 0, &lo, &hi);
+        double lo = s_.x_min(i), hi = s_.x_max(i);
+        if (k == 0) {
+          // The start box alone: the plane is where it is, even outside the state bounds.
+          lo = p_.x_start(i) - s_.initial_box(i);
+          hi = p_.x_start(i) + s_.initial_box(i);
+        } else if (k == n_knots_ - 1) {
+          lo = std::max(lo, goal_(i) - s_.final_box(i));
+          hi = std::min(hi, goal_(i) + s_.final_box(i));
+        }
         x_l[kNz * k + i] = lo;
         x_u[kNz * k + i] = hi;
       }
@@ -346,26 +311,6 @@ class TrajectoryNlp : public Ipopt::TNLP {
       g_u[j] = defect ? 0.0 : 2e19;
     }
     return true;
-  }
-
-  // Bounds of state i at knot k: the start box alone at knot 0 (the plane is where it is, even
-  // outside the state bounds), the state bounds, the goal box at the last knot, and with `lane`
-  // the lane's attitude bounds.
-  void state_bounds(int k, int i, bool lane, double* lo, double* hi) const {
-    *lo = s_.x_min(i);
-    *hi = s_.x_max(i);
-    if (k == 0) {
-      *lo = p_.x_start(i) - s_.initial_box(i);
-      *hi = p_.x_start(i) + s_.initial_box(i);
-    } else if (k == n_knots_ - 1) {
-      *lo = std::max(*lo, goal_(i) - s_.final_box(i));
-      *hi = std::min(*hi, goal_(i) + s_.final_box(i));
-    }
-    if (lane && (i == ix::kRoll || i == ix::kPitch)) {
-      const double limit = i == ix::kRoll ? s_.lane_roll_limit : s_.lane_pitch_limit;
-      *lo = std::max(*lo, -limit);
-      *hi = std::min(*hi, limit);
-    }
   }
 
   bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
@@ -407,10 +352,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
         // Trajectory-obstacle rows: the multiplier of the same peer `shift` knots later.
         if (interpolated()) {
           for (std::size_t r = 0; r < rows_.size(); ++r) {
-            const CollisionRow& row = rows_[r];
-            CollisionRow source = row;
-            source.knot = std::min(row.knot + shift, row.midpoint ? s_.intervals - 1 : s_.intervals);
-            if (auto it = warm_->lambda_collision.find({source.slot(), row.peer});
+            const int src = std::min(rows_[r].knot + shift, s_.intervals);
+            if (auto it = warm_->lambda_collision.find({src, rows_[r].peer});
                 it != warm_->lambda_collision.end()) {
               lambda[kNx * s_.intervals + static_cast<int>(r)] = it->second;
             }
@@ -488,11 +431,6 @@ class TrajectoryNlp : public Ipopt::TNLP {
           jcol[e] = kNz * rows_[r].knot + ix::kPx + c;
           ++e;
         }
-        for (int c = 0; c < 3 && rows_[r].midpoint; ++c) {
-          irow[e] = row;
-          jcol[e] = kNz * (rows_[r].knot + 1) + ix::kPx + c;
-          ++e;
-        }
         if (interpolated()) {
           irow[e] = row;
           jcol[e] = h_index_;
@@ -514,9 +452,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
       Eigen::Vector3d dp;
       double dh = 0.0;
       collision_gradient(row, x, &dp, &dh);
-      const double w = row.weight();
-      for (int c = 0; c < 3; ++c) values[e++] = (1.0 - w) * dp(c);
-      for (int c = 0; c < 3 && row.midpoint; ++c) values[e++] = w * dp(c);
+      for (int c = 0; c < 3; ++c) values[e++] = dp(c);
       if (interpolated()) values[e++] = dh;
     }
     return true;
@@ -620,16 +556,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
       cancelled_ = true;
       return false;
     }
-    if (p_.gate_iterations > 0 && p_.gate && iteration >= p_.gate_iterations && !gate_checked_) {
-      gate_checked_ = true;
-      if (!p_.gate(p_.cancel)) {
-        if (p_.cancel != nullptr && p_.cancel->load(std::memory_order_relaxed)) {
-          cancelled_ = true;
-        } else {
-          stopped_by_budget_ = gated_ = true;
-        }
-        return false;
-      }
+    if (clock_ && std::isfinite(p_.deadline) && clock_() >= p_.deadline) {
+      stopped_by_budget_ = deadline_hit_ = true;
+      return false;
     }
     if (iteration == 0 && mode == Ipopt::RegularMode) initial_infeasibility_ = inf_pr;
     if (p_.stall_iterations > 0 && iteration >= p_.stall_iterations && !stall_checked_) {
@@ -681,18 +610,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
  private:
   bool interpolated() const { return s_.pairing == CollisionPairing::kInterpolated; }
-  int jac_collision_nnz() const {
-    int n = 0;
-    for (const CollisionRow& row : rows_) n += (row.midpoint ? 6 : 3) + (interpolated() ? 1 : 0);
-    return n;
-  }
-  // A row's own position: knot k's, or the chord midpoint of interval k.
-  Eigen::Vector3d row_position(const CollisionRow& row, const Ipopt::Number* x) const {
-    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
-    if (!row.midpoint) return p;
-    const Eigen::Map<const Eigen::Vector3d> p1(x + kNz * (row.knot + 1) + ix::kPx);
-    return 0.5 * (p + p1);
-  }
+  int jac_collision_nnz() const { return static_cast<int>(rows_.size()) * (interpolated() ? 4 : 3); }
   int interval_var(int k, int c) const { return c < 2 * kNz ? kNz * k + c : h_index_; }
   int multiplier_shift_knots() const {
     if (warm_ == nullptr || !(warm_->h > 0.0)) return 0;
@@ -756,15 +674,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   // Broad phase over swept segments (FCL), then the rows.
   void build_collision_rows() {
-    lane_knot_.assign(static_cast<std::size_t>(n_knots_), 0);
     if (p_.obstacles == nullptr || s_.separation <= 0.0) return;
-    if (s_.lane_margin > 0.0) {
-      for (int k = 0; k < n_knots_; ++k) {
-        own_guess_extent_ = std::max(own_guess_extent_,
-                                     s_.airframe.vertical_extent(guess_(kNz * k + ix::kRoll),
-                                                                 guess_(kNz * k + ix::kPitch)));
-      }
-    }
     const TrajectoryObstacleMap& map = *p_.obstacles;
     const double h = guess_(h_index_);
     const double horizon = h * s_.intervals;
@@ -800,31 +710,16 @@ class TrajectoryNlp : public Ipopt::TNLP {
       peers_.push_back(peer);
       peer_speed_[peer] = map.max_speed(peer);
       if (interpolated()) {
-        const std::optional<Recovery> rec = recovery_for(peer, 1.0);
+        const std::optional<Recovery> rec = recovery_for(peer);
         if (rec) recovery_[peer] = *rec;
-        const double lane_weight = lane_weight_for(peer);
-        std::optional<Recovery> lane_rec;
-        if (lane_weight > 1.0) {
-          lane_rec = recovery_for(peer, lane_weight);
-          if (lane_rec) lane_recovery_[peer] = *lane_rec;
-        }
-        // Knot rows k = 0..N, then (if enabled) the midpoint rows of intervals 0..N-1.
-        const int midpoints = s_.midpoint_collision_rows ? s_.intervals : 0;
-        for (int j = 0; j <= s_.intervals + midpoints; ++j) {
-          CollisionRow row{j <= s_.intervals ? j : j - s_.intervals - 1, peer, -1, {}};
-          row.midpoint = j > s_.intervals;
-          if (lane_weight > 1.0 && takes_lane(row, h)) {
-            row.vertical_weight = lane_weight;
-            lane_knot_[static_cast<std::size_t>(row.knot)] = 1;
-            if (row.midpoint) lane_knot_[static_cast<std::size_t>(row.knot + 1)] = 1;
-          }
-          const std::optional<Recovery>& r = row.vertical_weight > 1.0 ? lane_rec : rec;
-          if (r && row.knot == 0 && !row.midpoint) continue;  // the start box decides knot 0
-          if (r) {
+        for (int k = 0; k <= s_.intervals; ++k) {
+          CollisionRow row{k, peer, -1, {}};
+          if (rec) {
+            if (k == 0) continue;  // the start box decides knot 0
             double d, dd, ddd;
             required_distance(row, h, &d, &dd, &ddd);
-            const double t = row.tau() * h;
-            row.recovery = r->c0 + r->c1 * t + r->c2 * t * t < d;
+            const double t = k * h;
+            row.recovery = rec->c0 + rec->c1 * t + rec->c2 * t * t < d;
           }
           add_row(row, h);
         }
@@ -842,114 +737,35 @@ class TrajectoryNlp : public Ipopt::TNLP {
     (void)horizon;
   }
 
-  // The opening gap asked of a peer already inside the separation at the start, if any, in the
-  // metric diag(1, 1, w) (w >= 1: the start box's position radius grows by at most sqrt(w) in it).
-  std::optional<Recovery> recovery_for(AgentId peer, double w) const {
+  // The opening gap asked of a peer already inside the separation at the start, if any.
+  std::optional<Recovery> recovery_for(AgentId peer) const {
     const double a = s_.separation_recovery_acceleration;
     if (a <= 0.0) return std::nullopt;
     const PeerSample q = *p_.obstacles->sample(peer, p_.t0);
     const Eigen::Vector3d p = p_.x_start.segment<3>(ix::kPx);
-    const double slack = std::sqrt(w) * s_.initial_box.head<3>().norm();
+    const double slack = s_.initial_box.head<3>().norm();
     const Eigen::Vector3d delta = p - q.p_W;
-    const Eigen::Vector3d m_delta = delta.cwiseProduct(Eigen::Vector3d(1.0, 1.0, w));
-    const double gap = std::sqrt(m_delta.dot(delta));
+    const double gap = delta.norm();
     if (gap + slack >= s_.separation) return std::nullopt;
     const Eigen::Vector3d v_own =
         rotation_matrix(p_.x_start.segment<3>(ix::kRoll)) * p_.x_start.segment<3>(ix::kVx);
     Recovery r;
     r.c0 = gap - slack;
-    r.c1 = gap > 1e-6 ? m_delta.dot(v_own - q.v_W) / gap : 0.0;
+    r.c1 = gap > 1e-6 ? delta.dot(v_own - q.v_W) / gap : 0.0;
     r.c2 = 0.5 * a;
     return r;
-  }
-
-  // The vertical lane's metric weight w = (d / D_v)^2 against this peer, 1 when lanes are off or
-  // D_v >= d; also sets the peer's lane_speed_. D_v = lane_margin + E + max(E, E_peer), E the
-  // lane's own bound (lane_own_extent_) and E_peer the largest vertical extent of the peer's
-  // planned attitudes over the solve's longest horizon: at its knots, and between two knots the
-  // nearer one's plus what the extent can gain on the way (vertical_extent_lipschitz; the peer is
-  // taken to fly our airframe).
-  double lane_weight_for(AgentId peer) {
-    if (s_.lane_margin <= 0.0 || !interpolated()) return 1.0;
-    const SharedPlan* plan = p_.obstacles->plan(peer);
-    if (plan == nullptr || plan->knots.empty()) return 1.0;
-    // A lane is a promise of both planes. The pair takes it only while both plans' knots over the
-    // horizon (the peer's, and our guess, which the peer holds as our plan) are within the lane's
-    // attitude: then the peer, deciding from the same two plans, takes it too. A plane turning
-    // a corner beyond the limits keeps the sphere with everyone, and so does everyone with it.
-    if (own_guess_extent_ > lane_own_extent_) return 1.0;
-    const double from = p_.t0, to = p_.t0 + s_.intervals * s_.h_max;
-    const double lipschitz = s_.airframe.vertical_extent_lipschitz();
-    const std::vector<PlanKnot>& knots = plan->knots;
-    std::vector<double> extent(knots.size());
-    for (std::size_t i = 0; i < knots.size(); ++i) {
-      extent[i] = s_.airframe.vertical_extent(knots[i].euler_zyx(0), knots[i].euler_zyx(1));
-    }
-    // Outside the plan's span the map holds the peer's last state; its attitude is the last knot's.
-    double e_peer = extent.back();
-    for (std::size_t i = 0; i < knots.size(); ++i) {
-      const double ti = plan->start + knots[i].t;
-      if (ti >= from && ti <= to && extent[i] > lane_own_extent_) return 1.0;
-      const double tn = i + 1 < knots.size() ? plan->start + knots[i + 1].t : ti;
-      if (tn < from || ti > to) continue;
-      e_peer = std::max(e_peer, extent[i]);
-      if (i + 1 < knots.size()) {
-        const Eigen::Vector3d step = knots[i + 1].euler_zyx - knots[i].euler_zyx;
-        e_peer = std::max(e_peer, std::min(extent[i], extent[i + 1]) +
-                                      0.5 * lipschitz * (std::abs(step(0)) + std::abs(step(1))));
-      }
-    }
-    // A peer in the lane bounds its own attitude as we do ours, so both planes of a pair ask the
-    // same D_v of each other; its plan can only make that larger.
-    const double d_v = s_.lane_margin + lane_own_extent_ + std::max(lane_own_extent_, e_peer);
-    if (d_v >= s_.separation) return 1.0;
-    const double w = (s_.separation / d_v) * (s_.separation / d_v);
-    // The relative speed bound in the metric: horizontal as the sphere's, vertical from the climb
-    // rate and the peer's planned vertical speeds.
-    double peer_climb = 0.0;
-    for (const PlanKnot& k : knots) peer_climb = std::max(peer_climb, std::abs(k.v_W.z()));
-    const double v = s_.own_speed_bound + peer_speed_.at(peer);
-    const double v_z = std::min(v, s_.lane_climb_rate + peer_climb);
-    lane_speed_[peer] = std::sqrt(v * v + w * v_z * v_z);
-    return w;
-  }
-
-
-  // A row takes the lane where its guess passes within lane_reach of the peer horizontally and
-  // the lane's attitude bounds fit the knots' own bounds: from lane_first_knot on, or from the
-  // start when the start's attitude is already inside them.
-  bool takes_lane(const CollisionRow& row, double h) const {
-    if (row.knot < s_.lane_first_knot && !lane_fits(0)) return false;
-    if (!lane_fits(row.knot) || (row.midpoint && !lane_fits(row.knot + 1))) return false;
-    const Eigen::Vector3d p = row_position(row, guess_.data());
-    const Eigen::Vector3d q = peer_at(row, h).p_W;
-    return (p - q).head<2>().norm() < s_.lane_reach;
-  }
-
-  bool lane_fits(int k) const {
-    for (int i : {ix::kRoll, ix::kPitch}) {
-      double lo, hi;
-      state_bounds(k, i, true, &lo, &hi);
-      if (lo > hi) return false;
-    }
-    return true;
   }
 
   // Adds a row; for the half-space form its normal points from the peer to the guess's knot (if
   // they coincide: straight up when the guess is not below the peer, else straight down).
   void add_row(CollisionRow row, double h_guess) {
-    const Eigen::Vector3d p = row_position(row, guess_.data());
+    const Eigen::Vector3d p = guess_.segment<3>(kNz * row.knot + ix::kPx);
     const Eigen::Vector3d q = peer_at(row, h_guess).p_W;
     const Eigen::Vector3d delta = p - q;
-    // In the row's metric M: n = M delta / ||delta||_M, so that n' (p - q) <= ||p - q||_M
-    // (Cauchy-Schwarz in M) and the half-space implies the row's ellipsoid.
-    const Eigen::Vector3d m_delta = delta.cwiseProduct(row.metric());
-    const double norm_m = std::sqrt(m_delta.dot(delta));
-    if (norm_m > 1e-6) {
-      row.normal = m_delta / norm_m;
+    if (delta.norm() > 1e-6) {
+      row.normal = delta.normalized();
     } else {
-      const double up = delta.z() >= 0.0 ? 1.0 : -1.0;
-      row.normal = Eigen::Vector3d(0.0, 0.0, up * std::sqrt(row.vertical_weight));
+      row.normal = Eigen::Vector3d(0.0, 0.0, delta.z() >= 0.0 ? 1.0 : -1.0);
     }
     rows_.push_back(row);
   }
@@ -965,8 +781,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
   // the inflated separation for other interpolated rows, the plain separation for window rows.
   void required_distance(const CollisionRow& row, double h, double* d, double* dd, double* ddd) const {
     if (row.recovery) {
-      const Recovery& r = (row.vertical_weight > 1.0 ? lane_recovery_ : recovery_).at(row.peer);
-      const double k = row.tau();
+      const Recovery& r = recovery_.at(row.peer);
+      const double k = row.knot;
       *d = r.c0 + r.c1 * k * h + r.c2 * k * k * h * h;
       *dd = r.c1 * k + 2.0 * r.c2 * k * k * h;
       *ddd = 2.0 * r.c2 * k * k;
@@ -979,7 +795,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
       return;
     }
     double e, de, dde;
-    inflated_separation(row, h, &e, &de, &dde);
+    inflated_separation(row.peer, h, &e, &de, &dde);
     *d = std::sqrt(e);
     *dd = de / (2.0 * *d);
     *ddd = dde / (2.0 * *d) - de * de / (4.0 * e * *d);
@@ -1005,7 +821,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   // met by any distance and the row stays smooth).
   void required_squared(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
     if (!row.recovery) {
-      inflated_separation(row, h, d2, dd2, ddd2);
+      inflated_separation(row.peer, h, d2, dd2, ddd2);
       return;
     }
     double d, dd, ddd;
@@ -1017,38 +833,17 @@ class TrajectoryNlp : public Ipopt::TNLP {
   }
 
   // Squared inflated separation D(h)^2 and its first two derivatives in h (interpolated pairing).
-  // Rows at the knots alone, over intervals of length h: D^2 = (d + a h^2/8)^2 + (V h/2)^2. With
-  // midpoint rows the pieces are h/2 long: D_1^2 = (d + a h^2/32)^2 + (V h/4)^2 at the knots,
-  // and at the chord midpoint, which lies within a h^2/8 of the curve's, D_1 + a h^2/8.
-  // In a lane's metric the speed bound is lane_speed_ (lane_weight_for) and a grows by sqrt(w).
-  void inflated_separation(const CollisionRow& row, double h, double* d2, double* dd2, double* ddd2) const {
-    const double v = row.vertical_weight > 1.0 ? lane_speed_.at(row.peer)
-                                               : s_.own_speed_bound + peer_speed_.at(row.peer);
-    const double a = std::sqrt(row.vertical_weight) * s_.acceleration_bound;
-    if (!s_.midpoint_collision_rows) {
-      const double base = s_.separation + a * h * h / 8.0;
-      *d2 = base * base + 0.25 * v * v * h * h;
-      *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
-      *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
-      return;
-    }
-    const double base = s_.separation + a * h * h / 32.0;
-    *d2 = base * base + v * v * h * h / 16.0;
-    *dd2 = 2.0 * base * (a * h / 16.0) + v * v * h / 8.0;
-    *ddd2 = 2.0 * (a * h / 16.0) * (a * h / 16.0) + 2.0 * base * (a / 16.0) + v * v / 8.0;
-    if (!row.midpoint) return;
-    // (D_1 + c h^2)^2 with c = a / 8, from D_1^2 = e(h).
-    const double e = *d2, de = *dd2, dde = *ddd2;
-    const double d1 = std::sqrt(e), dd1 = de / (2.0 * d1), ddd1 = dde / (2.0 * d1) - de * de / (4.0 * e * d1);
-    const double c = a / 8.0;
-    const double m = d1 + c * h * h, dm = dd1 + 2.0 * c * h, ddm = ddd1 + 2.0 * c;
-    *d2 = m * m;
-    *dd2 = 2.0 * m * dm;
-    *ddd2 = 2.0 * (dm * dm + m * ddm);
+  void inflated_separation(AgentId peer, double h, double* d2, double* dd2, double* ddd2) const {
+    const double v = s_.own_speed_bound + peer_speed_.at(peer);
+    const double a = s_.acceleration_bound;
+    const double base = s_.separation + a * h * h / 8.0;
+    *d2 = base * base + 0.25 * v * v * h * h;
+    *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
+    *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
   }
 
   PeerSample peer_at(const CollisionRow& row, double h) const {
-    if (interpolated()) return *p_.obstacles->sample(row.peer, p_.t0 + h * row.tau());
+    if (interpolated()) return *p_.obstacles->sample(row.peer, p_.t0 + h * row.knot);
     const PlanKnot& k = p_.obstacles->plan(row.peer)->knots[static_cast<std::size_t>(row.peer_knot)];
     PeerSample s;
     s.p_W = k.p_W;
@@ -1057,7 +852,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   double collision_value(const CollisionRow& row, const Ipopt::Number* x) const {
     const double h = x[h_index_];
-    const Eigen::Vector3d p = row_position(row, x);
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
     const PeerSample q = peer_at(row, h);
     if (half_space()) {
       double d, dd, ddd;
@@ -1067,74 +862,58 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (interpolated()) {
       double d2, dd2, ddd2;
       required_squared(row, h, &d2, &dd2, &ddd2);
-      const Eigen::Vector3d delta = p - q.p_W;
-      return delta.cwiseProduct(row.metric()).dot(delta) - d2;
+      return (p - q.p_W).squaredNorm() - d2;
     }
     return (p - q.p_W).squaredNorm() - s_.separation * s_.separation;
   }
 
-  // Gradient over the row's position (row_position; its knots take (1 - w) and w of it) and h.
   void collision_gradient(const CollisionRow& row, const Ipopt::Number* x, Eigen::Vector3d* dp,
                           double* dh) const {
     const double h = x[h_index_];
-    const Eigen::Vector3d p = row_position(row, x);
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
     const PeerSample q = peer_at(row, h);
-    const double tau = row.tau();
     if (half_space()) {
       double d, dd, ddd;
       required_distance(row, h, &d, &dd, &ddd);
       *dp = row.normal;
-      *dh = (interpolated() ? -tau * row.normal.dot(q.v_W) : 0.0) - dd;
+      *dh = (interpolated() ? -row.knot * row.normal.dot(q.v_W) : 0.0) - dd;
       return;
     }
-    const Eigen::Vector3d m_delta = (p - q.p_W).cwiseProduct(row.metric());
-    *dp = 2.0 * m_delta;
+    const Eigen::Vector3d delta = p - q.p_W;
+    *dp = 2.0 * delta;
     *dh = 0.0;
     if (interpolated()) {
       double d2, dd2, ddd2;
       required_squared(row, h, &d2, &dd2, &ddd2);
-      *dh = -2.0 * tau * m_delta.dot(q.v_W) - dd2;
+      *dh = -2.0 * row.knot * delta.dot(q.v_W) - dd2;
     }
   }
 
   void collision_hessian(const CollisionRow& row, const Ipopt::Number* x, double mu,
                          Ipopt::Number* values) const {
-    const double tau = row.tau();
+    const int base = kNz * row.knot + ix::kPx;
     if (half_space()) {
       if (!interpolated()) return;  // linear in p, no h
       const double h = x[h_index_];
       const PeerSample q = peer_at(row, h);
       double d, dd, ddd;
       required_distance(row, h, &d, &dd, &ddd);
-      values[hess_index(h_index_, h_index_)] += mu * (-tau * tau * row.normal.dot(q.a_W) - ddd);
+      const double k = row.knot;
+      values[hess_index(h_index_, h_index_)] += mu * (-k * k * row.normal.dot(q.a_W) - ddd);
       return;
     }
-    // (P - q)' M (P - q) with P = (1 - w) p_k + w p_{k+1}: 2 (dP/dp)' M (dP/dp) over the knots'
-    // positions.
-    const double w = row.weight();
-    const Eigen::Vector3d m = row.metric();
-    const int base = kNz * row.knot + ix::kPx, next = base + kNz;
-    for (int c = 0; c < 3; ++c) {
-      values[hess_index(base + c, base + c)] += 2.0 * mu * m(c) * (1.0 - w) * (1.0 - w);
-      if (row.midpoint) {
-        values[hess_index(next + c, next + c)] += 2.0 * mu * m(c) * w * w;
-        values[hess_index(next + c, base + c)] += 2.0 * mu * m(c) * w * (1.0 - w);
-      }
-    }
+    for (int c = 0; c < 3; ++c) values[hess_index(base + c, base + c)] += 2.0 * mu;
     if (!interpolated()) return;
     const double h = x[h_index_];
-    const Eigen::Vector3d p = row_position(row, x);
+    const Eigen::Map<const Eigen::Vector3d> p(x + kNz * row.knot + ix::kPx);
     const PeerSample q = peer_at(row, h);
-    const Eigen::Vector3d m_delta = (p - q.p_W).cwiseProduct(m);
-    const Eigen::Vector3d m_v = q.v_W.cwiseProduct(m);
-    for (int c = 0; c < 3; ++c) {
-      values[hess_index(h_index_, base + c)] += mu * (1.0 - w) * (-2.0 * tau * m_v(c));
-      if (row.midpoint) values[hess_index(h_index_, next + c)] += mu * w * (-2.0 * tau * m_v(c));
-    }
+    const Eigen::Vector3d delta = p - q.p_W;
+    const double k = row.knot;
+    for (int c = 0; c < 3; ++c) values[hess_index(h_index_, base + c)] += mu * (-2.0 * k * q.v_W(c));
     double d2, dd2, ddd2;
     required_squared(row, h, &d2, &dd2, &ddd2);
     values[hess_index(h_index_, h_index_)] +=
-        mu * (2.0 * tau * tau * m_v.dot(q.v_W) - 2.0 * tau * tau * m_delta.dot(q.a_W) - ddd2);
+        mu * (2.0 * k * k * q.v_W.squaredNorm() - 2.0 * k * k * delta.dot(q.a_W) - ddd2);
   }
 
   // Derivative of z_c = (x_c, u_c) over the interval's variables.
@@ -1245,9 +1024,6 @@ class TrajectoryNlp : public Ipopt::TNLP {
     hp.block<kNz, kNz>(0, 0) = hp.block<kNz, kNz>(0, 0).cwiseMax(pattern_.hess);
     hp.block<kNz, kNz>(kNz, kNz) = hp.block<kNz, kNz>(kNz, kNz).cwiseMax(pattern_.hess);
     hp.diagonal().setOnes();   // cost and trajectory-obstacle rows
-    if (s_.midpoint_collision_rows && interpolated()) {
-      for (int c = 0; c < 3; ++c) hp(kNz + ix::kPx + c, ix::kPx + c) = 1;  // chord midpoints
-    }
     hp.row(kNv - 1).setOnes(); // h couples with everything
     hp.col(kNv - 1).setOnes();
     hess_pattern_ = hp;
@@ -1329,7 +1105,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   const ModelPattern& pattern_;
   const PlannerSettings& s_;
   const PlanningProblem& p_;
-  const TrajectoryOptimizer::Multipliers* warm_;
+  const WarmStart* warm_;
   Clock clock_;
   double start_time_ = 0.0;
   int n_knots_ = 0, n_ = 0, h_index_ = 0;
@@ -1339,12 +1115,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::vector<AgentId> peers_;
   int peers_total_ = 0;
   std::map<AgentId, double> peer_speed_;
-  std::map<AgentId, Recovery> recovery_;       // in the sphere's metric
-  std::map<AgentId, Recovery> lane_recovery_;  // in the peer's lane metric
-  std::map<AgentId, double> lane_speed_;       // the relative speed bound in that metric [m/s]
-  std::vector<char> lane_knot_;                // knots whose roll and pitch a lane row bounds
-  double lane_own_extent_ = 0.0;               // E, the lane's bound [m]
-  double own_guess_extent_ = 0.0;              // the largest at the guess's knots [m]
+  std::map<AgentId, Recovery> recovery_;
   std::vector<int> hess_rows_, hess_cols_;
   std::vector<int> hess_lookup_;  ///< lower triangle by lower(r, c): entry number, -1 if none
   std::vector<int> interval_index_;
@@ -1362,8 +1133,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   Eigen::VectorXd solution_, zl_, zu_, lambda_;
   double final_cost_ = 0.0;
   bool stopped_by_budget_ = false;
-  bool stalled_ = false, stall_checked_ = false, cancelled_ = false;
-  bool gated_ = false, gate_checked_ = false;
+  bool stalled_ = false, stall_checked_ = false, cancelled_ = false, deadline_hit_ = false;
   double initial_infeasibility_ = 0.0;
 
  public:
@@ -1376,7 +1146,6 @@ class TrajectoryNlp : public Ipopt::TNLP {
 struct TrajectoryOptimizer::Impl {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   ModelPattern pattern;
-  double lane_own_extent = 0.0;  // AirframeShape::max_vertical_extent at the lane's limits
 };
 
 TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettings settings,
@@ -1385,10 +1154,6 @@ TrajectoryOptimizer::TrajectoryOptimizer(const FlightModel& model, PlannerSettin
       impl_(std::make_unique<Impl>()) {
   settings_.validate();
   impl_->pattern = model_pattern(model_);
-  if (settings_.lane_margin > 0.0) {
-    impl_->lane_own_extent =
-        settings_.airframe.max_vertical_extent(settings_.lane_roll_limit, settings_.lane_pitch_limit);
-  }
   impl_->app = IpoptApplicationFactory();
   Ipopt::OptionsList& o = *impl_->app->Options();
   o.SetIntegerValue("print_level", 0);
@@ -1504,11 +1269,6 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     result.message = "max_iterations must be >= 0 (0: the settings' limit)";
     return result;
   }
-  if (problem.gate_iterations < 0) {
-    result.status = SolveStatus::kFailed;
-    result.message = "gate_iterations must be >= 0 (0: no gate)";
-    return result;
-  }
   if (problem.stall_iterations < 0 || !(problem.stall_fraction > 0.0 && problem.stall_fraction <= 1.0)) {
     result.status = SolveStatus::kFailed;
     result.message = "stall_iterations must be >= 0 and stall_fraction in (0, 1]";
@@ -1517,8 +1277,8 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   Ipopt::OptionsList& o = *impl_->app->Options();
   o.SetIntegerValue("max_iter",
                     problem.max_iterations > 0 ? problem.max_iterations : settings_.max_iterations);
-  const bool warm = problem.warm_start_multipliers && last_.valid &&
-                    last_.intervals == settings_.intervals;
+  const bool warm = problem.warm_start != nullptr && problem.warm_start->valid &&
+                    problem.warm_start->intervals == settings_.intervals;
   if (warm) {
     // The previous plan and multipliers, with the adaptive barrier update and the probing
     // (Mehrotra) oracle, variables pushed 1e-2 inside their bounds. With peers the shifted plan
@@ -1545,13 +1305,12 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   }
 
   Ipopt::SmartPtr<TrajectoryNlp> nlp =
-      new TrajectoryNlp(model_, impl_->pattern, settings_, problem, warm ? &last_ : nullptr, clock_,
-                        t_start, impl_->lane_own_extent);
+      new TrajectoryNlp(model_, impl_->pattern, settings_, problem, warm ? problem.warm_start : nullptr, clock_,
+                        t_start);
   result.collision_constraints = nlp->collision_rows();
   result.peers_considered = nlp->peers_considered();
   result.peers_total = nlp->peers_total();
   result.recovering_peers = nlp->recovering_peers();
-  result.lane_rows = nlp->lane_rows();
 
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
   try {
@@ -1581,11 +1340,8 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   }
   result.message = "Ipopt status " + std::to_string(static_cast<int>(status));
   if (nlp->cancelled()) result.message += "; cancelled";
-  result.stopped_at_gate = nlp->gated();
-  if (nlp->gated()) {
-    result.message += "; stopped at the gate after " + std::to_string(problem.gate_iterations) +
-                      " iterations";
-  }
+  result.stopped_at_deadline = nlp->deadline_hit();
+  if (nlp->deadline_hit()) result.message += "; stopped at the deadline";
   if (nlp->stalled()) {
     result.message += "; stalled: still infeasible after " + std::to_string(problem.stall_iterations) +
                       " iterations";
@@ -1604,13 +1360,14 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
       result.message += finite ? "; the returned point violates its constraints" : "; non-finite solution";
     } else {
       result.plan = std::move(plan);
-      last_.z_lower = nlp->z_lower();
-      last_.z_upper = nlp->z_upper();
-      last_.lambda_defects = nlp->lambda().head(kNx * settings_.intervals);
-      last_.lambda_collision = nlp->collision_multipliers();
-      last_.intervals = settings_.intervals;
-      last_.h = result.plan.time_step();
-      last_.valid = true;
+      WarmStart& w = result.warm_start;
+      w.z_lower = nlp->z_lower();
+      w.z_upper = nlp->z_upper();
+      w.lambda_defects = nlp->lambda().head(kNx * settings_.intervals);
+      w.lambda_collision = nlp->collision_multipliers();
+      w.intervals = settings_.intervals;
+      w.h = result.plan.time_step();
+      w.valid = true;
     }
   }
   return result;

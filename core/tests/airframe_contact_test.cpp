@@ -131,53 +131,5 @@ TEST(AirframeShape, PartsFollowTheAttitudeAndTheHullBoundsTheirDistance) {
   }
 }
 
-// The vertical extent is the highest (or lowest) corner of any part, whatever the yaw.
-TEST(AirframeShape, VerticalExtentIsTheFarthestCornerAboveOrBelowTheCentreOfMass) {
-  const AirframeShape shape = AirframeShape::of(testing::edge540());
-  ASSERT_GT(shape.parts.size(), 1u);
-  std::mt19937_64 rng(41);
-  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
-  for (int trial = 0; trial < 200; ++trial) {
-    const Eigen::Vector3d euler(angle(rng), 0.5 * angle(rng), angle(rng));
-    const Eigen::Matrix3d r = rotation_matrix(euler);
-    double farthest = 0.0;
-    for (const AirframeShape::Part& part : shape.parts) {
-      for (int corner = 0; corner < 8; ++corner) {
-        const Eigen::Vector3d half = 0.5 * Eigen::Vector3d(part.box.length, part.box.span, part.box.height);
-        const Eigen::Vector3d sign((corner & 1) ? 1.0 : -1.0, (corner & 2) ? 1.0 : -1.0,
-                                   (corner & 4) ? 1.0 : -1.0);
-        farthest = std::max(farthest, std::abs((r * (part.centre_B + sign.cwiseProduct(half))).z()));
-      }
-    }
-    EXPECT_NEAR(shape.vertical_extent(euler(0), euler(1)), farthest, 1e-12) << euler.transpose();
-  }
-  // Level: the tallest part's half height; knife edge: half the span.
-  EXPECT_NEAR(shape.vertical_extent(0.0, 0.0), 0.5 * 0.15, 1e-12);
-  EXPECT_NEAR(shape.vertical_extent(0.5 * std::numbers::pi, 0.0), 0.5 * 0.61, 1e-12);
-}
-
-// The bound over an attitude box holds at every attitude in it and is within its stated slack of
-// the true largest value.
-TEST(AirframeShape, MaxVerticalExtentBoundsEveryAttitudeWithinTheLimits) {
-  const AirframeShape shape = AirframeShape::of(testing::edge540());
-  const double roll_limit = 0.6, pitch_limit = 0.35;
-  const double bound = shape.max_vertical_extent(roll_limit, pitch_limit);
-  std::mt19937_64 rng(42);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  double largest = 0.0;
-  for (int trial = 0; trial < 20000; ++trial) {
-    const double e = shape.vertical_extent(roll_limit * u(rng), pitch_limit * u(rng));
-    EXPECT_LE(e, bound);
-    largest = std::max(largest, e);
-  }
-  for (double roll : {-roll_limit, roll_limit}) {
-    for (double pitch : {-pitch_limit, pitch_limit}) {
-      largest = std::max(largest, shape.vertical_extent(roll, pitch));
-    }
-  }
-  EXPECT_LE(bound - largest, shape.vertical_extent_lipschitz() * (roll_limit + pitch_limit) / 64.0 + 1e-12);
-  EXPECT_LT(bound, shape.vertical_extent(0.5 * std::numbers::pi, 0.0)) << "a lane is thinner than a knife edge";
-}
-
 }  // namespace
 }  // namespace wingswarm::core

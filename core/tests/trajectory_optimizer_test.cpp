@@ -90,16 +90,13 @@ std::string derivative_check_name(
 
 // Runs Ipopt's derivative checker (first and second order) on a 5-interval problem against `peer`
 // and expects no error; returns the solve's result.
-PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer,
-                             bool midpoints = false, double lane_margin = 0.0) {
+PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const SharedPlan& peer) {
   Fixture f;
   TrajectoryObstacleMap map(1);
   map.update(peer);
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
   s.collision_form = form;
   s.pairing = pairing;
-  s.midpoint_collision_rows = midpoints;
-  s.lane_margin = lane_margin;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
@@ -163,41 +160,6 @@ TEST(DerivativeCheckRecovery, RecoveryRowsHaveExactDerivativesInBothForms) {
   }
 }
 
-// Rows at the chord midpoints (two knots' positions, the peer at t0 + (k + 1/2) h, their own
-// inflation), with and without recovery rows among them.
-TEST(DerivativeCheckMidpoints, MidpointRowsHaveExactDerivativesInBothForms) {
-  for (CollisionForm form : {CollisionForm::kHalfSpace, CollisionForm::kSphere}) {
-    const PlanResult plain = check_derivatives(
-        form, CollisionPairing::kInterpolated,
-        straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}), true);
-    EXPECT_EQ(plain.collision_constraints, 6 + 5) << "5 intervals: 6 knots and 5 midpoints";
-    const PlanResult recovering = check_derivatives(
-        form, CollisionPairing::kInterpolated,
-        straight_peer(2, 0.0, {0.0, 0.5, 2.1}, {4.0, -0.3, 0.0}), true);
-    EXPECT_EQ(recovering.recovering_peers, 1);
-  }
-}
-
-// Vertical lanes (rows in the metric diag(1, 1, w), their inflation scaled by sqrt(w)), at the
-// knots and midpoints, with the peer head on 0.3 m above and with a peer inside the lane at the
-// start (recovery rows in the lane's metric).
-TEST(DerivativeCheckLanes, LaneRowsHaveExactDerivativesInBothFormsWithMidpointsAndRecovery) {
-  for (CollisionForm form : {CollisionForm::kHalfSpace, CollisionForm::kSphere}) {
-    for (bool midpoints : {false, true}) {
-      const PlanResult plain = check_derivatives(
-          form, CollisionPairing::kInterpolated,
-          straight_peer(2, 0.0, {4.0, 0.0, 2.3}, {-4.0, 0.0, 0.0}), midpoints, 0.2);
-      EXPECT_GT(plain.lane_rows, 0);
-      EXPECT_LT(plain.lane_rows, plain.collision_constraints);
-      const PlanResult recovering = check_derivatives(
-          form, CollisionPairing::kInterpolated,
-          straight_peer(2, 0.0, {0.0, 0.1, 2.3}, {4.0, -0.1, 0.0}), midpoints, 0.2);
-      EXPECT_EQ(recovering.recovering_peers, 1);
-      EXPECT_GT(recovering.lane_rows, 0);
-    }
-  }
-}
-
 INSTANTIATE_TEST_SUITE_P(
     CollisionForms, DerivativeCheck,
     ::testing::Values(std::make_pair(CollisionForm::kHalfSpace, CollisionPairing::kInterpolated),
@@ -245,38 +207,35 @@ class EncounterTest : public ::testing::TestWithParam<Encounter> {};
 TEST_P(EncounterTest, ConstraintKeepsSeparationAtAndBetweenKnotsWhereTheFreePlanWouldConflict) {
   Fixture f;
   const Encounter e = GetParam();
-  for (const bool midpoints : {false, true}) {
-    PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
-    settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
-    settings.midpoint_collision_rows = midpoints;
-    TrajectoryObstacleMap map(1);
-    ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
-    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
+  settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  TrajectoryObstacleMap map(1);
+  ASSERT_EQ(map.update(straight_peer(2, 0.0, e.peer_start, e.peer_velocity)), PlanRejection::kAccepted);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
 
-    // Without the peer: the plan runs through the conflict.
-    TrajectoryOptimizer free_optimizer(f.model, settings);
-    const PlanResult free = free_optimizer.solve(p);
-    ASSERT_TRUE(free.usable()) << to_string(free.status);
-    const double free_sep = min_separation(free.plan, map, 2);
-    EXPECT_LT(free_sep, settings.separation) << "test premise: the encounter is a conflict";
+  // Without the peer: the plan runs through the conflict.
+  TrajectoryOptimizer free_optimizer(f.model, settings);
+  const PlanResult free = free_optimizer.solve(p);
+  ASSERT_TRUE(free.usable()) << to_string(free.status);
+  const double free_sep = min_separation(free.plan, map, 2);
+  EXPECT_LT(free_sep, settings.separation) << "test premise: the encounter is a conflict";
 
-    TrajectoryOptimizer optimizer(f.model, settings);
-    p.obstacles = &map;
-    const PlanResult r = optimizer.solve(p);
-    ASSERT_TRUE(r.usable()) << e.name << ": " << to_string(r.status) << " " << r.message;
-    EXPECT_EQ(r.peers_considered, 1);
-    EXPECT_LT(r.max_defect, 1e-6);
-    for (int k = 0; k <= r.plan.intervals(); ++k) {
-      const double tk = r.plan.knot_time(k);
-      EXPECT_GE((r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, tk)->p_W).norm(),
-                settings.separation - 1e-6);
-    }
-    double at = 0.0;
-    const double sep = min_separation(r.plan, map, 2, &at);
-    EXPECT_GE(sep, settings.separation - 1e-6) << "between knots, at t = " << at;
-    std::printf("  %s%s: free plan passes %.3f m from the peer; constrained plan %.3f m (%d its, %.1f ms)\n",
-                e.name, midpoints ? ", midpoint rows" : "", free_sep, sep, r.iterations, 1e3 * r.solve_time);
+  TrajectoryOptimizer optimizer(f.model, settings);
+  p.obstacles = &map;
+  const PlanResult r = optimizer.solve(p);
+  ASSERT_TRUE(r.usable()) << e.name << ": " << to_string(r.status) << " " << r.message;
+  EXPECT_EQ(r.peers_considered, 1);
+  EXPECT_LT(r.max_defect, 1e-6);
+  for (int k = 0; k <= r.plan.intervals(); ++k) {
+    const double tk = r.plan.knot_time(k);
+    EXPECT_GE((r.plan.knot_states()[k].segment<3>(ix::kPx) - map.sample(2, tk)->p_W).norm(),
+              settings.separation - 1e-6);
   }
+  double at = 0.0;
+  const double sep = min_separation(r.plan, map, 2, &at);
+  EXPECT_GE(sep, settings.separation - 1e-6) << "between knots, at t = " << at;
+  std::printf("  %s: free plan passes %.3f m from the peer; constrained plan %.3f m (%d its, %.1f ms)\n",
+              e.name, free_sep, sep, r.iterations, 1e3 * r.solve_time);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -286,141 +245,6 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<Encounter>& param) {
       return param.index == 0 ? std::string("HeadOn") : std::string("Crossing");
     });
-
-// The 3-plane box's encounter: a peer head on, 0.2 m above, replanned every 0.2 s with warm
-// starts as the controller does (the start is where the last plan says). With the sphere every
-// plan keeps d; with a vertical lane a plan may pass closer, above or below, by the lane's
-// ellipsoid (semi-axes d, d and D_v) at and between its knots, with the lane's attitude at every
-// knot inside d.
-struct HeadOnRun {
-  int failed = 0, iterations = 0, lane_rows = 0;
-  double closest = 1e9;       // centre distance [m]
-  double worst_lane = 1e9;    // min of |dh|^2 / d^2 + dz^2 / D_v^2 over every plan
-  double worst_sphere = 1e9;  // min centre distance over the plans that took no lane row [m]
-  double worst_attitude = 0.0;  // largest |roll| or |pitch| beyond the lane's, at knots inside d
-};
-
-HeadOnRun fly_head_on(const Fixture& f, const PlannerSettings& settings, double d_v) {
-  TrajectoryOptimizer optimizer(f.model, settings);
-  HeadOnRun run;
-  HermiteTrajectory previous;
-  StateVector start = f.trim.x;
-  start.segment<3>(ix::kPx) << 0.0, 0.0, 2.0;
-  for (int i = 0; i <= 12; ++i) {
-    const double t0 = 0.2 * i;
-    TrajectoryObstacleMap map(1);
-    SharedPlan peer = straight_peer(2, t0, {12.0 - 4.0 * t0, 0.0, 2.2}, {-4.0, 0.0, 0.0});
-    peer.sequence = static_cast<std::uint32_t>(i + 1);
-    EXPECT_EQ(map.update(peer), PlanRejection::kAccepted);
-    PlanningProblem p = f.straight_problem(start.segment<3>(ix::kPx), t0);
-    p.x_start = start;
-    p.x_goal.segment<3>(ix::kPx) << start(ix::kPx) + 4.0, 0.0, 2.0;
-    p.obstacles = &map;
-    if (i > 0) {
-      p.initial_guess = &previous;
-      p.warm_start_multipliers = true;
-      p.multiplier_shift = 0.2;
-    }
-    const PlanResult r = optimizer.solve(p);
-    run.iterations += r.iterations;
-    if (!r.usable()) {
-      ++run.failed;
-    } else if (r.recovering_peers > 0) {
-      previous = r.plan;  // started inside the separation: its rows ask for an opening gap
-    } else {
-      EXPECT_LT(r.max_defect, 1e-6);
-      run.lane_rows += r.lane_rows;
-      const double d = settings.separation;
-      for (double t = r.plan.start_time(); t <= r.plan.end_time() + 1e-12; t += 1e-3) {
-        const Eigen::Vector3d delta = r.plan.state(t).segment<3>(ix::kPx) - map.sample(2, t)->p_W;
-        if (d_v > 0.0) {
-          run.worst_lane = std::min(run.worst_lane, delta.head<2>().squaredNorm() / (d * d) +
-                                                        delta.z() * delta.z() / (d_v * d_v));
-        }
-        if (r.lane_rows == 0) run.worst_sphere = std::min(run.worst_sphere, delta.norm());
-        run.closest = std::min(run.closest, delta.norm());
-      }
-      for (int k = 0; k <= r.plan.intervals(); ++k) {
-        const StateVector& x = r.plan.knot_states()[k];
-        if ((x.segment<3>(ix::kPx) - map.sample(2, r.plan.knot_time(k))->p_W).norm() >= d) continue;
-        run.worst_attitude = std::max({run.worst_attitude, std::abs(x(ix::kRoll)) - settings.lane_roll_limit,
-                                       std::abs(x(ix::kPitch)) - settings.lane_pitch_limit});
-      }
-      previous = r.plan;
-    }
-    if (previous.empty()) break;
-    start = previous.state(std::min(t0 + 0.2, previous.end_time()));
-  }
-  return run;
-}
-
-TEST(TrajectoryOptimizer, AVerticalLaneLetsAHeadOnEncounterPassAboveOrBelowWithinItsEllipsoid) {
-  Fixture f;
-  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
-  settings.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
-  settings.separation = 0.9;
-  // The goal, 4 m ahead at the start's height, meets the peer at the horizon's end: the goal box
-  // lets the plan end up to 0.7 m above or below it.
-  settings.final_box(ix::kPz) = 0.7;
-  const HeadOnRun sphere = fly_head_on(f, settings, 0.0);
-  EXPECT_EQ(sphere.lane_rows, 0);
-  EXPECT_GE(sphere.worst_sphere, settings.separation - 1e-6);
-
-  settings.lane_margin = 0.1;
-  // The peer flies level, thinner than the lane's bound: both planes are taken at the bound.
-  const double e = settings.airframe.max_vertical_extent(settings.lane_roll_limit, settings.lane_pitch_limit);
-  const double d_v = settings.lane_margin + 2.0 * e;
-  ASSERT_LT(d_v, settings.separation);
-  const HeadOnRun lane = fly_head_on(f, settings, d_v);
-  EXPECT_EQ(lane.failed, 0);
-  EXPECT_GT(lane.lane_rows, 0);
-  EXPECT_GE(lane.worst_lane, 1.0 - 1e-6) << "inside the lane's ellipsoid";
-  EXPECT_GE(lane.worst_sphere, settings.separation - 1e-6) << "a plan without lane rows inside d";
-  EXPECT_LT(lane.closest, settings.separation) << "the lane was not used";
-  EXPECT_LE(lane.worst_attitude, 1e-6) << "a knot inside d beyond the lane's attitude";
-  EXPECT_LT(lane.iterations, sphere.iterations);
-  std::printf("  head on 0.2 m above, 13 replans: sphere %d failed, %d its, closest %.3f m; "
-              "lane (D_v %.3f m) %d failed, %d its, closest %.3f m\n",
-              sphere.failed, sphere.iterations, sphere.closest, d_v, lane.failed, lane.iterations,
-              lane.closest);
-}
-
-// A lane is taken only while both plans keep the lane's attitude: a peer whose plan banks beyond
-// it, or a guess of ours that does, leaves the pair on the sphere (each plane decides from the
-// same two plans, so the peer decides alike).
-TEST(TrajectoryOptimizer, AVerticalLaneNeedsBothPlansWithinItsAttitude) {
-  Fixture f;
-  PlannerSettings settings = PlannerSettings::defaults(f.model.parameters());
-  settings.cpu_time_budget = 60.0;
-  settings.separation = 0.9;
-  settings.lane_margin = 0.1;
-  TrajectoryOptimizer optimizer(f.model, settings);
-  auto lane_rows = [&](double peer_roll, double own_roll) {
-    TrajectoryObstacleMap map(1);
-    SharedPlan peer = straight_peer(2, 0.0, {5.0, 0.0, 2.2}, {-4.0, 0.0, 0.0});
-    for (PlanKnot& k : peer.knots) k.euler_zyx(0) = peer_roll;
-    EXPECT_EQ(map.update(peer), PlanRejection::kAccepted);
-    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
-    p.obstacles = &map;
-    std::vector<StateVector> xs;
-    std::vector<InputVector> us;
-    std::vector<StateVector> fs;
-    for (int k = 0; k <= settings.intervals; ++k) {
-      StateVector x = f.trim.x;
-      x.segment<3>(ix::kPx) << 0.4 * k, 0.0, 2.0;
-      x(ix::kRoll) = own_roll;
-      xs.push_back(x);
-      us.push_back(f.trim.u);
-      fs.push_back(f.model.f(x, f.trim.u));
-    }
-    const HermiteTrajectory guess(0.0, 0.1, xs, us, fs);
-    p.initial_guess = &guess;
-    return optimizer.solve(p).lane_rows;
-  };
-  EXPECT_GT(lane_rows(0.0, 0.0), 0);
-  EXPECT_EQ(lane_rows(0.8, 0.0), 0) << "the peer banks beyond the lane";
-  EXPECT_EQ(lane_rows(0.0, 0.8), 0) << "our guess banks beyond the lane";
-}
 
 TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncounter) {
   // The same problems (a cold solve, then warm replans with multipliers) with each linear solver:
@@ -437,18 +261,20 @@ TEST(TrajectoryOptimizer, OurFactorizationAndMumpsFindTheSamePlanThroughAnEncoun
     PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
     p.obstacles = &map;
     HermiteTrajectory previous;
+    WarmStart warm;
     for (int i = 0; i < 4; ++i) {
       p.t0 = 0.2 * i;
       if (!previous.empty()) {
         p.x_start = previous.state(p.t0);
         p.initial_guess = &previous;
-        p.warm_start_multipliers = true;
+        p.warm_start = &warm;
         p.multiplier_shift = 0.2;
       }
       const PlanResult r = optimizer.solve(p);
       ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
       results[solver == LinearSolver::kMumps ? 1 : 0].push_back(r);
       previous = r.plan;
+      warm = r.warm_start;
     }
   }
   for (std::size_t i = 0; i < results[0].size(); ++i) {
@@ -761,89 +587,25 @@ TEST(TrajectoryOptimizer, AStallingSolveGivesWayAtItsCheckAndAConvergingOneDoesN
   EXPECT_NE(bad.message.find("stall_iterations"), std::string::npos) << bad.message;
 }
 
-// The gate is asked once, at its iteration: a gate that lets the solve go on leaves it as it was,
-// one that does not stops it there, and a gate waiting for an answer gives way to a cancel.
-TEST(TrajectoryOptimizer, AGateIsAskedOnceAtItsIterationAndStopsTheSolveOnlyIfItSaysSo) {
-  Fixture f;
-  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
-  s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
-  TrajectoryOptimizer optimizer(f.model, s);
-  TrajectoryObstacleMap head_on(1);
-  head_on.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}));
-  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
-  p.obstacles = &head_on;
-  const PlanResult plain = optimizer.solve(p);
-  ASSERT_TRUE(plain.usable()) << to_string(plain.status);
-  ASSERT_GT(plain.iterations, 6);
-
-  int asked = 0;
-  p.gate_iterations = 6;
-  p.gate = [&asked](const std::atomic<bool>*) { return ++asked, true; };
-  const PlanResult open = optimizer.solve(p);
-  EXPECT_EQ(asked, 1);
-  ASSERT_TRUE(open.usable()) << to_string(open.status);
-  EXPECT_EQ(open.iterations, plain.iterations) << "an open gate does not change the solve";
-  EXPECT_EQ(open.plan.knot_states().back(), plain.plan.knot_states().back());
-
-  asked = 0;
-  p.gate = [&asked](const std::atomic<bool>*) { return ++asked, false; };
-  const PlanResult shut = optimizer.solve(p);
-  EXPECT_EQ(asked, 1);
-  EXPECT_EQ(shut.status, SolveStatus::kBudgetExceeded) << to_string(shut.status);
-  EXPECT_EQ(shut.iterations, 6);
-  EXPECT_TRUE(shut.plan.empty());
-  EXPECT_NE(shut.message.find("gate"), std::string::npos) << shut.message;
-
-  // A gate that would wait for ever returns once the solve is cancelled (from another thread).
-  std::atomic<bool> cancel{false};
-  p.cancel = &cancel;
-  p.gate = [](const std::atomic<bool>* c) {
-    while (!c->load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    return false;
-  };
-  std::thread canceller([&cancel] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    cancel.store(true);
-  });
-  const PlanResult cancelled = optimizer.solve(p);
-  canceller.join();
-  EXPECT_FALSE(cancelled.usable());
-  EXPECT_NE(cancelled.message.find("cancelled"), std::string::npos) << cancelled.message;
-
-  p.cancel = nullptr;
-  p.gate_iterations = -1;
-  const PlanResult bad = optimizer.solve(p);
-  EXPECT_EQ(bad.status, SolveStatus::kFailed);
-  EXPECT_NE(bad.message.find("gate_iterations"), std::string::npos) << bad.message;
-}
-
 TEST(TrajectoryOptimizer, SettingsFileSetsChoicesAndNamesABadOne) {
   Fixture f;
   const auto dir = std::filesystem::temp_directory_path();
   const std::string good = (dir / ("wingswarm_planner_" + std::to_string(::getpid()) + ".yaml")).string();
   EXPECT_EQ(PlannerSettings::defaults(f.model.parameters()).linear_solver, LinearSolver::kStructured);
   std::ofstream(good) << "intervals: 12\npairing: window\npairing_window: 0.3\ncollision_form: sphere\n"
-                         "linear_solver: mumps\nlane_margin: 0.25\nlane_roll_limit: 0.5\n"
-                         "lane_pitch_limit: 0.3\nlane_reach: 1.2\nlane_first_knot: 3\nlane_climb_rate: 2.5\n";
+                         "linear_solver: mumps\n";
   const PlannerSettings s = load_planner_settings(good, f.model.parameters());
   EXPECT_EQ(s.linear_solver, LinearSolver::kMumps);
   EXPECT_EQ(s.intervals, 12);
   EXPECT_EQ(s.pairing, CollisionPairing::kWindow);
   EXPECT_DOUBLE_EQ(s.pairing_window, 0.3);
   EXPECT_EQ(s.collision_form, CollisionForm::kSphere);
-  EXPECT_DOUBLE_EQ(s.lane_margin, 0.25);
-  EXPECT_DOUBLE_EQ(s.lane_roll_limit, 0.5);
-  EXPECT_DOUBLE_EQ(s.lane_pitch_limit, 0.3);
-  EXPECT_DOUBLE_EQ(s.lane_reach, 1.2);
-  EXPECT_EQ(s.lane_first_knot, 3);
-  EXPECT_DOUBLE_EQ(s.lane_climb_rate, 2.5);
-  std::ofstream(good) << "intervals: 4\nlane_first_knot: 5\n";
+  std::ofstream(good) << "h_min: 0.3\nh_max: 0.2\n";
   try {
     load_planner_settings(good, f.model.parameters());
-    ADD_FAILURE() << "a lane beyond the horizon was accepted";
+    ADD_FAILURE() << "h_min above h_max was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("lane_first_knot must be in [1, intervals]"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("need 0 < h_min <= h_max"), std::string::npos) << e.what();
   }
   std::ofstream(good) << "pairing: nearest\n";
   try {
@@ -870,9 +632,10 @@ TEST(TrajectoryOptimizer, NonFiniteProblemFailsCleanly) {
 
 // A receding-horizon sequence: a 3 m circle at 4 m/s, replanned every 0.2 s toward the point one
 // horizon ahead, each plan starting where the previous one is at the switch time.
-int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
+int receding_horizon_iterations(const Fixture& f, bool warm_starts, int steps) {
   TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()));
   HermiteTrajectory previous;
+  WarmStart warm;
   StateVector start = f.trim.x;
   start.segment<3>(ix::kPx) << 0.0, -3.0, 2.0;
   int total = 0;
@@ -887,9 +650,9 @@ int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
     p.x_goal(ix::kYaw) = angle;
     p.x_ref = f.trim.x;
     p.u_ref = f.trim.u;
-    if (warm && i > 0) {
+    if (warm_starts && i > 0) {
       p.initial_guess = &previous;
-      p.warm_start_multipliers = true;
+      p.warm_start = &warm;
       p.multiplier_shift = 0.2;
     }
     const PlanResult r = optimizer.solve(p);
@@ -898,6 +661,7 @@ int receding_horizon_iterations(const Fixture& f, bool warm, int steps) {
     EXPECT_LT(r.max_defect, 1e-6);
     if (i > 0) total += r.iterations;  // the first solve is cold either way
     previous = r.plan;
+    warm = r.warm_start;
     start = previous.state(t0 + 0.2);
   }
   return total;

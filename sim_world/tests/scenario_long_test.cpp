@@ -39,12 +39,12 @@ TEST_P(LongScenario, MeetsTheIssueTargets) {
     EXPECT_EQ(r.geofence_violations(), 0u);
     EXPECT_GE(r.tracking_fraction(), 0.93);
   } else {
-    EXPECT_EQ(r.collisions, 0u);
+    EXPECT_EQ(r.world.collisions, 0u);
     double paper_min = 0.0, paper_mean = 0.0;
     if (paper_distances(c.scenario, c.planes, &paper_min, &paper_mean)) {
       std::printf("  %s %d planes seed %d: min distance %.3f m (paper %.3f), average closest "
                   "pair %.3f m (paper %.2f)\n",
-                  c.scenario, c.planes, seed, r.min_distance, paper_min, r.mean_closest_pair,
+                  c.scenario, c.planes, seed, r.world.min_distance, paper_min, r.world.mean_closest_pair,
                   paper_mean);
     }
   }

@@ -31,15 +31,15 @@ TEST(Scenario, OnePlaneBoxFor20SecondsTracksItsPlansInsideTheGeofence) {
   EXPECT_EQ(r.altitude_violations(), 0u);
   EXPECT_EQ(r.geofence_violations(), 0u);
   EXPECT_GT(r.tracking_fraction(), 0.93);
-  EXPECT_GT(r.planes[0].controller.accepted, 90u);
+  EXPECT_GT(r.planes[0].agent.controller.accepted, 90u);
 }
 
 TEST(Scenario, ThreePlaneAlternatingBoxFor20SecondsHasNoCollision) {
   const SimResult r = fly("box", 3, 20.0, 1, 0.1);
-  EXPECT_EQ(r.collisions, 0u);
+  EXPECT_EQ(r.world.collisions, 0u);
   EXPECT_EQ(r.altitude_violations(), 0u);
   EXPECT_EQ(r.geofence_violations(), 0u);
-  EXPECT_GT(r.min_distance, 0.6);
+  EXPECT_GT(r.world.min_distance, 0.6);
   std::uint64_t held = 0;
   for (const PlaneSummary& p : r.planes) held += p.plans_held_back;
   EXPECT_GT(held, 0u);

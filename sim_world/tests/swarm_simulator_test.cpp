@@ -33,12 +33,12 @@ TEST(SwarmSimulator, SameSeedGivesTheSameRunAndAnotherSeedADifferentOne) {
   const SimResult a = run_simulation(c);
   const SimResult b = run_simulation(c);
   ASSERT_EQ(a.planes.size(), 2u);
-  EXPECT_EQ(a.min_distance, b.min_distance);
-  EXPECT_EQ(a.mean_closest_pair, b.mean_closest_pair);
+  EXPECT_EQ(a.world.min_distance, b.world.min_distance);
+  EXPECT_EQ(a.world.mean_closest_pair, b.world.mean_closest_pair);
   for (std::size_t i = 0; i < a.planes.size(); ++i) {
     EXPECT_EQ(a.planes[i].tracking_error_mean, b.planes[i].tracking_error_mean);
     EXPECT_EQ(a.planes[i].plans_lost, b.planes[i].plans_lost);
-    EXPECT_EQ(a.planes[i].controller.accepted, b.planes[i].controller.accepted);
+    EXPECT_EQ(a.planes[i].agent.controller.accepted, b.planes[i].agent.controller.accepted);
   }
   c.seed = 2;
   const SimResult d = run_simulation(c);
@@ -50,13 +50,13 @@ TEST(SwarmSimulator, TotalMessageLossMeansNoPeerPlanArrives) {
   c.messages.loss = 1.0;
   const SimResult r = run_simulation(c);
   for (const PlaneSummary& p : r.planes) {
-    EXPECT_EQ(p.plans_received, 0u);
+    EXPECT_EQ(p.agent.plans_received, 0u);
     EXPECT_GT(p.plans_lost, 0u);
   }
   c.messages.loss = 0.0;
   const SimResult ok = run_simulation(c);
   for (const PlaneSummary& p : ok.planes) {
-    EXPECT_GT(p.plans_received, 0u);
+    EXPECT_GT(p.agent.plans_received, 0u);
     EXPECT_EQ(p.plans_lost, 0u);
   }
 }
@@ -66,24 +66,24 @@ TEST(SwarmSimulator, HeldBackPlansArriveAfterNewerOnesAndAreRejectedAsOutOfOrder
   SimConfig c = short_config(2, 2.0);
   c.messages.reorder = 0.5;
   c.messages.jitter = 0.02;
-  c.republish_on_failure = false;  // repeats of a current plan are refused too
+  c.agent.republish_on_failure = false;  // repeats of a current plan are refused too
   const SimResult a = run_simulation(c);
   const SimResult b = run_simulation(c);
   for (std::size_t i = 0; i < a.planes.size(); ++i) {
     const PlaneSummary& p = a.planes[i];
     // THEN some arrive after a newer plan of the same sender and the obstacle map refuses them
     EXPECT_GT(p.plans_held_back, 0u);
-    EXPECT_GT(p.plans_rejected, 0u);
-    EXPECT_LE(p.plans_rejected, p.plans_held_back);
+    EXPECT_GT(p.agent.plans_rejected, 0u);
+    EXPECT_LE(p.agent.plans_rejected, p.plans_held_back);
     // AND the draws are seeded: the same run twice is the same run
     EXPECT_EQ(p.plans_held_back, b.planes[i].plans_held_back);
-    EXPECT_EQ(p.plans_rejected, b.planes[i].plans_rejected);
+    EXPECT_EQ(p.agent.plans_rejected, b.planes[i].agent.plans_rejected);
     EXPECT_EQ(p.tracking_error_mean, b.planes[i].tracking_error_mean);
   }
   c.messages.reorder = 0.0;
   for (const PlaneSummary& p : run_simulation(c).planes) {
     EXPECT_EQ(p.plans_held_back, 0u);
-    EXPECT_EQ(p.plans_rejected, 0u);  // jitter 0.02 s < T: no reordering
+    EXPECT_EQ(p.agent.plans_rejected, 0u);  // jitter 0.02 s < T: no reordering
   }
 }
 
@@ -104,16 +104,15 @@ TEST(SwarmSimulator, RunFolderHoldsConfigSummaryAndOneRowPerCyclePerPlane) {
   EXPECT_EQ(count_lines(dir + "/truth.csv"), 1 + 2 * cycles);
   EXPECT_EQ(count_lines(dir + "/commands.csv"), 1 + 2 * cycles);
   std::uint64_t solves = 0;
-  for (const PlaneSummary& p : r.planes) solves += p.solves;
+  for (const PlaneSummary& p : r.planes) solves += p.agent.solves;
   EXPECT_EQ(count_lines(dir + "/plans.csv"), 1 + static_cast<int>(solves));
   std::ifstream cfg(dir + "/config.yaml");
   std::string text;
   for (std::string line; std::getline(cfg, line);) text += line + '\n';
   EXPECT_NE(text.find("loss: 0"), std::string::npos);
   EXPECT_NE(text.find("tvlqr_q: [25, 25, 25, 50"), std::string::npos);
-  EXPECT_NE(text.find("warm_stall_iterations: 20"), std::string::npos);
-  EXPECT_NE(text.find("midpoint_collision_rows: false"), std::string::npos);
-  EXPECT_NE(text.find("\nparallel_attempts: true\n"), std::string::npos);
+  EXPECT_NE(text.find("\nwarm_stall_iterations: 20"), std::string::npos);
+  EXPECT_NE(text.find("\nattempts_side_by_side: true"), std::string::npos);
   // Every interval's iterations over all its attempts, never fewer than the last attempt's.
   std::ifstream plans(dir + "/plans.csv");
   std::string header;
@@ -219,16 +218,16 @@ void expect_same_flight(const SimResult& a, const std::string& dir_a, const SimR
   for (std::size_t i = 0; i < a.planes.size(); ++i) {
     const PlaneSummary& pa = a.planes[i];
     const PlaneSummary& pb = b.planes[i];
-    EXPECT_EQ(pa.solves, pb.solves);
-    EXPECT_EQ(pa.retries, pb.retries);
-    EXPECT_EQ(pa.separation_retries, pb.separation_retries);
-    EXPECT_EQ(pa.separation_rescues, pb.separation_rescues);
+    EXPECT_EQ(pa.agent.solves, pb.agent.solves);
+    EXPECT_EQ(pa.agent.cold_retries, pb.agent.cold_retries);
+    EXPECT_EQ(pa.agent.separation_retries, pb.agent.separation_retries);
+    EXPECT_EQ(pa.agent.separation_rescues, pb.agent.separation_rescues);
     EXPECT_EQ(pa.iterations_mean, pb.iterations_mean);
     EXPECT_EQ(pa.tracking_error_mean, pb.tracking_error_mean);
     EXPECT_EQ(pa.plans_lost, pb.plans_lost);
-    EXPECT_EQ(pa.republished, pb.republished);
+    EXPECT_EQ(pa.agent.republished, pb.agent.republished);
   }
-  EXPECT_EQ(a.min_distance, b.min_distance);
+  EXPECT_EQ(a.world.min_distance, b.world.min_distance);
   for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
                         "distances.csv"}) {
     EXPECT_EQ(csv_without(dir_a + "/" + f, {}), csv_without(dir_b + "/" + f, {})) << f;
@@ -240,11 +239,8 @@ void expect_same_flight(const SimResult& a, const std::string& dir_a, const SimR
   EXPECT_EQ(events_but_overruns(dir_a), events_but_overruns(dir_b));
 }
 
-// Seed 1's 3-plane box over 4 s (loss 0.1): in it, without the cold retry's default gate (at 1,
-// which takes the retry at the smaller separation first), warm attempts fail and cold retries
-// give the plan (the retries at the smaller separation started beside them are stopped), the
-// next warm attempt starting from the cold retry's multipliers (plane 3 at 3.94 s), and other
-// intervals need all three attempts.
+// Seed 1's 3-plane box over 4 s (loss 0.1): warm attempts fail in it, and the retry at the
+// smaller separation gives the plan.
 SimConfig four_seconds_of_box3(const std::string& dir) {
   SimConfig c = short_config(3, 4.0);
   c.messages.loss = 0.1;
@@ -253,130 +249,27 @@ SimConfig four_seconds_of_box3(const std::string& dir) {
   return c;
 }
 
-// 4 s of the 3-plane box side by side and one after the other, with the cold retry's gate at
-// `gate` iterations (0: none): the gate waits for the retry at the smaller separation run beside
-// the cold retry, and one after the other that retry runs first; either way the same attempts
-// are taken. Returns the cold retries stopped at the gate.
-std::uint64_t expect_attempts_side_by_side_as_one_after_the_other(int gate) {
-  // A folder of its own per gate: ctest runs the tests as processes side by side.
-  const std::string base = (std::filesystem::temp_directory_path() /
-                            ("wingswarm_sim_attempts_gate" + std::to_string(gate))).string();
+// The retry at retry_separation run beside the warm attempt, on a thread of the solve, and one
+// after the other: the same flight (each attempt depends only on its problem).
+TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
+  const std::string base =
+      (std::filesystem::temp_directory_path() / "wingswarm_sim_attempts").string();
   SimConfig c = four_seconds_of_box3(base + "_after");
-  c.cold_gate_iterations = gate;
-  c.parallel_attempts = false;
+  c.agent.attempts_side_by_side = false;
   const SimResult after = run_simulation(c);
   c = four_seconds_of_box3(base + "_beside");
-  c.cold_gate_iterations = gate;
-  c.speculation = Speculation::kOff;
+  ASSERT_TRUE(c.agent.attempts_side_by_side);
   const SimResult beside = run_simulation(c);
   expect_same_flight(after, base + "_after", beside, base + "_beside");
-  std::uint64_t retries = 0, gated = 0, separation_retries = 0, rescues = 0;
+  std::uint64_t separation_retries = 0, rescues = 0;
   for (const PlaneSummary& p : after.planes) {
-    retries += p.retries;
-    gated += p.retries_gated;
-    separation_retries += p.separation_retries;
-    rescues += p.separation_rescues;
+    separation_retries += p.agent.separation_retries;
+    rescues += p.agent.separation_rescues;
   }
-  // Both paths were taken: a cold retry that gave the plan, and the retry after a failed one.
-  EXPECT_GT(retries, separation_retries);
-  EXPECT_GT(separation_retries, 0u);
+  EXPECT_GT(separation_retries, 0u) << "no warm attempt failed: the test saw one path only";
   EXPECT_GT(rescues, 0u);
-  EXPECT_EQ(after.speculations, 0u);
-  EXPECT_EQ(beside.speculations, 0u);
   std::filesystem::remove_all(base + "_after");
   std::filesystem::remove_all(base + "_beside");
-  return gated;
-}
-
-TEST(SwarmSimulator, AttemptsBesideEachOtherFlyTheSameRunAsOneAfterTheOther) {
-  EXPECT_EQ(expect_attempts_side_by_side_as_one_after_the_other(0), 0u);
-}
-
-// At 40 iterations, so that the gate stops some cold retries within 4 s.
-TEST(SwarmSimulator, AttemptsBesideEachOtherStopAtTheColdRetrysGateAsOneAfterTheOther) {
-  EXPECT_GT(expect_attempts_side_by_side_as_one_after_the_other(40), 0u)
-      << "no cold retry stopped at its gate";
-}
-
-// The default gate of 1 iteration: where the retry at the smaller separation has a plan, the cold
-// retry is not started. A gate of 2 starts it and stops it at its gate; the flight is the same,
-// every column of plans.csv but the wall clocks and iterations_all too, and the gate of 1 spends
-// fewer iterations.
-TEST(SwarmSimulator, AColdRetryBehindAClosedGateOfOneIsNotStartedAndFliesAsAGateOfTwo) {
-  const std::string base =
-      (std::filesystem::temp_directory_path() / "wingswarm_sim_gate_not_started").string();
-  SimConfig c = four_seconds_of_box3(base + "_1");
-  ASSERT_EQ(c.cold_gate_iterations, 1);
-  const SimResult one = run_simulation(c);
-  c = four_seconds_of_box3(base + "_2");
-  c.cold_gate_iterations = 2;
-  const SimResult two = run_simulation(c);
-  ASSERT_EQ(one.planes.size(), two.planes.size());
-  std::uint64_t gated = 0;
-  double iterations_one = 0.0, iterations_two = 0.0;
-  for (std::size_t i = 0; i < one.planes.size(); ++i) {
-    EXPECT_EQ(one.planes[i].solves, two.planes[i].solves);
-    EXPECT_EQ(one.planes[i].retries, two.planes[i].retries);
-    EXPECT_EQ(one.planes[i].retries_gated, two.planes[i].retries_gated);
-    EXPECT_EQ(one.planes[i].separation_rescues, two.planes[i].separation_rescues);
-    gated += one.planes[i].retries_gated;
-    iterations_one += one.planes[i].iterations_mean * static_cast<double>(one.planes[i].solves);
-    iterations_two += two.planes[i].iterations_mean * static_cast<double>(two.planes[i].solves);
-  }
-  EXPECT_GT(gated, 0u) << "no cold retry behind a closed gate";
-  // Each gated retry of the gate of 2 ran its two iterations; the gate of 1 ran none.
-  EXPECT_NEAR(iterations_two - iterations_one, 2.0 * static_cast<double>(gated), 1e-6);
-  for (const char* f : {"truth.csv", "estimates.csv", "commands.csv", "plan_knots.csv",
-                        "distances.csv"}) {
-    EXPECT_EQ(csv_without(base + "_1/" + f, {}), csv_without(base + "_2/" + f, {})) << f;
-  }
-  const std::vector<std::string> drop = {"solve_wall_time", "solver_time", "overrun",
-                                         "iterations_all"};
-  EXPECT_EQ(csv_without(base + "_1/plans.csv", drop), csv_without(base + "_2/plans.csv", drop));
-  std::filesystem::remove_all(base + "_1");
-  std::filesystem::remove_all(base + "_2");
-}
-
-TEST(SwarmSimulator, BranchesFlownAheadOfAColdRetryLeaveTheRunAsItWas) {
-  // kAlways branches at every interval that waits for a cold retry, whether or not it has ended,
-  // and flies each branch at least one interval on: the cold retries that fail keep their
-  // branches, those that give the plan throw theirs away, on any machine. kOn branches only
-  // where the cold retry is still running (this machine's speed decides where). Without the
-  // cold retry's gate, so that cold retries give plans after failed warm attempts (with the
-  // default gate they do so only where the retry at retry_separation fails, which these 4 s of
-  // flight never see) and branches are thrown away too.
-  const std::string base = (std::filesystem::temp_directory_path() / "wingswarm_sim_branches").string();
-  SimConfig c = four_seconds_of_box3(base + "_off");
-  c.cold_gate_iterations = 0;
-  c.speculation = Speculation::kOff;
-  const SimResult off = run_simulation(c);
-  for (Speculation mode : {Speculation::kAlways, Speculation::kOn}) {
-    const std::string dir = base + "_" + to_string(mode);
-    c = four_seconds_of_box3(dir);
-    c.cold_gate_iterations = 0;
-    c.speculation = mode;
-    const SimResult r = run_simulation(c);
-    expect_same_flight(off, base + "_off", r, dir);
-    if (mode == Speculation::kAlways) {
-      EXPECT_GT(r.speculations, r.speculations_rolled_back) << "no branch kept";
-      EXPECT_GT(r.speculations_rolled_back, 0u) << "no branch thrown away";
-    }
-    std::filesystem::remove_all(dir);
-  }
-  EXPECT_EQ(off.speculations, 0u);
-  std::filesystem::remove_all(base + "_off");
-}
-
-TEST(SwarmSimulator, SpeculationIsReadFromItsNames) {
-  for (Speculation s : {Speculation::kOff, Speculation::kOn, Speculation::kAlways}) {
-    EXPECT_EQ(parse_speculation(to_string(s)), s);
-  }
-  try {
-    parse_speculation("sometimes");
-    ADD_FAILURE() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("'sometimes'"), std::string::npos) << e.what();
-  }
 }
 
 TEST(SwarmSimulator, ModelErrorNeverMakesAnUnphysicalTruthAirframe) {
@@ -403,7 +296,7 @@ TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
   c.world.physics_step = 0.003;  // control period not a whole number of steps
   EXPECT_THROW(c.validate(), std::invalid_argument);
   c = short_config(1, 1.0);
-  c.stall_fraction = 0.0;
+  c.agent.stall_fraction = 0.0;
   try {
     c.validate();
     ADD_FAILURE() << "a zero stall fraction passed";
@@ -411,7 +304,7 @@ TEST(SwarmSimulator, InvalidConfigurationIsRejectedWithTheFieldNamed) {
     EXPECT_NE(std::string(e.what()).find("stall_fraction"), std::string::npos) << e.what();
   }
   c = short_config(1, 1.0);
-  c.warm_stall_iterations = -1;
+  c.agent.warm_stall_iterations = -1;
   EXPECT_THROW(c.validate(), std::invalid_argument);
 }
 

@@ -46,17 +46,6 @@ struct AirframeShape {
   static AirframeShape box_only(const AirframeBox& box);
   /// Radius of a sphere about the centre of mass that holds every part [m].
   double bounding_radius() const;
-  /// How far the parts reach above or below the centre of mass at this roll and pitch (yaw does
-  /// not matter) [m]: max over parts of |r . c| + sum_i |r_i| s_i, with r the world-vertical row
-  /// of R_WB, c a part's centre and s its half sizes.
-  double vertical_extent(double roll, double pitch) const;
-  /// An upper bound of vertical_extent over |roll| <= roll_limit, |pitch| <= pitch_limit [m]: its
-  /// largest value on a 65 x 65 grid plus what it can gain between grid points (each entry of r
-  /// moves by at most |d roll| + |d pitch|, so the extent by at most that times |c|_1 + sum_i s_i).
-  double max_vertical_extent(double roll_limit, double pitch_limit) const;
-  /// |c|_1 + sum_i s_i over the parts: vertical_extent changes by at most this times
-  /// |d roll| + |d pitch| [m/rad].
-  double vertical_extent_lipschitz() const;
 };
 
 /// True when the two oriented boxes intersect (touching counts).

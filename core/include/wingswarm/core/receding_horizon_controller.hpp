@@ -67,12 +67,6 @@ struct RecedingHorizonSettings {
   Eigen::Vector2d return_center = Eigen::Vector2d::Zero();  ///< [m]
   Eigen::Vector2d return_half_extent = Eigen::Vector2d::Constant(1e9);  ///< [m]
   double fallback_heading_error_limit = 1.0;  ///< [rad]
-  /// With no plan covering the next plan's start (the plan ran out, or the first plan after
-  /// activation), the initial guess is the fallback law flown from x_hat_0 over one horizon on the
-  /// nominal model (dynamically consistent, starting exactly at x_hat_0) instead of the planner's
-  /// straight line between start and goal. Off by default: over the 15 scenario runs of
-  /// docs/controller.md it did not lower the collisions (the 4-plane boxes had 5 against 2).
-  bool guess_from_fallback = false;
   /// Goal deconfliction: when a peer's plan passes within goal_clearance of the goal around the
   /// plan's end (t0 + horizon +- goal_clearance_window), the goal moves sideways or vertically to
   /// the first candidate offset that clears it (or the one that clears most). A goal inside a
@@ -118,9 +112,7 @@ class RecedingHorizonController {
   /// @throws std::invalid_argument for inconsistent settings or if trim at cruise speed fails.
   RecedingHorizonController(const FlightModel& model, AgentId id, RecedingHorizonSettings settings,
                             std::unique_ptr<ReferencePattern> reference);
-  /// A copy in the same state (its own reference pattern and obstacle map, the same model), that
-  /// flies on exactly as this one would: a simulator's speculative copy of a plane.
-  RecedingHorizonController(const RecedingHorizonController& other);
+  RecedingHorizonController(const RecedingHorizonController&) = delete;
   RecedingHorizonController& operator=(const RecedingHorizonController&) = delete;
 
   /// One control cycle at swarm time t [s] from the latest measurement (must be valid).
@@ -132,7 +124,8 @@ class RecedingHorizonController {
   const PlanningProblem* planning_problem() const;
 
   /// Hands back the result for the pending problem. Returns the plan to share with peers when
-  /// the result is usable (it takes over at the problem's t0).
+  /// the result is usable (it takes over at the problem's t0). A usable result's warm start is
+  /// kept and passed with the next problem that shifts this plan by one interval.
   std::optional<SharedPlan> accept(const PlanResult& result, double now);
 
   /// The plan being flown, to share again (same sequence number) when the pending solve failed:
@@ -177,8 +170,6 @@ class RecedingHorizonController {
   StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;
 
-  // The copy constructor copies every member below by name: a new member goes there too (the
-  // test ACopyMadeWithAProblemPendingFliesOnExactlyAsTheOriginal compares a copy's flight).
   const FlightModel& model_;
   AgentId id_;
   RecedingHorizonSettings settings_;
@@ -199,6 +190,7 @@ class RecedingHorizonController {
   bool pending_ = false;
   PlanningProblem problem_;
   HermiteTrajectory guess_;
+  WarmStart warm_;  // what the solve of the last usable result left
   std::optional<HermiteTrajectory> answer_;
   bool last_solve_usable_ = false;
   std::uint32_t sequence_ = 0;

@@ -33,7 +33,6 @@
 #include <string>
 #include <vector>
 
-#include "wingswarm/core/airframe_contact.hpp"
 #include "wingswarm/core/flight_model.hpp"
 #include "wingswarm/core/trajectory.hpp"
 #include "wingswarm/core/trajectory_obstacle_map.hpp"
@@ -85,35 +84,6 @@ struct PlannerSettings {
   CollisionPairing pairing = CollisionPairing::kInterpolated;
   CollisionForm collision_form = CollisionForm::kAuto;
   double pairing_window = std::numeric_limits<double>::infinity();  ///< kWindow only [s]
-  /// kInterpolated: rows at the chord midpoint of every interval too, against the peer at
-  /// t0 + (k + 1/2) h. The between-knot inflation then covers pieces of h/2: (V h/4)^2 in place of
-  /// (V h/2)^2, which at d = 0.9 m, h = 0.1 s and a closing speed bound of 12.5 m/s asks 0.96-0.98 m
-  /// of the knots and midpoints instead of 1.11 m of the knots (docs/planner.md).
-  bool midpoint_collision_rows = false;
-  /// Vertical lanes (kInterpolated pairing; 0: off, every row keeps the sphere). Two planes
-  /// that pass one above the other need less than d between their centres: their vertical
-  /// extents and a tracking margin. With lane_margin > 0, a row whose initial guess passes within
-  /// lane_reach of the peer horizontally, at knots from lane_first_knot on (from the start when
-  /// the start's attitude is inside the lane's limits), asks for the ellipsoid of semi-axes d, d
-  /// and D_v = lane_margin + E + max(E, E_peer) instead of the sphere: E the airframe's largest
-  /// vertical extent (AirframeShape::max_vertical_extent) within |roll| <= lane_roll_limit and
-  /// |pitch| <= lane_pitch_limit, which then bound that row's knots (a peer in a lane bounds
-  /// itself alike), and E_peer the largest extent of the peer's planned attitudes over the
-  /// horizon. A pair takes lanes only while both plans' knots (the peer's and our guess) are
-  /// within the lane's attitude, so that the peer decides alike. The row is the sphere of
-  /// radius d in the metric diag(1, 1, w), w = (d / D_v)^2,
-  /// its between-knot inflation taken in that metric: the speed bound sqrt(V^2 + w V_z^2) with
-  /// V_z = min(V, lane_climb_rate + the peer's largest planned vertical speed), and sqrt(w) a
-  /// for the acceleration. Rows whose guess is farther out keep the sphere and the state's
-  /// attitude bounds. Measured and not adopted: docs/planner.md, "Vertical lanes".
-  double lane_margin = 0.0;          ///< [m]
-  double lane_roll_limit = 0.5;      ///< [rad]
-  double lane_pitch_limit = 0.5;     ///< [rad] (level trim at 4 m/s: 0.35)
-  double lane_reach = 1.5;           ///< [m]
-  int lane_first_knot = 2;
-  double lane_climb_rate = 3.0;      ///< own vertical speed bound, for the lane's margin [m/s]
-  /// The airframe whose vertical extent the lanes use (defaults(): the aircraft's parts).
-  AirframeShape airframe = AirframeShape::box_only(AirframeBox{});
   double own_speed_bound = 8.0;      ///< for the between-knot margin [m/s]
   double acceleration_bound = 15.0;  ///< relative acceleration bound for the margin [m/s^2]
   double broad_phase_slack = 2.0;    ///< how far a solution may move from its initial guess [m]
@@ -144,6 +114,17 @@ struct PlannerSettings {
 /// Loads planner settings from YAML on top of the defaults. @throws ConfigError.
 PlannerSettings load_planner_settings(const std::string& path, const AircraftParameters& aircraft);
 
+/// What a usable solve leaves for warm-starting the next one: its final bound, defect and
+/// trajectory-obstacle multipliers. Data owned by the caller, passed in with the next problem.
+struct WarmStart {
+  Eigen::VectorXd z_lower, z_upper, lambda_defects;
+  /// Trajectory-obstacle multipliers by (own knot, peer), interpolated pairing only.
+  std::map<std::pair<int, AgentId>, double> lambda_collision;
+  int intervals = 0;  ///< N of the solve that left them
+  double h = 0.0;     ///< its time step [s]
+  bool valid = false;
+};
+
 /// One planning request.
 struct PlanningProblem {
   double t0 = 0.0;                                  ///< swarm time of knot 0 [s]
@@ -156,9 +137,10 @@ struct PlanningProblem {
   /// Initial guess, usually the previous plan: sampled at t0 + k h (h from the guess) and, past
   /// its end, continued by flying the model with its last input held. Null: a straight line.
   const HermiteTrajectory* initial_guess = nullptr;
-  /// Also reuse the last solve's multipliers (Ipopt warm start), shifted by this many seconds.
-  bool warm_start_multipliers = false;
-  double multiplier_shift = 0.0;
+  /// Multipliers to warm-start Ipopt from (usually those the previous plan's solve left), shifted
+  /// by multiplier_shift seconds; null (or not valid, or another N): a cold start of the duals.
+  const WarmStart* warm_start = nullptr;
+  double multiplier_shift = 0.0;  ///< [s]
   /// Iteration limit of this solve; 0: the settings' max_iterations. A caller with a second
   /// attempt in reserve can let the first fail fast.
   int max_iterations = 0;
@@ -174,13 +156,9 @@ struct PlanningProblem {
   /// kFailed, "cancelled"). For a caller running attempts on other threads whose result it may
   /// no longer need.
   const std::atomic<bool>* cancel = nullptr;
-  /// A gate, for a caller with another attempt whose outcome decides how long this one may run:
-  /// at iteration `gate_iterations` (0: never) the solve calls gate(cancel) once, from the
-  /// solving thread, and stops (status kBudgetExceeded) if it returns false. The gate may block
-  /// until that outcome is known; it must return once *cancel is set. Up to the gate the solve is
-  /// the same as one without it, and what the gate decides does not depend on when it is asked.
-  int gate_iterations = 0;
-  std::function<bool(const std::atomic<bool>* cancel)> gate;
+  /// The solve stops (status kBudgetExceeded) once the optimizer's clock reads this [s]; +inf,
+  /// or an optimizer without a clock: never. A real-time caller's end of the interval.
+  double deadline = std::numeric_limits<double>::infinity();
 };
 
 enum class SolveStatus { kSolved, kAcceptable, kInfeasible, kBudgetExceeded, kFailed };
@@ -201,10 +179,10 @@ struct PlanResult {
   /// Peers that were inside the separation at the start, whose rows asked for a growing gap
   /// (PlannerSettings::separation_recovery_rate).
   int recovering_peers = 0;
-  /// Trajectory-obstacle rows that took a vertical lane (PlannerSettings::lane_margin).
-  int lane_rows = 0;
   double cost = 0.0;
-  bool stopped_at_gate = false;   ///< PlanningProblem::gate said no
+  bool stopped_at_deadline = false;  ///< PlanningProblem::deadline passed
+  /// What this solve leaves for warm-starting the next (valid when usable()).
+  WarmStart warm_start;
   std::string message;
   bool usable() const {
     return status == SolveStatus::kSolved || status == SolveStatus::kAcceptable;
@@ -220,7 +198,8 @@ class TrajectoryNlp;
 /// at a time; separate instances may solve at the same time on different threads with
 /// LinearSolver::kStructured (our factorization keeps its state in Ipopt's arrays and thread-local
 /// scratch), not with kMumps (Debian's sequential MUMPS is not reentrant). A solve's result
-/// depends only on the problem, the settings and, for a warm start, multipliers().
+/// depends only on the problem (its warm start included) and the settings: the optimizer keeps
+/// no algorithm state between solves, only Ipopt's reusable application.
 class TrajectoryOptimizer {
  public:
   /// @throws std::invalid_argument for inconsistent settings, std::runtime_error if Ipopt fails
@@ -236,20 +215,6 @@ class TrajectoryOptimizer {
   const PlannerSettings& settings() const { return settings_; }
   const FlightModel& model() const { return model_; }
 
-  /// Multipliers of the last solve, for warm starts.
-  struct Multipliers {
-    Eigen::VectorXd z_lower, z_upper, lambda_defects;
-    /// Trajectory-obstacle multipliers by (own knot, peer), interpolated pairing only.
-    std::map<std::pair<int, AgentId>, double> lambda_collision;
-    int intervals = 0;
-    double h = 0.0;
-    bool valid = false;
-  };
-  /// What the last usable solve left for warm starts (valid false before one).
-  const Multipliers& multipliers() const { return last_; }
-  /// Takes over multipliers that another optimizer with the same settings left, as if its solve
-  /// had been this one's (for a caller that ran an attempt on a second optimizer).
-  void set_multipliers(const Multipliers& m) { last_ = m; }
 
  private:
   const FlightModel& model_;
@@ -257,7 +222,6 @@ class TrajectoryOptimizer {
   Clock clock_;
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  Multipliers last_;
 };
 
 }  // namespace wingswarm::core
