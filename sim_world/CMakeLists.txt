@@ -1,13 +1,19 @@
 # sim_world: the physical world for N planes. wingswarm-sim flies a swarm in one process in
 # virtual time (box and search scenarios) or the trimmed demonstration flights of one plane.
 
-add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/world.cpp src/run_folder.cpp
+add_library(wingswarm_sim_world STATIC src/swarm_simulator.cpp src/world.cpp
   src/demo_flight.cpp)
 add_library(wingswarm::sim_world ALIAS wingswarm_sim_world)
 target_include_directories(wingswarm_sim_world PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core wingswarm::planning_agent PRIVATE Threads::Threads wingswarm::warnings)
+target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core wingswarm::planning_agent
+  PRIVATE wingswarm::dds Threads::Threads wingswarm::warnings)
 
 add_executable(wingswarm-sim main.cpp)
+add_library(wingswarm_world_node STATIC src/world_node.cpp)
+target_link_libraries(wingswarm_world_node PUBLIC wingswarm::sim_world wingswarm::dds
+  PRIVATE Threads::Threads wingswarm::warnings)
+add_executable(wingswarm-world world_main.cpp)
+target_link_libraries(wingswarm-world PRIVATE wingswarm_world_node CLI11::CLI11 wingswarm::warnings)
 target_link_libraries(wingswarm-sim PRIVATE wingswarm::sim_world CLI11::CLI11 wingswarm::warnings)
 
 # Short flights run in CI (label scenario); the paper's 120 s runs over seeds 1-5 are behind

@@ -81,9 +81,10 @@ std::optional<PlanRequest> PlanningAgent::take_request() const {
 }
 
 core::PlanResult PlanningAgent::attempt(core::TrajectoryOptimizer& optimizer,
-                                        core::PlanningProblem problem, double deadline,
-                                        bool* hit_deadline) {
-  problem.deadline = deadline;
+                                        core::PlanningProblem problem,
+                                        const PlanRequest& request, bool* hit_deadline) {
+  problem.deadline = request.deadline;
+  if (problem.cancel == nullptr) problem.cancel = request.cancel;
   core::PlanResult r;
   try {
     r = optimizer.solve(problem);
@@ -98,7 +99,6 @@ core::PlanResult PlanningAgent::attempt(core::TrajectoryOptimizer& optimizer,
 PlanOutcome PlanningAgent::solve(const PlanRequest& request) {
   const double w0 = clock_ ? clock_() : 0.0;
   const core::PlanningProblem& p = request.problem();
-  const double deadline = request.deadline;
   PlanOutcome o;
   o.t0 = p.t0;
   const bool warm = p.initial_guess != nullptr;
@@ -121,12 +121,12 @@ PlanOutcome PlanningAgent::solve(const PlanRequest& request) {
   if (side_by_side) {
     core::PlanningProblem q = relaxed;
     q.cancel = &cancel_relaxed;
-    beside = std::async(std::launch::async, [this, q, deadline, &relaxed_hit] {
-      return attempt(*relaxed_optimizer_, q, deadline, &relaxed_hit);
+    beside = std::async(std::launch::async, [this, q, &request, &relaxed_hit] {
+      return attempt(*relaxed_optimizer_, q, request, &relaxed_hit);
     });
   }
 
-  core::PlanResult r = attempt(*optimizer_, first, deadline, &o.hit_deadline);
+  core::PlanResult r = attempt(*optimizer_, first, request, &o.hit_deadline);
   o.first_status = r.status;
   o.iterations = r.iterations;
   o.attempts = 1;
@@ -139,7 +139,7 @@ PlanOutcome PlanningAgent::solve(const PlanRequest& request) {
   } else {
     std::optional<core::PlanResult> rel;
     if (relaxed_optimizer_) {
-      rel = side_by_side ? beside.get() : attempt(*relaxed_optimizer_, relaxed, deadline, &relaxed_hit);
+      rel = side_by_side ? beside.get() : attempt(*relaxed_optimizer_, relaxed, request, &relaxed_hit);
       o.relaxed_retried = true;
       ++o.attempts;
       o.iterations += rel->iterations;
@@ -153,7 +153,7 @@ PlanOutcome PlanningAgent::solve(const PlanRequest& request) {
       core::PlanningProblem cold = p;
       cold.initial_guess = nullptr;
       cold.warm_start = nullptr;
-      core::PlanResult c = attempt(*optimizer_, cold, deadline, &o.hit_deadline);
+      core::PlanResult c = attempt(*optimizer_, cold, request, &o.hit_deadline);
       o.cold_retried = true;
       ++o.attempts;
       o.iterations += c.iterations;

@@ -19,6 +19,12 @@ Participant::Participant(const ParticipantSettings& settings) : settings_(settin
 
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  if (!settings_.profile.empty() &&
+      factory->get_participant_qos_from_profile(settings_.profile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw std::invalid_argument("no DDS participant profile '" + settings_.profile +
+                                "' in the QoS file (e.g. wingswarm.default, wingswarm.udp, "
+                                "wingswarm.loopback, wingswarm.initial_peers)");
+  }
   qos.name(settings_.name);
   if (settings_.transport == Transport::kUdpOnly) {
     qos.transport().use_builtin_transports = false;

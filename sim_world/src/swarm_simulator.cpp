@@ -14,6 +14,7 @@
 #include <time.h>
 
 #include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/dds/conversions.hpp"
 
 namespace wingswarm::sim {
 namespace {
@@ -28,10 +29,6 @@ double process_cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-void append(std::vector<double>* row, const core::StateVector& x) {
-  for (int i = 0; i < core::kNx; ++i) row->push_back(x(i));
-}
-
 struct PendingMessage {
   core::AgentId to = 0;
   core::SharedPlan plan;
@@ -41,7 +38,6 @@ struct PendingMessage {
 struct PlaneRecord {
   PlaneSummary summary;
   double tracking_error_sum = 0.0;
-  core::CommandMode last_mode = core::CommandMode::kPassive;
 };
 
 class SwarmSimulation {
@@ -149,13 +145,7 @@ void SwarmSimulation::control(int i, long /*k*/, double t) {
     if (std::optional<agent::PlanRequest> request = a.take_request()) {
       agent::PlanOutcome o = a.solve(*request);
       const bool overrun = o.wall_time > config_.agent.controller.replan_interval;
-      if (overrun) {
-        ++rec.summary.overruns;
-        world_.event(t, a.id(), 0, Event::kOverrun, o.wall_time);
-      }
-      if (!o.result.usable()) {
-        world_.event(t, a.id(), 0, Event::kSolveFailed, static_cast<double>(o.result.status));
-      }
+      if (overrun) ++rec.summary.overruns;
       const agent::PlanOutcome logged = o;
       const agent::Publication pub = a.finish(std::move(o), t);
       share(i, t, pub);
@@ -172,18 +162,14 @@ void SwarmSimulation::control(int i, long /*k*/, double t) {
     rec.tracking_error_sum += err;
     rec.summary.tracking_error_max = std::max(rec.summary.tracking_error_max, err);
   }
-  const core::CommandMode mode = a.mode();
-  if (mode != rec.last_mode) {
-    if (rec.last_mode == core::CommandMode::kPassive) world_.event(t, a.id(), 0, Event::kActivation, 0);
-    if (mode == core::CommandMode::kFallback) world_.event(t, a.id(), 0, Event::kFallback, 0);
-    rec.last_mode = mode;
-  }
   world_.log_truth(i, t);
   log_.cycle(t, a.id(), world_.measurement(i).stamp, out, err);
 }
 
 void SwarmSimulation::share(int i, double t, const agent::Publication& pub) {
   if (!pub.plan) return;
+  // What peers receive: the plan's wire form (float knots, nanosecond stamps), as between processes.
+  const core::SharedPlan wire = dds::from_msg(dds::to_msg(*pub.plan));
   const core::AgentId from = agents_[static_cast<std::size_t>(i)]->id();
   for (std::size_t j = 0; j < agents_.size(); ++j) {
     if (agents_[j]->id() == from) continue;
@@ -197,72 +183,11 @@ void SwarmSimulation::share(int i, double t, const agent::Publication& pub) {
       delay += config_.messages.reorder_hold;
       ++to.plans_held_back;
     }
-    in_flight_.emplace(t + delay, PendingMessage{agents_[j]->id(), *pub.plan});
+    in_flight_.emplace(t + delay, PendingMessage{agents_[j]->id(), wire});
   }
 }
 
 }  // namespace
-
-AgentLog::AgentLog(RunFolder* run) : run_(run) {
-  if (run_ == nullptr) return;
-  std::vector<std::string> cols = {"t", "plane", "stamp"};
-  for (const auto& c : state_columns("")) cols.push_back(c);
-  run_->open_csv("estimates", cols);
-  run_->open_csv("commands", {"t", "plane", "mode", "armed", "aileron", "elevator", "rudder",
-                              "throttle", "u_aileron_rate", "u_elevator_rate", "u_rudder_rate",
-                              "tracking", "x_d", "y_d", "z_d", "tracking_error"});
-  run_->open_csv("plans", {"t_request", "plane", "t0", "status", "usable", "iterations",
-                           "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
-                           "min_clearance_margin", "collision_constraints", "peers_considered",
-                           "peers_total", "h", "sequence", "attempts", "attempt",
-                           "recovering_peers", "first_status", "iterations_all", "deadline"});
-  cols = {"plane", "sequence", "t0", "k", "t"};
-  for (const auto& c : state_columns("")) cols.push_back(c);
-  for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
-    cols.push_back(c);
-  }
-  run_->open_csv("plan_knots", cols);
-}
-
-void AgentLog::cycle(double t, core::AgentId id, double stamp, const core::ControlOutput& out,
-                     double tracking_error) {
-  if (run_ == nullptr) return;
-  std::vector<double> row = {t, static_cast<double>(id), stamp};
-  append(&row, out.x_estimate);
-  run_->row("estimates", row);
-  run_->row("commands", {t, static_cast<double>(id), static_cast<double>(out.command.mode),
-                         out.command.armed ? 1.0 : 0.0, out.command.aileron, out.command.elevator,
-                         out.command.rudder, out.command.throttle, out.u(0), out.u(1), out.u(2),
-                         out.tracking ? 1.0 : 0.0, out.p_desired.x(), out.p_desired.y(),
-                         out.p_desired.z(), tracking_error});
-}
-
-void AgentLog::plan(double t, core::AgentId id, const agent::PlanOutcome& o, bool overrun,
-                    const agent::Publication& pub) {
-  if (run_ == nullptr) return;
-  const core::PlanResult& r = o.result;
-  const double seq = pub.fresh ? static_cast<double>(pub.plan->sequence) : 0.0;
-  run_->row("plans", {t, static_cast<double>(id), o.t0, static_cast<double>(r.status),
-                      r.usable() ? 1.0 : 0.0, static_cast<double>(r.iterations), o.wall_time,
-                      r.solve_time, overrun ? 1.0 : 0.0, r.cost, r.max_defect,
-                      r.min_clearance_margin, static_cast<double>(r.collision_constraints),
-                      static_cast<double>(r.peers_considered), static_cast<double>(r.peers_total),
-                      r.plan.empty() ? 0.0 : r.plan.time_step(), seq,
-                      static_cast<double>(o.attempts), static_cast<double>(o.taken),
-                      static_cast<double>(r.recovering_peers),
-                      static_cast<double>(static_cast<int>(o.first_status)),
-                      static_cast<double>(o.iterations), o.hit_deadline ? 1.0 : 0.0});
-  if (!pub.fresh) return;
-  const auto& xs = r.plan.knot_states();
-  const auto& us = r.plan.knot_inputs();
-  for (std::size_t kk = 0; kk < xs.size(); ++kk) {
-    std::vector<double> row = {static_cast<double>(id), seq, r.plan.start_time(),
-                               static_cast<double>(kk), r.plan.knot_time(static_cast<int>(kk))};
-    append(&row, xs[kk]);
-    for (int j = 0; j < core::kNu; ++j) row.push_back(us[kk](j));
-    run_->row("plan_knots", row);
-  }
-}
 
 std::uint64_t SimResult::altitude_violations() const {
   std::uint64_t n = 0;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "wingswarm/agent/agent_log.hpp"
 #include "wingswarm/agent/planning_agent.hpp"
 #include "wingswarm/agent/swarm_config.hpp"
 #include "world.hpp"
@@ -23,6 +24,8 @@
 namespace wingswarm::sim {
 
 using SimConfig = agent::SwarmConfig;
+using agent::AgentLog;
+using agent::RunFolder;
 
 /// Per-plane outcome.
 struct PlaneSummary {
@@ -71,23 +74,5 @@ bool paper_distances(const std::string& scenario, int planes, double* min_distan
 /// The printed summary (text) and the run folder's summary.yaml.
 std::string summary_text(const SimConfig& config, const SimResult& result);
 std::string summary_yaml(const SimConfig& config, const SimResult& result);
-
-/// The agent-side run-folder tables (estimates, commands, plans, plan_knots), written alike by
-/// the one-process simulator and by each agent process.
-class AgentLog {
- public:
-  /// Opens the tables in `run` (null: writes nothing).
-  explicit AgentLog(RunFolder* run);
-  /// One control cycle: estimate and command; tracking error against truth when known (NaN:
-  /// unknown).
-  void cycle(double t, core::AgentId id, double stamp, const core::ControlOutput& out,
-             double tracking_error);
-  /// One interval's outcome and, for a fresh plan, its knots.
-  void plan(double t, core::AgentId id, const agent::PlanOutcome& o, bool overrun,
-            const agent::Publication& pub);
-
- private:
-  RunFolder* run_;
-};
 
 }  // namespace wingswarm::sim

@@ -48,13 +48,6 @@ core::AircraftParameters perturbed(core::AircraftParameters p, double e, std::mt
   return p;
 }
 
-std::vector<std::string> state_columns(const std::string& prefix) {
-  return {prefix + "x", prefix + "y", prefix + "z", prefix + "roll", prefix + "pitch",
-          prefix + "yaw", prefix + "aileron", prefix + "elevator", prefix + "rudder",
-          prefix + "thrust", prefix + "vx_B", prefix + "vy_B", prefix + "vz_B", prefix + "wx_B",
-          prefix + "wy_B", prefix + "wz_B"};
-}
-
 Eigen::Vector3d World::Plane::ground_velocity() const {
   return core::rotation_matrix(x.segment<3>(core::ix::kRoll)) * x.segment<3>(core::ix::kVx) + wind;
 }
@@ -111,9 +104,7 @@ World::World(const agent::SwarmConfig& config, const core::FlightModel& nominal,
 }
 
 void World::event(double t, core::AgentId plane, core::AgentId other, Event e, double value) {
-  if (run_ == nullptr) return;
-  run_->row("events", {t, static_cast<double>(plane), static_cast<double>(other),
-                       static_cast<double>(static_cast<int>(e)), value});
+  agent::log_event(run_, t, plane, other, e, value);
 }
 
 void World::measure(double t) {

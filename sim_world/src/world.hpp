@@ -14,7 +14,8 @@
 #include <random>
 #include <vector>
 
-#include "run_folder.hpp"
+#include "wingswarm/agent/agent_log.hpp"
+#include "wingswarm/agent/run_folder.hpp"
 #include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/airframe_contact.hpp"
 #include "wingswarm/core/geofence.hpp"
@@ -22,19 +23,10 @@
 
 namespace wingswarm::sim {
 
-/// Event codes of events.csv (docs/run-folder.md).
-enum class Event : int {
-  kActivation = 1,
-  kCollision = 2,
-  kAltitudeViolation = 3,
-  kGeofenceViolation = 4,
-  kFallback = 5,
-  kSolveFailed = 6,
-  kOverrun = 7,
-  kHullContact = 8,
-  kFailsafe = 9,
-  kPlaneDown = 10,
-};
+using agent::RunFolder;
+using agent::state_columns;
+
+using agent::Event;
 
 /// What the world measured of the whole flight.
 struct WorldTotals {
@@ -117,7 +109,5 @@ class World {
 /// principal moments kept physical.
 core::AircraftParameters perturbed(core::AircraftParameters p, double e, std::mt19937_64& rng);
 
-/// The run folder's state column names with a prefix.
-std::vector<std::string> state_columns(const std::string& prefix);
 
 }  // namespace wingswarm::sim

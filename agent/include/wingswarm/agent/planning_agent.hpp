@@ -23,6 +23,7 @@
 // published again (same sequence number) so that a peer that lost it stops planning against an
 // older one; with no plan left the fallback's own prediction is published instead.
 
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -75,6 +76,8 @@ class PlanRequest {
   const core::PlanningProblem& problem() const { return *problem_; }
   /// Attempts stop at this time of the solving clock [s] (+inf: none).
   double deadline = std::numeric_limits<double>::infinity();
+  /// Set by the driver to stop the attempts at their next iteration (e.g. on shutdown); null: none.
+  const std::atomic<bool>* cancel = nullptr;
 
  private:
   std::unique_ptr<core::PlanningProblem> problem_;
@@ -156,7 +159,7 @@ class PlanningAgent {
 
  private:
   core::PlanResult attempt(core::TrajectoryOptimizer& optimizer, core::PlanningProblem problem,
-                           double deadline, bool* hit_deadline);
+                           const PlanRequest& request, bool* hit_deadline);
 
   PlanningAgentSettings settings_;
   core::Clock clock_;

@@ -35,6 +35,8 @@ struct ParticipantSettings {
   std::string name = "wingswarm";    ///< participant name shown by discovery tools
   std::string qos_file;              ///< Fast DDS XML profiles; empty: the project's default file
   Transport transport = Transport::kDefault;  ///< builtin (UDP + shared memory) or UDPv4 only
+  /// A participant profile of the XML file (e.g. "wingswarm.udp"); empty: `transport` decides.
+  std::string profile;
 };
 
 /// One DDS domain participant with one publisher and one subscriber, and the topics it uses.
@@ -89,6 +91,8 @@ class Writer {
 
   /// Number of readers currently matched (discovered and compatible).
   int matched_readers() const { return matched_subscriptions(writer_); }
+  /// The writer's handle, as readers see it in SampleInfo::publication_handle.
+  eprosima::fastdds::dds::InstanceHandle_t handle() const { return writer_->get_instance_handle(); }
 
  private:
   Participant& participant_;

@@ -37,6 +37,11 @@ inline constexpr const char* kCommand = "wingswarm.command";
 inline constexpr const char* kStatus = "wingswarm.status";
 inline constexpr const char* kClock = "wingswarm.clock";
 inline constexpr const char* kRcLinkHealth = "wingswarm.rc_link_health";
+/// Lockstep simulation: the same topics, reliable.
+inline constexpr const char* kLockstepState = "wingswarm.lockstep.state";
+inline constexpr const char* kLockstepTrajectory = "wingswarm.lockstep.trajectory";
+inline constexpr const char* kLockstepCommand = "wingswarm.lockstep.command";
+inline constexpr const char* kLockstepStatus = "wingswarm.lockstep.status";
 }  // namespace profiles
 
 /// The XML profiles file used when none is given: $WINGSWARM_QOS_FILE, else the source tree's.

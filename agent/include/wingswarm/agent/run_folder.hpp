@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace wingswarm::sim {
+namespace wingswarm::agent {
 
 class RunFolder {
  public:
@@ -17,6 +17,8 @@ class RunFolder {
   explicit RunFolder(const std::string& dir);
 
   bool enabled() const { return !dir_.empty(); }
+  /// Whether name.csv is open.
+  bool has(const std::string& name) const { return files_.count(name) != 0; }
   const std::string& dir() const { return dir_; }
 
   /// Opens name.csv with its header line. @throws std::runtime_error if it cannot be written.
@@ -34,4 +36,4 @@ class RunFolder {
   std::map<std::string, std::ofstream> files_;
 };
 
-}  // namespace wingswarm::sim
+}  // namespace wingswarm::agent

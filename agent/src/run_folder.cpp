@@ -1,10 +1,10 @@
-#include "run_folder.hpp"
+#include "wingswarm/agent/run_folder.hpp"
 
 #include <cstdio>
 #include <stdexcept>
 #include <system_error>
 
-namespace wingswarm::sim {
+namespace wingswarm::agent {
 
 RunFolder::RunFolder(const std::string& dir) : dir_(dir) {
   std::error_code ec;
@@ -53,4 +53,4 @@ void RunFolder::flush() {
   for (auto& [name, f] : files_) f.flush();
 }
 
-}  // namespace wingswarm::sim
+}  // namespace wingswarm::agent

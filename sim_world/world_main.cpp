@@ -1,0 +1,55 @@
+// wingswarm-world: the simulated world of a swarm as its own process over DDS (DESIGN.md,
+// sim_world): planes' truth, state at the mocap rate, commands consumed as the RC gateway would.
+//   wingswarm-world --config FILE [--domain D] [--profile NAME] [--clock real|lockstep] [--out DIR]
+// Ctrl-C or SIGTERM ends it cleanly, keeping the run folder written so far.
+
+#include <CLI/CLI.hpp>
+
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include "world_node.hpp"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wingswarm-world: the simulated world of a swarm, over DDS"};
+  wingswarm::sim::WorldOptions o;
+  std::string clock = "real";
+  app.add_option("--config", o.config_file, "the swarm's scenario file (YAML)")->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", o.sets, "KEY=VALUE: override a setting of the scenario file")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option("--domain", o.domain, "DDS domain of the swarm")->check(CLI::Range(0, 232));
+  app.add_option("--profile", o.profile, "DDS participant profile (transports)");
+  app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: the project's)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--clock", clock, "real (system clock) or lockstep (the world's own clock)")
+      ->check(CLI::IsMember({"real", "lockstep"}));
+  app.add_option("--epoch", o.epoch, "real time: swarm time = system clock - epoch [s]");
+  app.add_option("--out", o.out_dir, "run folder to write");
+  app.add_option("--ready-timeout", o.ready_timeout, "wait this long for every agent [s]")
+      ->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--lockstep-timeout", o.lockstep_timeout,
+                 "lockstep: an agent silent this long is dropped [s]")->check(CLI::Range(0.1, 3600.0));
+  CLI11_PARSE(app, argc, argv);
+  o.clock = clock == "lockstep" ? wingswarm::sim::WorldClock::kLockstep
+                                : wingswarm::sim::WorldClock::kReal;
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  try {
+    return wingswarm::sim::run_world(o, g_stop);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wingswarm-world: %s\n", e.what());
+    return 1;
+  }
+}
