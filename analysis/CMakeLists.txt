@@ -8,7 +8,8 @@ add_library(wingswarm_analysis STATIC
   src/json_writer.cpp
   src/child_process.cpp
   src/report_writer.cpp
-  src/paper_study.cpp)
+  src/paper_study.cpp
+  src/swarm_launcher.cpp)
 add_library(wingswarm::analysis ALIAS wingswarm_analysis)
 target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wingswarm_analysis
@@ -20,6 +21,8 @@ target_compile_definitions(wingswarm_analysis PRIVATE
 
 add_executable(wingswarm main.cpp)
 target_link_libraries(wingswarm PRIVATE wingswarm::analysis CLI11::CLI11 wingswarm::warnings)
+# `wingswarm fly` starts these from the build tree.
+add_dependencies(wingswarm wingswarm-agent wingswarm-world)
 
 wingswarm_add_gtest(NAME analysis_csv_table_test LABEL unit
   SOURCES tests/csv_table_test.cpp LIBS wingswarm::analysis)

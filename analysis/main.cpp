@@ -2,20 +2,31 @@
 //   wingswarm report RUN_DIR... [--out DIR]   the paper's figures and tables for run folders
 //   wingswarm paper [--flights N ...]         the paper's simulation study (bound and its check)
 //   wingswarm paper --merge DIR...            merges split studies
+//   wingswarm fly --scenario box --planes 3 --duration 60 [--clock real|lockstep]
+//                                             a distributed flight: world and agents as processes
 
 #include <CLI/CLI.hpp>
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "paper_study.hpp"
+#include "swarm_launcher.hpp"
 #include "report_writer.hpp"
 
 namespace {
 
 namespace analysis = wingswarm::analysis;
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
 
 // "A-B" or "A" into a seed range.
 bool parse_range(const std::string& text, std::uint64_t* from, std::uint64_t* to) {
@@ -132,6 +143,30 @@ int main(int argc, char** argv) {
   flight->add_option("--model-error", job.model_error)->required()->check(CLI::Range(0.0, 0.49));
   flight->add_option("--gust", job.gust_sigma)->required()->check(CLI::Range(0.0, 5.0));
 
+  // fly
+  CLI::App* fly = app.add_subcommand(
+      "fly", "a distributed flight: wingswarm-world and one wingswarm-agent per plane over DDS");
+  analysis::FlyOptions fo;
+  std::string fly_scenario, fly_planes, fly_duration, fly_seed;
+  bool fly_no_report = false, fly_no_progress = false;
+  fly->add_option("--config", fo.config_file, "scenario file to start from (YAML)")
+      ->check(CLI::ExistingFile);
+  fly->add_option("--scenario", fly_scenario, "box or search")->check(CLI::IsMember({"box", "search"}));
+  fly->add_option("--planes", fly_planes, "number of planes");
+  fly->add_option("--duration", fly_duration, "flight time [s]");
+  fly->add_option("--seed", fly_seed, "seed of every random draw");
+  fly->add_option("--set", fo.sets, "KEY=VALUE: any setting of the scenario file")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  fly->add_option("--clock", fo.clock, "real (system clock) or lockstep (the world's clock)")
+      ->check(CLI::IsMember({"real", "lockstep"}))
+      ->capture_default_str();
+  fly->add_option("--out", fo.out_dir, "run folder (default: runs/<stamp>-fly)");
+  fly->add_option("--domain", fo.domain, "DDS domain")->check(CLI::Range(0, 232))->capture_default_str();
+  fly->add_option("--profile", fo.profile, "DDS participant profile of every process")
+      ->capture_default_str();
+  fly->add_flag("--no-report", fly_no_report, "merge and summarize only, no report");
+  fly->add_flag("--no-progress", fly_no_progress, "no progress line");
+
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -165,6 +200,38 @@ int main(int argc, char** argv) {
       }
       po.progress = !no_progress;
       return analysis::run_paper_study(po);
+    }
+    if (fly->parsed()) {
+      // Named options are --set of their keys, before the explicit ones.
+      std::vector<std::string> sets;
+      if (!fly_scenario.empty()) sets.push_back("scenario.name=" + fly_scenario);
+      if (!fly_planes.empty()) sets.push_back("scenario.planes=" + fly_planes);
+      if (!fly_duration.empty()) sets.push_back("scenario.duration=" + fly_duration);
+      if (!fly_seed.empty()) sets.push_back("seed=" + fly_seed);
+      sets.insert(sets.end(), fo.sets.begin(), fo.sets.end());
+      fo.sets = sets;
+      if (fo.out_dir.empty()) {
+        char stamp[32];
+        const std::time_t now = std::time(nullptr);
+        std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+        fo.out_dir = std::string("runs/") + stamp + "-fly";
+      }
+      fo.progress = !fly_no_progress;
+      struct sigaction sa {};
+      sa.sa_handler = on_signal;
+      sigaction(SIGINT, &sa, nullptr);
+      sigaction(SIGTERM, &sa, nullptr);
+      const analysis::FlySummary r = analysis::fly_distributed(fo, g_stop);
+      std::printf("%s", r.text.c_str());
+      std::printf("run folder: %s\n", fo.out_dir.c_str());
+      if (r.world_exit != 0) return 1;
+      if (!fly_no_report) {
+        analysis::ReportOptions rep;
+        rep.out_dir = (std::filesystem::path(fo.out_dir) / "report").string();
+        const analysis::ReportResult rr = analysis::write_report({fo.out_dir}, rep);
+        std::printf("report: %s (Markdown: %s)\n", rr.html.c_str(), rr.markdown.c_str());
+      }
+      return 0;
     }
     if (flight->parsed()) {
       job.key = job.scenario + std::to_string(job.planes);

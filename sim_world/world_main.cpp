@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include "world_node.hpp"
 
@@ -39,7 +40,23 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 3600.0));
   app.add_option("--lockstep-timeout", o.lockstep_timeout,
                  "lockstep: an agent silent this long is dropped [s]")->check(CLI::Range(0.1, 3600.0));
+  std::vector<std::string> dropouts;
+  app.add_option("--dropout", dropouts,
+                 "PLANE,START,SECONDS: no state of that plane published for SECONDS from START "
+                 "(a body hidden from the cameras; repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   CLI11_PARSE(app, argc, argv);
+  for (const std::string& d : dropouts) {
+    wingswarm::sim::WorldOptions::Dropout x;
+    char tail = 0;
+    if (std::sscanf(d.c_str(), "%d,%lf,%lf%c", &x.plane, &x.start, &x.duration, &tail) != 3 ||
+        x.plane < 1 || !(x.start >= 0.0) || !(x.duration > 0.0)) {
+      std::fprintf(stderr, "wingswarm-world: --dropout wants PLANE,START,SECONDS (plane >= 1, "
+                   "start >= 0, seconds > 0), not '%s'\n", d.c_str());
+      return 2;
+    }
+    o.dropouts.push_back(x);
+  }
   o.clock = clock == "lockstep" ? wingswarm::sim::WorldClock::kLockstep
                                 : wingswarm::sim::WorldClock::kReal;
   struct sigaction sa {};

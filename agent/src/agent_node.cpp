@@ -35,6 +35,10 @@ namespace {
 namespace fdds = eprosima::fastdds::dds;
 using SteadyClock = std::chrono::steady_clock;
 
+// Peers' plans stamped or starting further than this from now are refused [s] (clocks are
+// synchronized to milliseconds; a plan spans about a second).
+constexpr double kMaxPlanSkew = 5.0;
+
 double steady_seconds() {
   return std::chrono::duration<double>(SteadyClock::now().time_since_epoch()).count();
 }
@@ -54,6 +58,7 @@ struct Inbox {
   std::deque<msg::Clock> ticks;
   std::uint64_t states_rejected = 0;            // malformed own states
   std::uint64_t plans_impostor = 0;             // plans under our id, or a second writer's
+  std::uint64_t plans_unknown = 0;              // plans under an id that is no plane of the swarm
   std::uint64_t plans_late = 0;                 // lockstep: stamps beyond the current tick
 };
 
@@ -131,8 +136,9 @@ class AgentNode {
   void on_state(const msg::State& m);
   void on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info);
   void on_clock(const msg::Clock& m);
-  // Hands plans received to the agent (lockstep: only those stamped before `before`).
-  void drain_plans(double before);
+  // Hands plans received to the agent (lockstep: only those stamped before `before`); swarm time
+  // now [s].
+  void drain_plans(double before, double now);
   void publish(const Publication& pub);
   void publish_status(double now, bool ready);
   bool discovered() const;
@@ -152,6 +158,7 @@ class AgentNode {
   Inbox inbox_;
   std::optional<PlanOutcome> last_outcome_;
   std::uint64_t published_ = 0, failsafe_cycles_ = 0, overruns_ = 0;
+  std::uint64_t plans_off_time_ = 0;  // peers' plans stamped far from now
   core::StateQuality quality_ = core::StateQuality::kStale;
   // DDS entities, declared last so that they go first (their callbacks use the members above).
   std::unique_ptr<dds::Participant> participant_;
@@ -247,6 +254,10 @@ void AgentNode::on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info) 
     return;
   }
   std::lock_guard<std::mutex> lock(inbox_.mutex);
+  if (peer < 1 || peer > static_cast<core::AgentId>(config_.scenario.planes)) {
+    ++inbox_.plans_unknown;  // not a plane of this swarm
+    return;
+  }
   const double now = steady_seconds();
   auto [it, first] = inbox_.writer_of.try_emplace(peer, info.publication_handle);
   if (!first && it->second != info.publication_handle) {
@@ -271,7 +282,7 @@ void AgentNode::on_clock(const msg::Clock& m) {
   inbox_.changed.notify_all();
 }
 
-void AgentNode::drain_plans(double before) {
+void AgentNode::drain_plans(double before, double now) {
   std::deque<core::SharedPlan> plans;
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
@@ -288,6 +299,11 @@ void AgentNode::drain_plans(double before) {
     }
   }
   for (const core::SharedPlan& p : plans) {
+    // A plan is judged on its own stamps: one published or starting far from now is dropped.
+    if (!(std::abs(p.stamp - now) <= kMaxPlanSkew && std::abs(p.start - now) <= kMaxPlanSkew)) {
+      ++plans_off_time_;
+      continue;
+    }
     peers_.on_plan(p.agent_id, p.sequence, p.stamp);
     agent_->receive(p);
   }
@@ -307,7 +323,8 @@ void AgentNode::publish_status(double now, bool ready) {
   std::uint64_t rejected = 0;
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
-    rejected = inbox_.states_rejected + inbox_.plans_impostor;
+    rejected = inbox_.states_rejected + inbox_.plans_impostor + inbox_.plans_unknown +
+               plans_off_time_;
   }
   status_writer_->write(make_status(*agent_, now, last_outcome_ ? &*last_outcome_ : nullptr, peers_,
                                     published_, rejected, failsafe_cycles_, quality_, ready));
@@ -365,8 +382,12 @@ int AgentNode::run_lockstep() {
         }
         return true;
       };
-      if (!inbox_.changed.wait_for(lock, std::chrono::duration<double>(options_.lockstep_timeout),
-                                   ready)) {
+      // In slices, so that a signal (which notifies nothing) ends the wait within 50 ms.
+      const double give_up = steady_seconds() + options_.lockstep_timeout;
+      while (!ready() && steady_seconds() < give_up) {
+        inbox_.changed.wait_for(lock, std::chrono::milliseconds(50));
+      }
+      if (!ready()) {
         std::string missing;
         if (!inbox_.state || std::abs(inbox_.state->stamp - t) > 1e-6) {
           missing += " own state (newest " +
@@ -387,7 +408,7 @@ int AgentNode::run_lockstep() {
       if (stop_.load()) break;
       measured = inbox_.state ? *inbox_.state : core::MeasuredState{};
     }
-    drain_plans(t);
+    drain_plans(t, t);
     quality_ = measured.quality;
     const core::ControlOutput out = agent_->update(t, measured);
     if (out.planning_due) {
@@ -436,12 +457,13 @@ int AgentNode::run_real_time() {
   const auto step = std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(period));
   auto next = SteadyClock::now();
   double last_status = -1e9;
+  bool had_state = false;
   while (!stop_.load()) {
     std::this_thread::sleep_until(next);
     next += step;
     if (SteadyClock::now() > next) next = SteadyClock::now() + step;  // fell behind: no burst
     const double t = system_seconds() - options_.epoch;
-    drain_plans(std::numeric_limits<double>::infinity());
+    drain_plans(std::numeric_limits<double>::infinity(), t);
     std::optional<PlanOutcome> outcome;
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -453,7 +475,8 @@ int AgentNode::run_real_time() {
       last_outcome_ = *outcome;
       const Publication pub = agent_->finish(std::move(*outcome), t);
       publish(pub);
-      log_.plan(t, agent_->id(), *last_outcome_, overrun, pub);
+      // Logged at the interval's start, when the problem was posed (t0 - T).
+      log_.plan(last_outcome_->t0 - big_t, agent_->id(), *last_outcome_, overrun, pub);
     }
     std::optional<core::MeasuredState> measured;
     {
@@ -464,6 +487,15 @@ int AgentNode::run_real_time() {
                         measured->quality != core::StateQuality::kTrackingLost &&
                         measured->quality != core::StateQuality::kStale;
     core::ControlOutput out;
+    if (!measured && !had_state) {
+      // Not yet tracked (the world or the mocap gateway is not up): nothing to command.
+      if (t - last_status >= options_.status_period - 1e-6) {
+        publish_status(t, discovered());
+        last_status = t;
+      }
+      continue;
+    }
+    had_state = true;
     if (!usable) {
       // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back.
       out.command = failsafe_command(agent_->id(), t, glide_);
@@ -524,12 +556,22 @@ int AgentNode::run() {
   run_.flush();
   if (run_.enabled()) {
     const AgentStats s = agent_->stats();
+    std::uint64_t impostors = 0, states_rejected = 0, unknown = 0;
+    {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      impostors = inbox_.plans_impostor;
+      unknown = inbox_.plans_unknown;
+      states_rejected = inbox_.states_rejected;
+    }
     std::ostringstream o;
     o << "id: " << agent_->id() << "\nsolves: " << s.solves
       << "\nplans_accepted: " << s.controller.accepted << "\nplans_failed: " << s.controller.failed
       << "\nplans_late: " << s.controller.late << "\noverruns: " << overruns_
       << "\ndeadline_stops: " << s.deadline_stops << "\nplans_published: " << published_
       << "\nplans_received: " << s.plans_received << "\nplans_rejected: " << s.plans_rejected
+      << "\nplans_off_time: " << plans_off_time_ << "\nplans_impostor: " << impostors
+      << "\nplans_unknown_id: " << unknown
+      << "\nstates_rejected: " << states_rejected
       << "\nfailsafe_cycles: " << failsafe_cycles_ << "\nsolve_wall_max: " << s.solve_wall_max
       << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0) << "\n";
     run_.write_file("summary.yaml", o.str());

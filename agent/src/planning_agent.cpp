@@ -149,6 +149,7 @@ PlanOutcome PlanningAgent::solve(const PlanRequest& request) {
       // Warm starts come from solves at the planner's own settings only.
       r.warm_start = core::WarmStart{};
       o.taken = Attempt::kRelaxed;
+      o.cold_skipped = cold_due;
     } else if (cold_due) {
       core::PlanningProblem cold = p;
       cold.initial_guess = nullptr;
@@ -179,7 +180,7 @@ Publication PlanningAgent::finish(PlanOutcome&& o, double now) {
   stats_.solve_wall_max = std::max(stats_.solve_wall_max, o.wall_time);
   stats_.iterations_sum += o.iterations;
   if (o.cold_retried) ++stats_.cold_retries;
-  if (o.taken == Attempt::kRelaxed && settings_.retry_cold) ++stats_.cold_skipped;
+  if (o.cold_skipped) ++stats_.cold_skipped;
   if (o.relaxed_retried) ++stats_.separation_retries;
   if (o.taken == Attempt::kRelaxed) ++stats_.separation_rescues;
   if (o.hit_deadline) ++stats_.deadline_stops;

@@ -6,6 +6,7 @@
 #include <wingswarm/msg/StatusPubSubTypes.h>
 #include <wingswarm/msg/TrajectoryPubSubTypes.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -54,7 +55,7 @@ class WorldNode {
   void on_status(const msg::Status& m);
   void on_plan(const msg::Trajectory& m);
   bool wait_until_ready();
-  void publish_states();
+  void publish_states(double flown);  // flown: time since the start [s]
   void progress(double t, double t_end);
   void write_summary(double flown, double wall);
 
@@ -202,8 +203,15 @@ bool WorldNode::wait_until_ready() {
   return false;
 }
 
-void WorldNode::publish_states() {
-  for (int i = 0; i < world_.planes(); ++i) state_writer_->write(dds::to_msg(world_.measurement(i)));
+void WorldNode::publish_states(double flown) {
+  for (int i = 0; i < world_.planes(); ++i) {
+    const bool hidden = std::any_of(options_.dropouts.begin(), options_.dropouts.end(),
+                                    [&](const WorldOptions::Dropout& d) {
+                                      return d.plane == i + 1 && flown >= d.start &&
+                                             flown < d.start + d.duration;
+                                    });
+    if (!hidden) state_writer_->write(dds::to_msg(world_.measurement(i)));
+  }
 }
 
 void WorldNode::progress(double t, double t_end) {
@@ -212,6 +220,7 @@ void WorldNode::progress(double t, double t_end) {
   progress_printed_ = now;
   std::printf("wingswarm-world: t = %.1f of %.1f s\n", t, t_end);
   std::fflush(stdout);
+  std::lock_guard<std::mutex> lock(mutex_);  // the readers' callbacks write rows too
   run_.flush();
 }
 
@@ -233,6 +242,7 @@ int WorldNode::run() {
   const auto step = std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(dt));
   auto next = SteadyClock::now();
   const double t_start = lockstep_ ? 0.0 : system_seconds() - options_.epoch;
+  const double flying_since = steady_seconds();
   std::vector<std::uint64_t> published(agents_.size(), 0);
   long k = 0;
   double t = 0.0;
@@ -246,7 +256,7 @@ int WorldNode::run() {
     }
     if (k % world_.mocap_every() == 0) {
       world_.measure(t);
-      publish_states();
+      publish_states(t - t_start);
     }
     const bool control_tick = k % control_every == 0 && k >= world_.mocap_every();
     if (control_tick) {
@@ -268,8 +278,11 @@ int WorldNode::run() {
                    (a.command && std::abs(a.command->stamp - t) < 1e-6 && a.status &&
                     std::abs(dds::from_msg_time(a.status->stamp()) - t) < 1e-6);
           };
-          if (!changed_.wait_for(lock, std::chrono::duration<double>(options_.lockstep_timeout),
-                                 answered)) {
+          const double give_up = steady_seconds() + options_.lockstep_timeout;
+          while (!answered() && steady_seconds() < give_up) {
+            changed_.wait_for(lock, std::chrono::milliseconds(50));  // a signal notifies nothing
+          }
+          if (!answered()) {
             const AgentInbox& a = agents_[i];
             std::fprintf(stderr, "wingswarm-world: agent %zu did not answer t = %.3f within %.0f s"
                          " (newest command %.3f, status %.3f): dropped, its plane fails safe\n",
@@ -292,18 +305,21 @@ int WorldNode::run() {
         const double now = steady_seconds();
         for (std::size_t i = 0; i < agents_.size(); ++i) {
           const AgentInbox& a = agents_[i];
-          const double age = now - a.command_received;
-          // The RC failsafe at both ends: fresh -> armed, then hold, then cut.
-          int state = age < options_.hold_after ? 0 : age < options_.failsafe_after ? 1 : 2;
-          if (!a.command) state = 2;
+          // The RC failsafe at both ends: fresh -> armed, then hold, then cut. Until a plane's
+          // first command it flies its throw (launch trim), as long as a hold would last.
+          const double age = now - (a.command ? a.command_received : flying_since);
+          const int state = age < options_.hold_after ? 0 : age < options_.failsafe_after ? 1 : 2;
           if (state == 2 && rc_state_[i] != 2) {
             world_.event(t, static_cast<core::AgentId>(i + 1), 0, Event::kFailsafe, age);
           }
           rc_state_[i] = state;
-          core::ActuatorCommand c;
-          c.agent_id = static_cast<core::AgentId>(i + 1);
-          if (state < 2) c = *a.command;
-          world_.apply(static_cast<int>(i), c, period);
+          if (state == 2) {
+            core::ActuatorCommand cut;  // throttle off, surfaces neutral
+            cut.agent_id = static_cast<core::AgentId>(i + 1);
+            world_.apply(static_cast<int>(i), cut, period);
+          } else if (a.command) {
+            world_.apply(static_cast<int>(i), *a.command, period);
+          }
           world_.log_truth(static_cast<int>(i), t);
         }
       }
@@ -346,7 +362,10 @@ void WorldNode::write_summary(double flown, double wall) {
       << "\n    time_outside: " << world_.fence(i).time_outside()
       << "\n    down: " << (world_.down(i) ? "true" : "false") << "\n";
   }
-  run_.flush();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    run_.flush();
+  }
   run_.write_file("world_summary.yaml", o.str());
   std::printf("wingswarm-world: flew %.1f s in %.1f s; collisions %llu, minimum distance %.3f m\n",
               flown, wall, static_cast<unsigned long long>(w.collisions), w.min_distance);

@@ -31,6 +31,13 @@ struct WorldOptions {
   double lockstep_timeout = 30.0;   ///< lockstep: an agent silent this long is dropped [s, wall]
   double hold_after = 0.1;          ///< RC: no fresh command this long: hold the last [s]
   double failsafe_after = 0.3;      ///< RC: no fresh command this long: throttle off, neutral [s]
+  /// Motion-capture dropouts: plane id, start and length on the flight's clock [s]; no state of
+  /// that plane is published meanwhile (a body hidden from the cameras).
+  struct Dropout {
+    int plane = 0;
+    double start = 0.0, duration = 0.0;
+  };
+  std::vector<Dropout> dropouts;
 };
 
 /// Flies the world until the scenario's duration or `stop`. Returns the exit code.

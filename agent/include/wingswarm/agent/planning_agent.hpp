@@ -93,6 +93,7 @@ struct PlanOutcome {
   int attempts = 0;                ///< attempts run
   bool cold_retried = false;       ///< a cold retry ran
   bool relaxed_retried = false;    ///< the retry at retry_separation ran
+  bool cold_skipped = false;       ///< a cold retry was due, but that retry had the plan
   core::SolveStatus first_status = core::SolveStatus::kFailed;
   int iterations = 0;              ///< over all attempts run
   double t0 = 0.0;                 ///< the problem's [s]
@@ -111,7 +112,7 @@ struct AgentStats {
   core::ControllerStats controller;
   std::uint64_t solves = 0;               ///< intervals planned
   std::uint64_t cold_retries = 0;         ///< cold retries run
-  std::uint64_t cold_skipped = 0;         ///< not run: the retry at retry_separation had a plan
+  std::uint64_t cold_skipped = 0;         ///< due but not run: the retry at retry_separation had a plan
   std::uint64_t separation_retries = 0;   ///< retries at retry_separation run
   std::uint64_t separation_rescues = 0;   ///< of which gave the plan
   std::uint64_t republished = 0;          ///< current plans sent again after a failed interval

@@ -1,0 +1,478 @@
+#include "swarm_launcher.hpp"
+
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "child_process.hpp"
+#include "wingswarm/agent/swarm_config.hpp"
+#include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/yaml_config.hpp"
+
+namespace wingswarm::analysis {
+namespace {
+
+namespace fs = std::filesystem;
+using SteadyClock = std::chrono::steady_clock;
+
+double seconds_since(SteadyClock::time_point t0) {
+  return std::chrono::duration<double>(SteadyClock::now() - t0).count();
+}
+
+struct Child {
+  std::string name;
+  std::vector<std::string> argv;
+  std::string log;
+  double start_after = 0.0;  // [s] after the launch
+  pid_t pid = -1;
+  bool done = false;
+  int exit_code = -1;
+  double cpu = 0.0;          // user + system [s]
+  bool killed = false;       // by a fault drill
+};
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = line.find(',', start);
+    out.push_back(line.substr(start, end - start));
+    if (end == std::string::npos) return out;
+    start = end + 1;
+  }
+}
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// Reads a CSV file's header and rows (empty if it does not exist).
+bool read_lines(const fs::path& path, std::string* header, std::vector<std::string>* rows) {
+  std::ifstream f(path);
+  if (!f) return false;
+  std::string line;
+  if (!std::getline(f, line)) return false;
+  if (header->empty()) *header = line;
+  while (std::getline(f, line)) {
+    if (!line.empty()) rows->push_back(line);
+  }
+  return true;
+}
+
+// One table of every agent's folder, sorted by the numbers in `key_columns`, written to OUT.
+std::vector<std::vector<std::string>> merge_table(const fs::path& out, const std::string& name,
+                                                  const std::vector<int>& key_columns,
+                                                  std::string* header) {
+  std::vector<std::string> rows;
+  if (fs::is_directory(out / "agents")) {
+    std::vector<fs::path> dirs;
+    for (const auto& e : fs::directory_iterator(out / "agents")) dirs.push_back(e.path());
+    std::sort(dirs.begin(), dirs.end());
+    for (const fs::path& d : dirs) read_lines(d / (name + ".csv"), header, &rows);
+  }
+  std::vector<std::vector<std::string>> table;
+  for (const std::string& r : rows) table.push_back(split_csv_line(r));
+  std::stable_sort(table.begin(), table.end(), [&](const auto& a, const auto& b) {
+    for (int c : key_columns) {
+      const double x = std::stod(a[static_cast<std::size_t>(c)]);
+      const double y = std::stod(b[static_cast<std::size_t>(c)]);
+      if (x != y) return x < y;
+    }
+    return false;
+  });
+  return table;
+}
+
+void write_table(const fs::path& path, const std::string& header,
+                 const std::vector<std::vector<std::string>>& table) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+  f << header << '\n';
+  for (const auto& row : table) {
+    for (std::size_t i = 0; i < row.size(); ++i) f << (i ? "," : "") << row[i];
+    f << '\n';
+  }
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double at = p * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(at));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (at - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+// A column of a merged table by its header name.
+int column(const std::string& header, const std::string& name) {
+  const std::vector<std::string> names = split_csv_line(header);
+  const auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end()) throw std::runtime_error("merged table lacks the column " + name);
+  return static_cast<int>(it - names.begin());
+}
+
+}  // namespace
+
+std::string merge_distributed_run(const std::string& out_dir) {
+  const fs::path out(out_dir);
+  const agent::SwarmConfig config = agent::load_swarm_config((out / "config.yaml").string());
+  // The truth of each plane in time order, to measure the tracking error of each command.
+  std::map<int, std::vector<std::pair<double, Eigen::Vector3d>>> truth;
+  {
+    std::string header;
+    std::vector<std::string> rows;
+    if (!read_lines(out / "truth.csv", &header, &rows)) {
+      throw std::runtime_error(out_dir + ": no truth.csv (did the world run?)");
+    }
+    for (const std::string& r : rows) {
+      const std::vector<std::string> f = split_csv_line(r);
+      truth[std::stoi(f[1])].push_back(
+          {std::stod(f[0]), Eigen::Vector3d(std::stod(f[2]), std::stod(f[3]), std::stod(f[4]))});
+    }
+  }
+  const auto truth_at = [&](int plane, double t, Eigen::Vector3d* p) {
+    const auto& v = truth[plane];
+    const auto it = std::lower_bound(v.begin(), v.end(), t,
+                                     [](const auto& e, double x) { return e.first < x; });
+    if (it == v.end() || (it == v.begin() && it->first > t + 1e-9)) return false;
+    if (std::abs(it->first - t) < 1e-9 || it == v.begin()) {
+      *p = it->second;
+      return true;
+    }
+    const auto& a = *(it - 1);
+    const double w = (t - a.first) / (it->first - a.first);
+    *p = a.second + w * (it->second - a.second);
+    return true;
+  };
+
+  std::string header;
+  auto estimates = merge_table(out, "estimates", {0, 1}, &header);
+  write_table(out / "estimates.csv", header, estimates);
+  header.clear();
+  auto commands = merge_table(out, "commands", {0, 1}, &header);
+  std::uint64_t tracked = 0, within = 0, failsafe = 0;
+  double err_sum = 0.0, err_max = 0.0;
+  // The flight is the truth's span: agents outlive the world by a moment at the end.
+  double t_end = -1e300;
+  for (const auto& [plane, v] : truth) {
+    if (!v.empty()) t_end = std::max(t_end, v.back().first);
+  }
+  if (!header.empty()) {
+    const int mode = column(header, "mode");
+    for (const auto& row : commands) {
+      if (std::stod(row[0]) <= t_end && std::stod(row[static_cast<std::size_t>(mode)]) == 3.0) {
+        ++failsafe;  // CommandMode::kFailsafe
+      }
+    }
+    const int tracking = column(header, "tracking"), xd = column(header, "x_d");
+    const int err_col = column(header, "tracking_error");
+    for (auto& row : commands) {
+      if (std::stod(row[static_cast<std::size_t>(tracking)]) == 0.0) continue;
+      Eigen::Vector3d p;
+      if (!truth_at(std::stoi(row[1]), std::stod(row[0]), &p)) continue;
+      const Eigen::Vector3d d(std::stod(row[static_cast<std::size_t>(xd)]),
+                              std::stod(row[static_cast<std::size_t>(xd) + 1]),
+                              std::stod(row[static_cast<std::size_t>(xd) + 2]));
+      const double e = (p - d).norm();
+      row[static_cast<std::size_t>(err_col)] = number(e);
+      ++tracked;
+      if (e < config.tracking_threshold) ++within;
+      err_sum += e;
+      err_max = std::max(err_max, e);
+    }
+  }
+  write_table(out / "commands.csv", header, commands);
+  header.clear();
+  auto plans = merge_table(out, "plans", {0, 1}, &header);
+  std::vector<double> solve_times;
+  if (!header.empty()) {
+    const int wall = column(header, "solve_wall_time");
+    for (const auto& row : plans) solve_times.push_back(std::stod(row[static_cast<std::size_t>(wall)]));
+  }
+  write_table(out / "plans.csv", header, plans);
+  header.clear();
+  write_table(out / "plan_knots.csv", header, merge_table(out, "plan_knots", {2, 0, 3}, &header));
+  // Events: the world's and the agents'.
+  {
+    std::string h;
+    std::vector<std::string> rows;
+    read_lines(out / "events.csv", &h, &rows);
+    std::vector<std::vector<std::string>> table;
+    for (const std::string& r : rows) table.push_back(split_csv_line(r));
+    for (auto& row : merge_table(out, "events", {0, 1}, &h)) table.push_back(std::move(row));
+    std::stable_sort(table.begin(), table.end(), [](const auto& a, const auto& b) {
+      return std::stod(a[0]) < std::stod(b[0]);
+    });
+    if (h.empty()) h = "t,plane,other,event,value";
+    write_table(out / "events.csv", h, table);
+  }
+  // Plan latency, publish to receipt (real time only).
+  std::vector<double> latency;
+  {
+    std::string h;
+    std::vector<std::string> rows;
+    read_lines(out / "plan_latency.csv", &h, &rows);
+    for (const std::string& r : rows) latency.push_back(std::stod(split_csv_line(r)[3]));
+  }
+  // Per agent: its summary, and the share of its peers' plans it received.
+  const int n = config.scenario.planes;
+  std::vector<core::ConfigNode> agents;
+  std::uint64_t late = 0, published_total = 0, solves = 0, deadline_stops = 0;
+  std::vector<double> published(static_cast<std::size_t>(n), 0.0), received(published);
+  std::vector<bool> reported(static_cast<std::size_t>(n), false);  // left a summary
+  for (int i = 1; i <= n; ++i) {
+    const fs::path s = out / "agents" / std::to_string(i) / "summary.yaml";
+    if (!fs::is_regular_file(s)) continue;
+    const core::ConfigNode a = core::ConfigNode::load_file(s.string());
+    late += static_cast<std::uint64_t>(a.number_or("plans_late", 0.0));
+    solves += static_cast<std::uint64_t>(a.number_or("solves", 0.0));
+    deadline_stops += static_cast<std::uint64_t>(a.number_or("deadline_stops", 0.0));
+    reported[static_cast<std::size_t>(i - 1)] = true;
+    published[static_cast<std::size_t>(i - 1)] = a.number_or("plans_published", 0.0);
+    received[static_cast<std::size_t>(i - 1)] = a.number_or("plans_received", 0.0);
+    published_total += static_cast<std::uint64_t>(published[static_cast<std::size_t>(i - 1)]);
+  }
+  double worst_share = 1.0;
+  for (int i = 0; i < n; ++i) {
+    if (!reported[static_cast<std::size_t>(i)]) continue;  // a killed agent
+    double expected = 0.0;
+    for (int j = 0; j < n; ++j) expected += j == i ? 0.0 : published[static_cast<std::size_t>(j)];
+    if (expected > 0.0) worst_share = std::min(worst_share, received[static_cast<std::size_t>(i)] / expected);
+  }
+  const core::ConfigNode world = core::ConfigNode::load_file((out / "world_summary.yaml").string());
+  const double duration = world.number_or("duration", 0.0);
+  const double wall = world.number_or("wall_time", 0.0);
+
+  std::ostringstream o;
+  char line[512];
+  std::snprintf(line, sizeof line, "%s, %d plane(s), %.1f s, seed %llu, %s clock (distributed)\n",
+                config.scenario.name.c_str(), n, duration,
+                static_cast<unsigned long long>(config.seed), world.string_or("clock", "?").c_str());
+  o << line;
+  std::snprintf(line, sizeof line,
+                "  collisions %.0f (airframe parts), minimum distance %.3f m, average closest pair "
+                "%.3f m, closest part gap %.3f m\n",
+                world.number_or("collisions", 0.0), world.number_or("min_distance", -1.0),
+                world.number_or("mean_closest_pair", 0.0), world.number_or("min_part_distance", -1.0));
+  o << line;
+  std::snprintf(line, sizeof line,
+                "  tracking errors under rho = %.2f m: %.1f %% of %llu (mean %.3f m, max %.3f m)\n",
+                config.tracking_threshold, tracked ? 100.0 * within / tracked : 0.0,
+                static_cast<unsigned long long>(tracked), tracked ? err_sum / tracked : 0.0, err_max);
+  o << line;
+  std::snprintf(line, sizeof line,
+                "  solve time ms: median %.1f, p95 %.1f, p99 %.1f, max %.1f over %zu intervals; "
+                "deadline misses %llu; failsafe cycles in flight %llu\n",
+                1e3 * percentile(solve_times, 0.5), 1e3 * percentile(solve_times, 0.95),
+                1e3 * percentile(solve_times, 0.99), 1e3 * percentile(solve_times, 1.0),
+                solve_times.size(), static_cast<unsigned long long>(late),
+                static_cast<unsigned long long>(failsafe));
+  o << line;
+  std::snprintf(line, sizeof line,
+                "  intervals planned in time %.2f %% of %llu (no answer at the switch: %llu; "
+                "attempts stopped at the deadline: %llu)\n",
+                solves ? 100.0 * (1.0 - static_cast<double>(late) / static_cast<double>(solves)) : 0.0,
+                static_cast<unsigned long long>(solves), static_cast<unsigned long long>(late),
+                static_cast<unsigned long long>(deadline_stops));
+  o << line;
+  std::snprintf(line, sizeof line,
+                "  plans published %llu; the least any agent received of its peers' %.1f %%\n",
+                static_cast<unsigned long long>(published_total), 100.0 * worst_share);
+  o << line;
+  if (!latency.empty()) {
+    std::snprintf(line, sizeof line,
+                  "  plan latency, publish to receipt, ms: median %.3f, p99 %.3f (%zu receipts)\n",
+                  1e3 * percentile(latency, 0.5), 1e3 * percentile(latency, 0.99), latency.size());
+    o << line;
+  }
+  std::snprintf(line, sizeof line, "  wall time %.1f s, real-time factor %.2f\n", wall,
+                wall > 0.0 ? duration / wall : 0.0);
+  o << line;
+
+  std::ostringstream y;
+  y.precision(8);
+  y << "scenario: " << config.scenario.name << "\nplanes: " << n << "\nseed: " << config.seed
+    << "\nclock: " << world.string_or("clock", "?") << "\nduration: " << duration
+    << "\nwall_time: " << wall << "\ncollisions: " << world.number_or("collisions", 0.0)
+    << "\nmin_distance: " << world.number_or("min_distance", -1.0)
+    << "\nmean_closest_pair: " << world.number_or("mean_closest_pair", 0.0)
+    << "\ntracking_fraction: " << (tracked ? static_cast<double>(within) / tracked : 0.0)
+    << "\nsolve_time_median: " << percentile(solve_times, 0.5)
+    << "\nsolve_time_p99: " << percentile(solve_times, 0.99) << "\ndeadline_misses: " << late
+    << "\nfailsafe_cycles: " << failsafe << "\nsolves: " << solves
+    << "\ndeadline_stops: " << deadline_stops << "\nplans_published: " << published_total
+    << "\nleast_plan_share: " << worst_share
+    << "\nplan_latency_median: " << (latency.empty() ? -1.0 : percentile(latency, 0.5))
+    << "\nplan_latency_p99: " << (latency.empty() ? -1.0 : percentile(latency, 0.99)) << "\n";
+  std::ofstream(out / "summary.yaml") << y.str();
+  return o.str();
+}
+
+FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& stop) {
+  agent::SwarmConfig config = options.config_file.empty()
+                                  ? agent::SwarmConfig::defaults(core::default_aircraft_file())
+                                  : agent::load_swarm_config(options.config_file);
+  for (const std::string& s : options.sets) agent::set_field(&config, s);
+  config.validate();
+  if (options.clock != "real" && options.clock != "lockstep") {
+    throw std::invalid_argument("--clock must be real or lockstep, not " + options.clock);
+  }
+  const fs::path out(options.out_dir);
+  if (fs::exists(out) && !fs::is_empty(out)) {
+    throw std::invalid_argument("run folder " + options.out_dir + " exists and is not empty");
+  }
+  fs::create_directories(out / "agents");
+  const std::string config_path = (out / "config.yaml").string();
+  std::ofstream(config_path) << agent::to_yaml(config);
+
+  const fs::path build = fs::path(own_executable()).parent_path().parent_path();
+  const std::string agent_exe =
+      options.agent_exe.empty() ? (build / "agent" / "wingswarm-agent").string() : options.agent_exe;
+  const std::string world_exe = options.world_exe.empty()
+                                    ? (build / "sim_world" / "wingswarm-world").string()
+                                    : options.world_exe;
+  for (const std::string& exe : {agent_exe, world_exe}) {
+    if (access(exe.c_str(), X_OK) != 0) throw std::runtime_error("cannot run " + exe);
+  }
+  const double epoch = std::floor(std::chrono::duration<double>(
+      std::chrono::system_clock::now().time_since_epoch()).count());
+  std::vector<std::string> common = {"--config", config_path, "--domain",
+                                     std::to_string(options.domain), "--profile", options.profile,
+                                     "--clock", options.clock};
+  if (options.clock == "real") {
+    common.push_back("--epoch");
+    common.push_back(std::to_string(static_cast<long long>(epoch)));
+  }
+  std::vector<Child> children;
+  Child world{"world", {world_exe}, (out / "world.log").string(), options.world_delay};
+  for (const auto& a : common) world.argv.push_back(a);
+  world.argv.push_back("--out");
+  world.argv.push_back(out.string());
+  for (const auto& a : options.world_args) world.argv.push_back(a);
+  children.push_back(world);
+  for (int i = 1; i <= config.scenario.planes; ++i) {
+    const fs::path dir = out / "agents" / std::to_string(i);
+    fs::create_directories(dir);
+    Child a{"agent " + std::to_string(i), {agent_exe, "--id", std::to_string(i)},
+            (dir / "agent.log").string(),
+            static_cast<std::size_t>(i - 1) < options.agent_delays.size()
+                ? options.agent_delays[static_cast<std::size_t>(i - 1)]
+                : 0.0};
+    for (const auto& arg : common) a.argv.push_back(arg);
+    a.argv.push_back("--out");
+    a.argv.push_back(dir.string());
+    children.push_back(a);
+  }
+
+  const auto t0 = SteadyClock::now();
+  bool stopping = false;
+  double stop_sent = -1.0;
+  std::size_t log_read = 0;
+  std::string progress, shown;
+  const bool tty = isatty(STDOUT_FILENO) != 0;
+  const auto alive = [&] {
+    return std::any_of(children.begin(), children.end(),
+                       [](const Child& c) { return c.pid > 0 && !c.done; });
+  };
+  const auto pending = [&] {
+    return std::any_of(children.begin(), children.end(), [](const Child& c) { return c.pid < 0; });
+  };
+  while (alive() || (!stopping && pending())) {
+    const double now = seconds_since(t0);
+    for (Child& c : children) {
+      if (!stopping && c.pid < 0 && now >= c.start_after) c.pid = spawn_process(c.argv, c.log);
+    }
+    for (const auto& [id, at] : options.kill_agents) {
+      Child& c = children.at(static_cast<std::size_t>(id));
+      if (c.pid > 0 && !c.done && now >= at && !c.killed) {
+        kill(c.pid, SIGKILL);
+        c.killed = true;
+      }
+    }
+    // Reap whatever ended, with its CPU time.
+    for (Child& c : children) {
+      if (c.pid <= 0 || c.done) continue;
+      int status = 0;
+      rusage usage{};
+      if (wait4(c.pid, &status, WNOHANG, &usage) == c.pid) {
+        c.done = true;
+        c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        c.cpu = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+        if (&c != &children.front() && !stopping && (c.exit_code != 0 || options.clock == "real")) {
+          std::fprintf(stderr, "\nwingswarm fly: %s ended (exit %d) while the world flies\n",
+                       c.name.c_str(), c.exit_code);
+        }
+      }
+    }
+    if (!stopping && (stop.load() || children.front().done)) {
+      stopping = true;
+      stop_sent = now;
+      for (Child& c : children) {
+        if (c.pid > 0 && !c.done) kill(c.pid, SIGTERM);
+      }
+    }
+    if (stopping && now - stop_sent > options.stop_timeout) {
+      for (Child& c : children) {
+        if (c.pid > 0 && !c.done) kill(c.pid, SIGKILL);
+      }
+    }
+    if (options.progress) {
+      std::ifstream log(children.front().log);
+      log.seekg(static_cast<std::streamoff>(log_read));
+      for (std::string l; std::getline(log, l);) {
+        log_read += l.size() + 1;
+        const auto at = l.find("t = ");
+        if (at != std::string::npos) progress = l.substr(at);
+      }
+      if (!progress.empty() && progress != shown) {
+        std::printf(tty ? "\rwingswarm fly: %s   " : "wingswarm fly: %s\n", progress.c_str());
+        std::fflush(stdout);
+        shown = progress;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (options.progress && tty) std::printf("\n");
+
+  FlySummary summary;
+  summary.world_exit = children.front().exit_code;
+  std::ostringstream cpu;
+  cpu << "  CPU per process [s]: world " << number(children.front().cpu);
+  for (std::size_t i = 1; i < children.size(); ++i) {
+    summary.agent_exits.push_back(children[i].exit_code);
+    cpu << (i == 1 ? "; agents " : ", ") << number(children[i].cpu);
+  }
+  cpu << "\n";
+  {
+    std::ofstream f(out / "processes.yaml");
+    f << "world: {exit: " << children.front().exit_code << ", cpu: " << children.front().cpu << "}\n";
+    for (std::size_t i = 1; i < children.size(); ++i) {
+      f << "agent_" << i << ": {exit: " << children[i].exit_code << ", cpu: " << children[i].cpu
+        << "}\n";
+    }
+  }
+  if (fs::is_regular_file(out / "world_summary.yaml")) {
+    summary.text = merge_distributed_run(out.string()) + cpu.str();
+  } else {
+    summary.text = "the world wrote no summary (exit " + std::to_string(summary.world_exit) +
+                   "): see " + children.front().log + "\n";
+  }
+  return summary;
+}
+
+}  // namespace wingswarm::analysis

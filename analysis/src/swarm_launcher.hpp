@@ -1,0 +1,49 @@
+#pragma once
+// `wingswarm fly`: a distributed flight on this machine. It writes the scenario file, starts
+// wingswarm-world and one wingswarm-agent per plane as separate processes on one DDS domain, shows
+// the flight's progress, stops every process cleanly at the end, on Ctrl-C or when the world dies
+// (no orphans), merges what the agents wrote into the world's run folder in the one-process
+// simulator's format, and prints the summary: collisions, distances, tracking, solve-time
+// percentiles, deadline misses, plans received and plan latency.
+
+#include <atomic>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace wingswarm::analysis {
+
+struct FlyOptions {
+  std::string config_file;         ///< scenario file to start from; empty: the defaults
+  std::vector<std::string> sets;   ///< KEY=VALUE overrides (--scenario etc. become these)
+  std::string clock = "real";      ///< real | lockstep
+  std::string out_dir;             ///< run folder
+  int domain = 0;                  ///< DDS domain
+  std::string profile = "wingswarm.loopback";  ///< participant profile of every process
+  std::string agent_exe, world_exe;  ///< empty: beside this program (build tree)
+  bool progress = true;            ///< a progress line on the terminal
+  double stop_timeout = 2.0;       ///< a process not gone this long after SIGTERM is killed [s]
+  /// Per agent id (1-based), extra seconds before it starts (start-order tests); may be empty.
+  std::vector<double> agent_delays;
+  double world_delay = 0.0;        ///< seconds before the world starts
+  std::vector<std::string> world_args;  ///< more arguments of wingswarm-world (e.g. --dropout)
+  /// Fault drills: (agent id, seconds after the launch) at which that agent gets SIGKILL.
+  std::vector<std::pair<int, double>> kill_agents;
+};
+
+/// What a flight left; every figure from the run folder.
+struct FlySummary {
+  int world_exit = -1;
+  std::vector<int> agent_exits;    ///< per agent
+  std::string text;                ///< the printed summary
+};
+
+/// Flies; returns the summary. `stop` (e.g. set by SIGINT) ends the flight early.
+/// @throws std::exception for a bad configuration or a process that cannot start.
+FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& stop);
+
+/// Merges the agents' tables (OUT/agents/N/*.csv) into OUT's, sorted by time, with the tracking
+/// error of each command against the truth; writes OUT/summary.yaml; returns the summary text.
+std::string merge_distributed_run(const std::string& out_dir);
+
+}  // namespace wingswarm::analysis

@@ -1,0 +1,31 @@
+# Tests that span processes: the swarm as separate DDS participants (label network: real
+# processes, real DDS, real time; run one at a time).
+
+# A rogue participant with its own trajectory type (same names, a larger bound).
+set(rogue_gen ${CMAKE_CURRENT_BINARY_DIR}/rogue_generated)
+file(MAKE_DIRECTORY ${rogue_gen})
+add_custom_command(
+  OUTPUT ${rogue_gen}/Trajectory.cxx ${rogue_gen}/TrajectoryPubSubTypes.cxx
+         ${rogue_gen}/Trajectory.h ${rogue_gen}/TrajectoryPubSubTypes.h
+  COMMAND ${FASTDDSGEN} -typeros2 -cs -replace -d ${rogue_gen}
+          ${CMAKE_CURRENT_SOURCE_DIR}/network/rogue/Trajectory.idl
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/network/rogue/Trajectory.idl
+  COMMENT "fastddsgen rogue Trajectory.idl"
+  VERBATIM)
+add_executable(rogue_participant network/rogue_participant.cpp
+  ${rogue_gen}/Trajectory.cxx ${rogue_gen}/TrajectoryPubSubTypes.cxx)
+target_include_directories(rogue_participant SYSTEM PRIVATE ${rogue_gen})
+target_link_libraries(rogue_participant PRIVATE fastrtps fastcdr)
+target_compile_options(rogue_participant PRIVATE -w)
+
+wingswarm_add_gtest(NAME tests_distributed_flight_test LABEL network TIMEOUT 900
+  SOURCES network/distributed_flight_test.cpp LIBS wingswarm::analysis wingswarm::sim_world)
+if(TARGET tests_distributed_flight_test)
+  add_dependencies(tests_distributed_flight_test wingswarm wingswarm-agent wingswarm-world
+                   rogue_participant)
+  target_compile_definitions(tests_distributed_flight_test PRIVATE
+    WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
+    WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
+    WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
+    WINGSWARM_ROGUE="$<TARGET_FILE:rogue_participant>")
+endif()
