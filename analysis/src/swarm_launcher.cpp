@@ -41,6 +41,7 @@ struct Child {
   int exit_code = -1;
   double cpu = 0.0;          // user + system [s]
   bool killed = false;       // by a fault drill
+  double stop_seconds = -1;  // from our SIGTERM to its exit [s]; < 0: not stopped by us
 };
 
 std::vector<std::string> split_csv_line(const std::string& line) {
@@ -410,6 +411,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
       rusage usage{};
       if (wait4(c.pid, &status, WNOHANG, &usage) == c.pid) {
         c.done = true;
+        if (stopping) c.stop_seconds = now - stop_sent;
         c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
         c.cpu = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
                 1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
@@ -460,10 +462,10 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   cpu << "\n";
   {
     std::ofstream f(out / "processes.yaml");
-    f << "world: {exit: " << children.front().exit_code << ", cpu: " << children.front().cpu << "}\n";
-    for (std::size_t i = 1; i < children.size(); ++i) {
-      f << "agent_" << i << ": {exit: " << children[i].exit_code << ", cpu: " << children[i].cpu
-        << "}\n";
+    for (std::size_t i = 0; i < children.size(); ++i) {
+      const Child& c = children[i];
+      f << (i == 0 ? std::string("world") : "agent_" + std::to_string(i)) << ": {exit: "
+        << c.exit_code << ", cpu: " << c.cpu << ", stop_seconds: " << c.stop_seconds << "}\n";
     }
   }
   if (fs::is_regular_file(out / "world_summary.yaml")) {

@@ -1,5 +1,7 @@
 #include "wingswarm/core/trajectory_obstacle_map.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 #include <limits>
 
@@ -75,6 +77,7 @@ PlanRejection TrajectoryObstacleMap::update(const SharedPlan& plan) {
 }
 
 void TrajectoryObstacleMap::prune(double now) {
+  now_ = now;
   for (auto it = plans_.begin(); it != plans_.end();) {
     const double end = it->second.start + it->second.knots.back().t;
     if (now - end > settings_.max_plan_age) {
@@ -83,6 +86,14 @@ void TrajectoryObstacleMap::prune(double now) {
       ++it;
     }
   }
+}
+
+double TrajectoryObstacleMap::margin(AgentId peer) const {
+  const auto it = plans_.find(peer);
+  if (it == plans_.end()) return 0.0;
+  const double stale = now_ - it->second.stamp - settings_.stale_after;
+  if (!(stale > 0.0)) return 0.0;
+  return std::min(settings_.stale_growth * stale, settings_.stale_margin_max);
 }
 
 std::vector<AgentId> TrajectoryObstacleMap::peers() const {

@@ -694,7 +694,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
       // The peer over the same time span, sampled at its own knots and at ours.
       std::vector<Eigen::Vector3d> pts;
       for (int k = 0; k <= s_.intervals; ++k) pts.push_back(map.sample(peer, p_.t0 + h * k)->p_W);
-      const double peer_radius = 0.5 * s_.separation + 0.5 * s_.acceleration_bound * h * h / 8.0;
+      const double peer_radius =
+          0.5 * s_.separation + map.margin(peer) + 0.5 * s_.acceleration_bound * h * h / 8.0;
       bool near = false;
       for (std::size_t i = 0; i + 1 < pts.size() && !near; ++i) {
         auto obj = segment_object(pts[i], pts[i + 1], peer_radius);
@@ -737,6 +738,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
     (void)horizon;
   }
 
+  // The separation kept from a peer: the planner's, plus the margin of a stale peer.
+  double separation_of(AgentId peer) const { return s_.separation + p_.obstacles->margin(peer); }
+
   // The opening gap asked of a peer already inside the separation at the start, if any.
   std::optional<Recovery> recovery_for(AgentId peer) const {
     const double a = s_.separation_recovery_acceleration;
@@ -746,7 +750,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     const double slack = s_.initial_box.head<3>().norm();
     const Eigen::Vector3d delta = p - q.p_W;
     const double gap = delta.norm();
-    if (gap + slack >= s_.separation) return std::nullopt;
+    if (gap + slack >= separation_of(peer)) return std::nullopt;
     const Eigen::Vector3d v_own =
         rotation_matrix(p_.x_start.segment<3>(ix::kRoll)) * p_.x_start.segment<3>(ix::kVx);
     Recovery r;
@@ -789,7 +793,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
       return;
     }
     if (!interpolated()) {
-      *d = s_.separation;
+      *d = separation_of(row.peer);
       *dd = 0.0;
       *ddd = 0.0;
       return;
@@ -836,7 +840,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   void inflated_separation(AgentId peer, double h, double* d2, double* dd2, double* ddd2) const {
     const double v = s_.own_speed_bound + peer_speed_.at(peer);
     const double a = s_.acceleration_bound;
-    const double base = s_.separation + a * h * h / 8.0;
+    const double base = separation_of(peer) + a * h * h / 8.0;
     *d2 = base * base + 0.25 * v * v * h * h;
     *dd2 = 2.0 * base * (a * h / 4.0) + 0.5 * v * v * h;
     *ddd2 = 2.0 * (a * h / 4.0) * (a * h / 4.0) + 2.0 * base * (a / 4.0) + 0.5 * v * v;
@@ -864,7 +868,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
       required_squared(row, h, &d2, &dd2, &ddd2);
       return (p - q.p_W).squaredNorm() - d2;
     }
-    return (p - q.p_W).squaredNorm() - s_.separation * s_.separation;
+    const double d = separation_of(row.peer);
+    return (p - q.p_W).squaredNorm() - d * d;
   }
 
   void collision_gradient(const CollisionRow& row, const Ipopt::Number* x, Eigen::Vector3d* dp,
@@ -1254,7 +1259,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     for (AgentId peer : problem.obstacles->peers()) {
       const double gap =
           (problem.obstacles->sample(peer, problem.t0)->p_W - problem.x_start.segment<3>(ix::kPx)).norm();
-      if (gap + slack < settings_.separation) {
+      if (gap + slack < settings_.separation + problem.obstacles->margin(peer)) {
         result.status = SolveStatus::kInfeasible;
         result.message = "separation impossible: peer " + std::to_string(peer) + " is " +
                          std::to_string(gap) + " m from the start, closer than " +

@@ -95,5 +95,24 @@ TEST(TrajectoryObstacleMap, PrunesPlansThatEndedLongAgo) {
   EXPECT_TRUE(map.peers().empty());
 }
 
+TEST(TrajectoryObstacleMap, ASilentPeersMarginGrowsWithItsPlansAgeUpToTheLimit) {
+  ObstacleMapSettings settings;
+  TrajectoryObstacleMap map(1, settings);
+  map.update(straight(2, 10.0, {0, 0, 0}, {4, 0, 0}));  // published at 10 s
+  EXPECT_EQ(map.margin(2), 0.0) << "before any prune: no time to age by";
+  map.prune(10.0 + settings.stale_after);
+  EXPECT_EQ(map.margin(2), 0.0) << "fresh";
+  map.prune(10.0 + settings.stale_after + 0.3);
+  EXPECT_NEAR(map.margin(2), settings.stale_growth * 0.3, 1e-12);
+  map.prune(10.0 + settings.stale_after + 0.3 + 10.0 * settings.stale_margin_max);
+  EXPECT_TRUE(map.peers().empty()) << "pruned long after its plan ended";
+  map.update(straight(2, 11.0, {0, 0, 0}, {4, 0, 0}));
+  map.prune(12.95);
+  EXPECT_EQ(map.margin(2), settings.stale_margin_max);
+  map.update(straight(2, 12.95, {0, 0, 0}, {4, 0, 0}));
+  EXPECT_EQ(map.margin(2), 0.0) << "a new plan: fresh again";
+  EXPECT_EQ(map.margin(3), 0.0) << "an unknown peer";
+}
+
 }  // namespace
 }  // namespace wingswarm::core

@@ -443,6 +443,35 @@ TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
   EXPECT_LT(now_seconds() - t0, 0.1);
 }
 
+// A head-on peer whose plan is old (its next plans lost, or the peer gone): the plan keeps
+// the separation plus the map's stale margin from it, where a fresh plan of the peer needs only
+// the separation.
+TEST(TrajectoryOptimizer, AStalePeerIsKeptFurtherAwayByItsMargin) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;
+  TrajectoryOptimizer optimizer(f.model, s);
+  double separation[2] = {0.0, 0.0};
+  double margin = 0.0;
+  for (int stale = 0; stale < 2; ++stale) {
+    TrajectoryObstacleMap map(1);
+    SharedPlan peer = straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0});  // head-on, above
+    peer.stamp = stale ? -0.55 : 0.0;  // published 0.55 s before the plan starts
+    ASSERT_EQ(map.update(peer), PlanRejection::kAccepted);
+    map.prune(0.0);
+    if (stale) margin = map.margin(2);
+    PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+    p.obstacles = &map;
+    const PlanResult r = optimizer.solve(p);
+    ASSERT_TRUE(r.usable()) << "stale " << stale << ": " << to_string(r.status) << " " << r.message;
+    separation[stale] = min_separation(r.plan, map, 2);
+  }
+  ASSERT_GT(margin, 0.05);
+  EXPECT_GE(separation[0], s.separation - 0.02);
+  EXPECT_GE(separation[1], s.separation + margin - 0.02);
+  EXPECT_GT(separation[1] - separation[0], 0.5 * margin) << "a fresh peer needs no margin";
+}
+
 TEST(TrajectoryOptimizer, ImpossibleSeparationGivesAClearStatusAndNeverANaNPlan) {
   Fixture f;
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());

@@ -137,6 +137,14 @@ TEST(DistributedFlight, ThreeAgentsFlyTheBoxInRealTimeWithoutCollision) {
   EXPECT_NE(s.text.find("deadline misses"), std::string::npos);
   EXPECT_GE(yaml_number(summary, "deadline_misses"), 0.0);
   EXPECT_GT(yaml_number(summary, "tracking_fraction"), 0.9);
+  // Each agent, still flying when the world ended, was gone within 1 s of its SIGTERM.
+  const core::ConfigNode processes =
+      core::ConfigNode::load_file(o.out_dir + "/processes.yaml");
+  for (int i = 1; i <= 3; ++i) {
+    const double stop_s = processes["agent_" + std::to_string(i)].number("stop_seconds");
+    EXPECT_GE(stop_s, 0.0) << "agent " << i << " was not stopped by the launcher";
+    EXPECT_LT(stop_s, 1.0) << "agent " << i << " took too long to end";
+  }
   fs::remove_all(o.out_dir);
 }
 

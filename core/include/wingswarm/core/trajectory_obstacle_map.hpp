@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -35,6 +36,12 @@ struct ObstacleMapSettings {
   double max_speed = 25.0;       ///< larger knot speeds are implausible [m/s]
   double max_abs_position = 1e4; ///< [m]
   double max_duration = 10.0;    ///< longest plan accepted [s]
+  /// A peer whose newest plan was published longer than stale_after ago (its next plans lost, or
+  /// the peer gone) is kept with a separation margin growing at stale_growth up to
+  /// stale_margin_max: the longer it is silent, the further it may be from the plan it sent.
+  double stale_after = 0.45;       ///< [s] (two lost plans at T = 0.2 s are still fresh)
+  double stale_growth = 1.0;       ///< [m/s]
+  double stale_margin_max = 1.0;   ///< [m]
 };
 
 /// Position, velocity and acceleration of a peer's plan at one time.
@@ -52,8 +59,13 @@ class TrajectoryObstacleMap {
   /// and counts them by reason.
   PlanRejection update(const SharedPlan& plan);
 
-  /// Forgets peers whose plans ended more than max_plan_age before `now`.
+  /// Forgets peers whose plans ended more than max_plan_age before `now`; `now` is also the time
+  /// the stale margins are taken at.
   void prune(double now);
+
+  /// The extra separation to keep from a peer for its plan's age at the last prune() [m]: 0 while
+  /// fresh (and for an unknown peer, or before any prune()).
+  double margin(AgentId peer) const;
 
   /// Peers with a stored plan, in id order.
   std::vector<AgentId> peers() const;
@@ -81,6 +93,7 @@ class TrajectoryObstacleMap {
   AgentId self_;
   ObstacleMapSettings settings_;
   std::map<AgentId, SharedPlan> plans_;
+  double now_ = -std::numeric_limits<double>::infinity();  // of the last prune() [s]
   std::uint64_t accepted_ = 0;
   std::array<std::uint64_t, static_cast<std::size_t>(PlanRejection::kCount)> rejected_{};
 };
