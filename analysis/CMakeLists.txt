@@ -9,7 +9,8 @@ add_library(wingswarm_analysis STATIC
   src/child_process.cpp
   src/report_writer.cpp
   src/paper_study.cpp
-  src/swarm_launcher.cpp)
+  src/swarm_launcher.cpp
+  src/slurm_study.cpp)
 add_library(wingswarm::analysis ALIAS wingswarm_analysis)
 target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wingswarm_analysis
@@ -35,7 +36,10 @@ wingswarm_add_gtest(NAME analysis_report_test LABEL integration TIMEOUT 600
   SOURCES tests/report_test.cpp LIBS wingswarm::analysis)
 wingswarm_add_gtest(NAME analysis_paper_study_test LABEL integration TIMEOUT 600
   SOURCES tests/paper_study_test.cpp LIBS wingswarm::analysis)
-foreach(test IN ITEMS analysis_report_test analysis_paper_study_test)
+# Starts a one-node Slurm cluster of its own (munge, slurmctld, slurmd from Debian's packages).
+wingswarm_add_gtest(NAME analysis_slurm_study_test LABEL integration TIMEOUT 900
+  SOURCES tests/slurm_study_test.cpp LIBS wingswarm::analysis)
+foreach(test IN ITEMS analysis_report_test analysis_paper_study_test analysis_slurm_study_test)
   if(TARGET ${test})
     add_dependencies(${test} wingswarm)
     target_compile_definitions(${test} PRIVATE WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>")

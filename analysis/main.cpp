@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "paper_study.hpp"
+#include "slurm_study.hpp"
 #include "swarm_launcher.hpp"
 #include "report_writer.hpp"
 
@@ -128,6 +129,29 @@ int main(int argc, char** argv) {
   paper->add_flag("--report", po.report, "also write the full report over every flight");
   paper->add_flag("--quick", quick, "a small study: 2 flights of 5 s per maneuver");
   paper->add_flag("--no-progress", no_progress, "no progress bar");
+  paper->add_flag("--fly-only", po.fly_only,
+                  "fly this invocation's flights into --out, write no paper.md (a cluster task)");
+  paper->add_flag("--finish", po.finish,
+                  "fly nothing: write paper.md from --out's flights, refusing if any is missing");
+  // On a Slurm cluster.
+  analysis::SlurmOptions so;
+  bool slurm = false;
+  std::string status_dir;
+  paper->add_flag("--slurm", slurm,
+                  "submit the study as a Slurm job array and a dependent merge job");
+  paper->add_option("--tasks", so.tasks, "--slurm: array tasks (default: one per flight, at most 100)")
+      ->check(CLI::Range(1, 100000));
+  paper->add_option("--partition", so.partition, "--slurm: sbatch --partition");
+  paper->add_option("--time", so.time, "--slurm: each task's --time, e.g. 02:00:00");
+  paper->add_option("--account", so.account, "--slurm: sbatch --account");
+  paper->add_option("--cpus-per-task", so.cpus_per_task,
+                    "--slurm: CPUs per task, its parallel flights")
+      ->check(CLI::Range(1, 1024));
+  paper->add_option("--sbatch-arg", so.sbatch_args, "--slurm: one more sbatch option (repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  paper->add_flag("--dry-run", so.dry_run, "--slurm: print the batch scripts, submit nothing");
+  paper->add_option("--status", status_dir,
+                    "progress of a study folder (flights done, trials, time left), then exit");
 
   // paper-flight: one flight of the study, run as a child process by `paper`.
   CLI::App* flight = app.add_subcommand("paper-flight", "");
@@ -199,6 +223,11 @@ int main(int argc, char** argv) {
         return 2;
       }
       po.progress = !no_progress;
+      if (!status_dir.empty()) {
+        std::printf("%s", analysis::study_status(status_dir).c_str());
+        return 0;
+      }
+      if (slurm) return analysis::submit_slurm_study(po, so);
       return analysis::run_paper_study(po);
     }
     if (fly->parsed()) {

@@ -527,6 +527,32 @@ int run_paper_study(const PaperStudyOptions& options) {
     }
     return 0;
   }
+  if (options.finish) {
+    const std::vector<FlightJob> missing = missing_flights(options);
+    if (!missing.empty()) {
+      std::string names;
+      for (std::size_t i = 0; i < missing.size() && i < 10; ++i) {
+        names += (i ? ", " : "") + fs::path(missing[i].dir).filename().string();
+      }
+      throw std::runtime_error("study folder " + options.out_dir + " lacks " +
+                               std::to_string(missing.size()) + " of its flights (" + names +
+                               (missing.size() > 10 ? ", ..." : "") +
+                               "): fly them (resubmit the study), then merge");
+    }
+    const std::vector<FlightOutcome> outcomes = collect_outcomes({options.out_dir});
+    write_study_files(outcomes, options);
+    std::printf("wingswarm paper: %zu flights merged into %s/paper.md\n", outcomes.size(),
+                options.out_dir.c_str());
+    if (options.report) {
+      ReportOptions ro;
+      ro.out_dir = (fs::path(options.out_dir) / "report").string();
+      ro.title = "wingswarm paper study";
+      const ReportResult r =
+          write_report(expand_run_dirs({(fs::path(options.out_dir) / "flights").string()}), ro);
+      std::printf("report: %s\n", r.html.c_str());
+    }
+    return 0;
+  }
   const std::vector<FlightJob> planned = plan_study(options);
   // A study folder holds flights of one condition: refuse to add others before flying any.
   if (!planned.empty() && fs::is_directory(options.out_dir)) {
@@ -595,6 +621,13 @@ int run_paper_study(const PaperStudyOptions& options) {
     }
     bar.done(j, secs, rc == 0, left);
   }
+  if (options.fly_only) {
+    if (failed > 0) {
+      std::fprintf(stderr, "wingswarm paper: %d flight(s) failed\n", failed);
+      return 1;
+    }
+    return 0;
+  }
   const std::vector<FlightOutcome> outcomes = collect_outcomes({options.out_dir});
   if (!outcomes.empty()) write_study_files(outcomes, options);
   if (options.report && !outcomes.empty()) {
@@ -610,6 +643,33 @@ int run_paper_study(const PaperStudyOptions& options) {
     return 1;
   }
   return 0;
+}
+
+std::vector<FlightJob> missing_flights(const PaperStudyOptions& options) {
+  PaperStudyOptions all = options;
+  all.shard_index = 1;
+  all.shard_count = 1;
+  std::vector<FlightJob> missing;
+  for (const FlightJob& j : plan_study(all)) {
+    FlightOutcome o;
+    if (!read_outcome(fs::path(j.dir) / "trials.yaml", &o)) missing.push_back(j);
+  }
+  return missing;
+}
+
+std::vector<std::string> study_arguments(const PaperStudyOptions& o) {
+  std::vector<std::string> a = {"--flight-duration", exact_number(o.flight_duration)};
+  if (o.seed_from > 0) {
+    a.insert(a.end(), {"--seeds", std::to_string(o.seed_from) + "-" + std::to_string(o.seed_to)});
+  } else if (o.flights > 0) {
+    a.insert(a.end(), {"--flights", std::to_string(o.flights)});
+  }
+  for (const std::string& m : o.scenarios) a.insert(a.end(), {"--maneuvers", m});
+  if (!o.aircraft.empty()) a.insert(a.end(), {"--aircraft", fs::absolute(o.aircraft).string()});
+  if (o.model_error) a.insert(a.end(), {"--model-error", exact_number(*o.model_error)});
+  if (o.gust_sigma) a.insert(a.end(), {"--gust", exact_number(*o.gust_sigma)});
+  a.insert(a.end(), {"--split-seed", std::to_string(o.split_seed)});
+  return a;
 }
 
 }  // namespace wingswarm::analysis

@@ -43,6 +43,12 @@ struct PaperStudyOptions {
   double delta = 0.01;
   bool report = false;   ///< also write the full report over all flights
   bool progress = true;  ///< progress bar on stderr
+  /// Fly this invocation's flights into out_dir and write no study files (a cluster's array task:
+  /// many write into one folder, one merge job writes paper.md).
+  bool fly_only = false;
+  /// Fly nothing: write paper.md from the flights in out_dir, refusing (naming them) if any of
+  /// the planned flights is missing (the merge job of a cluster study).
+  bool finish = false;
 };
 
 /// One flight of the study.
@@ -90,5 +96,12 @@ std::string study_table(const std::vector<FlightOutcome>& outcomes,
 /// Runs the study (or the merge); writes out_dir/paper.md and out_dir/paper.json. Returns the
 /// process exit code (non-zero if a flight failed).
 int run_paper_study(const PaperStudyOptions& options);
+
+/// The planned flights of a study folder that have no complete run (no trials.yaml).
+std::vector<FlightJob> missing_flights(const PaperStudyOptions& options);
+
+/// The study's command-line options that decide its flights and its table (not --out, --jobs,
+/// --shard or the mode), so that another invocation plans the same study.
+std::vector<std::string> study_arguments(const PaperStudyOptions& options);
 
 }  // namespace wingswarm::analysis
