@@ -52,6 +52,8 @@ wingswarm_add_gtest(NAME rc_ppm_schedule_test LABEL unit
   SOURCES tests/ppm_schedule_test.cpp LIBS wingswarm::rc_shared)
 wingswarm_add_gtest(NAME rc_ppm_relay_test LABEL unit
   SOURCES tests/ppm_relay_test.cpp LIBS wingswarm::rc_shared)
+wingswarm_add_gtest(NAME rc_relay_loop_test LABEL unit
+  SOURCES tests/relay_loop_test.cpp LIBS wingswarm::rc_shared)
 wingswarm_add_gtest(NAME rc_channel_map_test LABEL unit
   SOURCES tests/channel_map_test.cpp LIBS wingswarm::rc)
 wingswarm_add_gtest(NAME rc_gateway_settings_test LABEL unit

@@ -12,6 +12,7 @@
 
 #include "relay_config.h"
 #include "src/rc_shared/ppm_relay.hpp"
+#include "src/rc_shared/relay_loop.hpp"
 #include "src/rc_shared/ppm_schedule.hpp"
 #include "src/rc_shared/uart_baud.hpp"
 
@@ -112,8 +113,23 @@ volatile uint8_t g_rx_head = 0;
 volatile uint8_t g_rx_tail = 0;
 volatile uint16_t g_rx_overflows = 0;    // ring full: byte dropped
 volatile uint16_t g_rx_line_errors = 0;  // framing error (byte dropped) or hardware overrun
+// Replies, sent at line rate by the data-register-empty interrupt.
+const uint8_t kTxSize = 16;  // a power of two, above one reply (10 bytes)
+volatile uint8_t g_tx[kTxSize];
+volatile uint8_t g_tx_head = 0;
+volatile uint8_t g_tx_tail = 0;
 
 }  // namespace
+
+ISR(USART_UDRE_vect) {
+  const uint8_t tail = g_tx_tail;
+  if (tail == g_tx_head) {
+    UCSR0B &= static_cast<uint8_t>(~_BV(UDRIE0));  // queue empty: until the next reply
+    return;
+  }
+  UDR0 = g_tx[tail];
+  g_tx_tail = static_cast<uint8_t>((tail + 1U) & (kTxSize - 1U));
+}
 
 ISR(USART_RX_vect) {
   const uint8_t status = UCSR0A;
@@ -138,6 +154,25 @@ bool rx_pop(uint8_t* byte) {
   g_rx_tail = static_cast<uint8_t>((tail + 1U) & (kRxSize - 1U));
   return true;
 }
+
+// The relay loop's port on this chip (rc_shared/relay_loop.hpp).
+struct AvrPort {
+  uint32_t micros() { return micros32(); }
+  bool rx_pop(uint8_t* byte) { return ::rx_pop(byte); }
+  bool tx_push(uint8_t byte) {
+    const uint8_t head = g_tx_head;
+    const uint8_t next = static_cast<uint8_t>((head + 1U) & (kTxSize - 1U));
+    if (next == g_tx_tail) return false;  // full: the reply waits in the relay's queue
+    g_tx[head] = byte;
+    g_tx_head = next;
+    UCSR0B |= _BV(UDRIE0);  // the interrupt sends it as soon as the data register is free
+    return true;
+  }
+  void set_channels(const uint16_t* channels, uint8_t /*count*/) {
+    // Taken by the compare ISR at the next frame start, never in the middle of a frame.
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { g_schedule.set_channels(channels); }
+  }
+};
 
 void start_uart() {
   const uint16_t ubrr = static_cast<uint16_t>(wingswarm::rc::ubrr_u2x(F_CPU, relay_config::kBaud));
@@ -187,16 +222,11 @@ void relay_setup() {
 }
 
 void relay_loop() {
-  const uint32_t now = micros32();
-  uint8_t byte;
-  while (rx_pop(&byte)) {
-    if (g_settings_ok) g_relay.receive(byte, now);
-  }
-  g_relay.update(now);
-  // Taken by the compare ISR at the next frame start, never in the middle of a frame.
-  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { g_schedule.set_channels(g_relay.channels()); }
-  while ((UCSR0A & _BV(UDRE0)) != 0 && g_relay.take_tx_byte(&byte)) UDR0 = byte;
-  show_state(now);
+  static AvrPort port;
+  // A bounded number of bytes per pass, the clock read again for each: the failsafe's time
+  // advances under any input (rc_shared/relay_loop.hpp).
+  wingswarm::rc::relay_pass(g_relay, port, g_settings_ok);
+  show_state(micros32());
   if (relay_config::kUseWatchdog) wdt_reset();
 }
 

@@ -61,7 +61,13 @@ void PpmRelay::queue_ack() {
     ++stats_.acks_dropped;
     return;
   }
-  for (size_t i = 0; i < n; ++i) tx_[(tx_head_ + tx_count_ + i) % kTxCapacity] = ack[i];
+  // Wrapped by a subtraction: a modulo of a 16-bit size_t is a slow division on the AVR.
+  size_t at = tx_head_ + tx_count_;
+  if (at >= kTxCapacity) at -= kTxCapacity;
+  for (size_t i = 0; i < n; ++i) {
+    tx_[at] = ack[i];
+    if (++at == kTxCapacity) at = 0;
+  }
   tx_count_ += n;
   ++stats_.acks_sent;
 }
@@ -69,8 +75,14 @@ void PpmRelay::queue_ack() {
 bool PpmRelay::take_tx_byte(uint8_t* byte) {
   if (tx_count_ == 0) return false;
   *byte = tx_[tx_head_];
-  tx_head_ = (tx_head_ + 1) % kTxCapacity;
+  if (++tx_head_ == kTxCapacity) tx_head_ = 0;
   --tx_count_;
+  return true;
+}
+
+bool PpmRelay::peek_tx_byte(uint8_t* byte) const {
+  if (tx_count_ == 0) return false;
+  *byte = tx_[tx_head_];
   return true;
 }
 

@@ -51,6 +51,8 @@ class PpmRelay {
 
   /// Next byte to transmit, if any.
   bool take_tx_byte(uint8_t* byte);
+  /// The byte take_tx_byte() would give, left queued.
+  bool peek_tx_byte(uint8_t* byte) const;
   size_t tx_pending() const { return tx_count_; }
 
   const RelayStats& stats() const { return stats_; }
