@@ -170,6 +170,19 @@ TEST(DistributedFlight, AKilledAgentsPlaneFailsSafeAndTheOthersFlyOn) {
   }
   EXPECT_GT(last_1, 25.0);
   EXPECT_GT(last_3, 25.0);
+  // They reported the peer lost: two peers with plans before the kill, one once its last plan
+  // had aged out of their obstacle maps.
+  for (double plane : {1.0, 3.0}) {
+    double before = 0.0, after = 0.0;
+    for (std::size_t r = 0; r < status.rows(); ++r) {
+      if (status.column("plane")[r] != plane) continue;
+      const double t = status.column("t")[r];
+      if (t > 6.0 && t < 10.0) before = std::max(before, status.column("peers_seen")[r]);
+      if (t > 20.0) after = std::max(after, status.column("peers_seen")[r]);
+    }
+    EXPECT_EQ(before, 2.0) << "plane " << plane;
+    EXPECT_EQ(after, 1.0) << "plane " << plane << " still sees the killed peer";
+  }
   EXPECT_FALSE(fs::exists(o.out_dir + "/agents/2/summary.yaml")) << "a killed agent writes none";
   EXPECT_GT(yaml_number(o.out_dir + "/agents/1/summary.yaml", "plans_received"), 0.0);
   fs::remove_all(o.out_dir);
