@@ -47,7 +47,7 @@ class SwarmSimulation {
 
  private:
   void deliver(double t);
-  void control(int i, long k, double t);
+  void control(int i, double t);
   void share(int i, double t, const agent::Publication& pub);
 
   const SimConfig& config_;
@@ -100,7 +100,7 @@ SimResult SwarmSimulation::fly() {
     // 3. Control cycles (from the second mocap frame on).
     const bool control_tick = k % control_every == 0 && k >= world_.mocap_every();
     if (control_tick) {
-      for (int i = 0; i < world_.planes(); ++i) control(i, k, t);
+      for (int i = 0; i < world_.planes(); ++i) control(i, t);
     }
     world_.check(t, control_tick);  // 4. collisions, distances and the geofence
     if (k < steps) world_.integrate();  // 5. the truth over one step
@@ -137,7 +137,7 @@ void SwarmSimulation::deliver(double t) {
   }
 }
 
-void SwarmSimulation::control(int i, long /*k*/, double t) {
+void SwarmSimulation::control(int i, double t) {
   agent::PlanningAgent& a = *agents_[static_cast<std::size_t>(i)];
   PlaneRecord& rec = records_[static_cast<std::size_t>(i)];
   const core::ControlOutput out = a.update(t, world_.measurement(i));
