@@ -4,6 +4,7 @@
 //   wingswarm paper --merge DIR...            merges split studies
 //   wingswarm fly --scenario box --planes 3 --duration 60 [--clock real|lockstep]
 //                                             a distributed flight: world and agents as processes
+//   wingswarm merge RUN                       merges a flight flown by hand (agents in RUN/agents/N)
 
 #include <CLI/CLI.hpp>
 #include <signal.h>
@@ -191,6 +192,14 @@ int main(int argc, char** argv) {
   fly->add_flag("--no-report", fly_no_report, "merge and summarize only, no report");
   fly->add_flag("--no-progress", fly_no_progress, "no progress line");
 
+  // merge: a distributed flight's folder flown by hand (world and agents started one by one).
+  CLI::App* merge = app.add_subcommand(
+      "merge", "merge a distributed flight's agents' tables (RUN/agents/N) into RUN, summarize");
+  std::string merge_dir;
+  merge->add_option("run", merge_dir, "the world's run folder, with agents/N/ inside")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -229,6 +238,10 @@ int main(int argc, char** argv) {
       }
       if (slurm) return analysis::submit_slurm_study(po, so);
       return analysis::run_paper_study(po);
+    }
+    if (merge->parsed()) {
+      std::printf("%s", analysis::merge_distributed_run(merge_dir).c_str());
+      return 0;
     }
     if (fly->parsed()) {
       // Named options are --set of their keys, before the explicit ones.

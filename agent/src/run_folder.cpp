@@ -1,5 +1,6 @@
 #include "wingswarm/agent/run_folder.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <system_error>
@@ -29,7 +30,9 @@ void RunFolder::row(const std::string& name, const std::vector<double>& values) 
   std::ofstream& f = files_.at(name);
   char buf[32];
   for (std::size_t i = 0; i < values.size(); ++i) {
-    std::snprintf(buf, sizeof buf, "%.9g", values[i]);
+    // Nine significant digits; large numbers (times on an absolute clock, e.g. the system clock's
+    // seconds in a lab) keep microseconds.
+    std::snprintf(buf, sizeof buf, std::abs(values[i]) < 1e4 ? "%.9g" : "%.16g", values[i]);
     if (i) f << ',';
     f << buf;
   }

@@ -55,9 +55,9 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   }
 }
 
-std::string number(double v) {
+std::string number(double v) {  // as RunFolder writes it
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
+  std::snprintf(buf, sizeof buf, std::abs(v) < 1e4 ? "%.9g" : "%.16g", v);
   return buf;
 }
 

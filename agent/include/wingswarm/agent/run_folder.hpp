@@ -23,7 +23,8 @@ class RunFolder {
 
   /// Opens name.csv with its header line. @throws std::runtime_error if it cannot be written.
   void open_csv(const std::string& name, const std::vector<std::string>& columns);
-  /// Appends one row (numbers to 9 significant digits, %.9g); ignored when disabled.
+  /// Appends one row (numbers to 9 significant digits, %.9g; from 1e4 on to 16, so that times on an
+  /// absolute clock keep microseconds); ignored when disabled.
   void row(const std::string& name, const std::vector<double>& values);
   /// Appends one row given as text (for rows mixing text and numbers).
   void text_row(const std::string& name, const std::string& line);
