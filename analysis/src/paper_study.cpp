@@ -511,6 +511,16 @@ std::vector<FlightJob> interleave_maneuvers(const std::vector<FlightJob>& jobs) 
   return out;
 }
 
+// The full report over every flight of the study folder (--report).
+void write_flights_report(const PaperStudyOptions& options) {
+  ReportOptions ro;
+  ro.out_dir = (fs::path(options.out_dir) / "report").string();
+  ro.title = "wingswarm paper study";
+  const ReportResult r =
+      write_report(expand_run_dirs({(fs::path(options.out_dir) / "flights").string()}), ro);
+  std::printf("report: %s\n", r.html.c_str());
+}
+
 }  // namespace
 
 int run_paper_study(const PaperStudyOptions& options) {
@@ -543,14 +553,7 @@ int run_paper_study(const PaperStudyOptions& options) {
     write_study_files(outcomes, options);
     std::printf("wingswarm paper: %zu flights merged into %s/paper.md\n", outcomes.size(),
                 options.out_dir.c_str());
-    if (options.report) {
-      ReportOptions ro;
-      ro.out_dir = (fs::path(options.out_dir) / "report").string();
-      ro.title = "wingswarm paper study";
-      const ReportResult r =
-          write_report(expand_run_dirs({(fs::path(options.out_dir) / "flights").string()}), ro);
-      std::printf("report: %s\n", r.html.c_str());
-    }
+    if (options.report) write_flights_report(options);
     return 0;
   }
   const std::vector<FlightJob> planned = plan_study(options);
@@ -630,14 +633,7 @@ int run_paper_study(const PaperStudyOptions& options) {
   }
   const std::vector<FlightOutcome> outcomes = collect_outcomes({options.out_dir});
   if (!outcomes.empty()) write_study_files(outcomes, options);
-  if (options.report && !outcomes.empty()) {
-    ReportOptions ro;
-    ro.out_dir = (fs::path(options.out_dir) / "report").string();
-    ro.title = "wingswarm paper study";
-    const ReportResult r =
-        write_report(expand_run_dirs({(fs::path(options.out_dir) / "flights").string()}), ro);
-    std::printf("report: %s\n", r.html.c_str());
-  }
+  if (options.report && !outcomes.empty()) write_flights_report(options);
   if (failed > 0) {
     std::fprintf(stderr, "wingswarm paper: %d flight(s) failed\n", failed);
     return 1;

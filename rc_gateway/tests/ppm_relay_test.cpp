@@ -15,18 +15,7 @@ namespace {
 
 constexpr std::uint32_t kFrame = 20000;  // gateway frame period [us]
 
-RelaySettings settings() {
-  RelaySettings s{};
-  s.rules = {5, 4};
-  const std::uint16_t failsafe[] = {1000, 1500, 1450, 1500, kDisarmedPulse};
-  for (std::uint8_t i = 0; i < kMaxChannels; ++i) {
-    s.failsafe_pulses[i] = i < 5 ? failsafe[i] : 1500;
-    s.safe_min[i] = 1000;
-    s.safe_max[i] = 2000;
-  }
-  s.policy = default_failsafe_policy();
-  return s;
-}
+RelaySettings settings() { return testing::relay_settings(1450); }
 
 std::vector<std::uint16_t> channels(const PpmRelay& r) {
   return {r.channels(), r.channels() + r.count()};

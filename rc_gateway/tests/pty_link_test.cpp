@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "rc_shared/ppm_relay.hpp"
+#include "test_streams.hpp"
 #include "wingswarm/rc/gateway_runner.hpp"
 
 namespace wingswarm::rc {
@@ -24,18 +25,7 @@ using Clock = std::chrono::steady_clock;
 
 std::uint64_t now_us() { return GatewayRunner::now_us(); }
 
-RelaySettings relay_settings() {
-  RelaySettings s{};
-  s.rules = {5, 4};
-  const std::uint16_t failsafe[] = {1000, 1500, 1500, 1500, kDisarmedPulse};
-  for (std::uint8_t i = 0; i < kMaxChannels; ++i) {
-    s.failsafe_pulses[i] = i < 5 ? failsafe[i] : 1500;
-    s.safe_min[i] = 1000;
-    s.safe_max[i] = 2000;
-  }
-  s.policy = default_failsafe_policy();
-  return s;
-}
+RelaySettings relay_settings() { return testing::relay_settings(1500); }
 
 bool relay_filter(const MspFrame& frame, void* /*context*/) {
   RcFrame parsed;

@@ -25,18 +25,7 @@ constexpr std::uint32_t kDecodeCost = 95;     // [us] per byte, the worst measur
 constexpr std::uint32_t kPassCost = 30;       // [us] of the loop's own work per pass
 constexpr std::uint32_t kClockReadCost = 2;   // [us]
 
-RelaySettings settings() {
-  RelaySettings s{};
-  s.rules = {5, 4};
-  const std::uint16_t failsafe[] = {1000, 1500, 1450, 1500, kDisarmedPulse};
-  for (std::uint8_t i = 0; i < kMaxChannels; ++i) {
-    s.failsafe_pulses[i] = i < 5 ? failsafe[i] : 1500;
-    s.safe_min[i] = 1000;
-    s.safe_max[i] = 2000;
-  }
-  s.policy = default_failsafe_policy();
-  return s;
-}
+RelaySettings settings() { return testing::relay_settings(1450); }
 
 // The chip as the loop sees it: its clock, its receive ring, its transmitter.
 struct SimulatedChip {

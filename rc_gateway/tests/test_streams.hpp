@@ -6,9 +6,25 @@
 #include <vector>
 
 #include "rc_shared/msp.hpp"
+#include "rc_shared/ppm_relay.hpp"
 #include "rc_shared/rc_frame.hpp"
 
 namespace wingswarm::rc::testing {
+
+/// The relay settings of the tests: 5 channels, arm channel 4, pulses clamped to [1000, 2000],
+/// the default failsafe policy, failsafe pulses {1000, 1500, third_failsafe, 1500, disarmed}.
+inline RelaySettings relay_settings(std::uint16_t third_failsafe = 1450) {
+  RelaySettings s{};
+  s.rules = {5, 4};
+  const std::uint16_t failsafe[] = {1000, 1500, third_failsafe, 1500, kDisarmedPulse};
+  for (std::uint8_t i = 0; i < kMaxChannels; ++i) {
+    s.failsafe_pulses[i] = i < 5 ? failsafe[i] : 1500;
+    s.safe_min[i] = 1000;
+    s.safe_max[i] = 2000;
+  }
+  s.policy = default_failsafe_policy();
+  return s;
+}
 
 /// Uniform integer in [lo, hi] from the raw engine output (same sequence on every platform).
 inline std::uint32_t uniform(std::mt19937& rng, std::uint32_t lo, std::uint32_t hi) {
