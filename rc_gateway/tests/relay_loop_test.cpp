@@ -133,16 +133,26 @@ std::vector<std::uint8_t> garbage(const std::string& kind, std::size_t n, std::m
   return out;
 }
 
+// Armed by 50 Hz frames, then 600 ms of garbage of one kind back to back at line rate: when the
+// last armed frame and the garbage end arrive [us].
+struct GarbageStream {
+  std::uint32_t armed_end = 0, garbage_end = 0;
+};
+GarbageStream armed_then_garbage(SimulatedChip* chip, const char* kind) {
+  std::mt19937 rng(7);
+  GarbageStream g;
+  g.armed_end = arm_frames(chip);
+  g.garbage_end = chip->send(garbage(kind, 600000 / kByteOnWire, rng), g.armed_end + 5000);
+  return g;
+}
+
 class LineRateGarbage : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(LineRateGarbage, HoldsAt100msAndFailsSafeAt300msAfterTheLastValidFrame) {
   // GIVEN an armed relay, then 600 ms of garbage back to back at line rate
   SimulatedChip chip;
   PpmRelay relay(settings());
-  std::mt19937 rng(7);
-  const std::uint32_t armed_end = arm_frames(&chip);
-  const std::uint32_t garbage_end =
-      chip.send(garbage(GetParam(), 600000 / kByteOnWire, rng), armed_end + 5000);
+  const auto [armed_end, garbage_end] = armed_then_garbage(&chip, GetParam());
   // WHEN the loop runs through it
   const Timeline tl = fly(&chip, &relay, garbage_end + 50000,
                           [&] { relay_pass(relay, chip, true); });
@@ -157,7 +167,7 @@ TEST_P(LineRateGarbage, HoldsAt100msAndFailsSafeAt300msAfterTheLastValidFrame) {
   EXPECT_LE(tl.hold - tl.last_valid, 100000u + pass_max);
   EXPECT_GE(tl.failsafe - tl.last_valid, 300000u - pass_max);
   EXPECT_LE(tl.failsafe - tl.last_valid, 300000u + pass_max);
-  EXPECT_LT(tl.failsafe, garbage_end) << "failsafe only after the stream stopped";
+  EXPECT_LT(tl.failsafe, garbage_end) << "failsafe came only after the stream stopped";
   EXPECT_GT(chip.overflows, 0u) << "the chip cannot decode at line rate: the ring overflows";
 }
 
@@ -169,10 +179,7 @@ INSTANTIATE_TEST_SUITE_P(Kinds, LineRateGarbage,
 TEST(RelayLoop, TheLoopThatDrainedEverythingFirstStayedArmedUnderGarbage) {
   SimulatedChip chip;
   PpmRelay relay(settings());
-  std::mt19937 rng(7);
-  const std::uint32_t armed_end = arm_frames(&chip);
-  const std::uint32_t garbage_end =
-      chip.send(garbage("random", 600000 / kByteOnWire, rng), armed_end + 5000);
+  const std::uint32_t garbage_end = armed_then_garbage(&chip, "random").garbage_end;
   const Timeline tl = fly(&chip, &relay, garbage_end, [&] {
     const std::uint32_t now = chip.micros();
     std::uint8_t b;

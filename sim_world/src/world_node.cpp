@@ -42,7 +42,6 @@ struct AgentInbox {
   std::optional<core::ActuatorCommand> command;  // newest
   double command_received = -1e9;                // steady time [s]
   std::optional<msg::Status> status;             // newest
-  std::uint64_t commands_rejected = 0;
 };
 
 class WorldNode {

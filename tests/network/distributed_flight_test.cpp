@@ -135,7 +135,7 @@ TEST(DistributedFlight, ThreeAgentsFlyTheBoxInRealTimeWithoutCollision) {
   }
   // Deadline misses are counted and shown (the summary line says how many).
   EXPECT_NE(s.text.find("deadline misses"), std::string::npos);
-  EXPECT_GE(yaml_number(summary, "deadline_misses"), 0.0);
+  EXPECT_TRUE(core::ConfigNode::load_file(summary).has("deadline_misses"));
   EXPECT_GT(yaml_number(summary, "tracking_fraction"), 0.9);
   // Each agent, still flying when the world ended, was gone within 1 s of its SIGTERM.
   const core::ConfigNode processes =

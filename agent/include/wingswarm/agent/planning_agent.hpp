@@ -68,7 +68,7 @@ const char* to_string(Attempt a);
 /// thread while the agent goes on. Move-only (the problem points into it).
 class PlanRequest {
  public:
-  PlanRequest(const core::PlanningProblem& problem);
+  explicit PlanRequest(const core::PlanningProblem& problem);
   PlanRequest(const PlanRequest&) = delete;
   PlanRequest& operator=(const PlanRequest&) = delete;
   PlanRequest(PlanRequest&&) = default;
