@@ -21,3 +21,5 @@ target_link_libraries(wingswarm_agent_node PUBLIC wingswarm::planning_agent wing
   PRIVATE Threads::Threads wingswarm::warnings)
 add_executable(wingswarm-agent main.cpp)
 target_link_libraries(wingswarm-agent PRIVATE wingswarm_agent_node CLI11::CLI11 wingswarm::warnings)
+wingswarm_add_gtest(NAME agent_network_model_test LABEL unit
+  SOURCES tests/network_model_test.cpp LIBS wingswarm::planning_agent)

@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
   app.add_option("--profile", o.profile,
                  "DDS participant profile: wingswarm.default, wingswarm.udp, wingswarm.loopback, "
                  "wingswarm.initial_peers, or one of --qos-file");
+  app.add_option("--peers", o.peers,
+                 "IPv4 addresses of the other hosts, for discovery without multicast (A,B,...)")
+      ->delimiter(',');
   app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: the project's)")
       ->check(CLI::ExistingFile);
   app.add_option("--clock", clock, "real (system clock) or lockstep (sim_world's clock)")

@@ -10,7 +10,9 @@ add_library(wingswarm_analysis STATIC
   src/report_writer.cpp
   src/paper_study.cpp
   src/swarm_launcher.cpp
-  src/slurm_study.cpp)
+  src/slurm_study.cpp
+  src/netlab.cpp
+  src/network_sweep.cpp)
 add_library(wingswarm::analysis ALIAS wingswarm_analysis)
 target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wingswarm_analysis

@@ -4,7 +4,14 @@
 //   wingswarm paper --merge DIR...            merges split studies
 //   wingswarm fly --scenario box --planes 3 --duration 60 [--clock real|lockstep]
 //                                             a distributed flight: world and agents as processes
+//   wingswarm fly ... --hosts netns [--no-multicast] [--loss-plan P] [--cut AGENT,START,SECONDS]
+//                                             the same, each process its own host, faults injected
+//   wingswarm netsweep --out DIR [--losses 0,0.1,0.3,0.5] [--traffic plan,state] [--seeds 1-3]
+//                                             the network lab over a grid of injected loss
 //   wingswarm merge RUN                       merges a flight flown by hand (agents in RUN/agents/N)
+//   wingswarm config [--scenario ...] [--set KEY=VALUE] [--out FILE]   a scenario file
+//   wingswarm netloss --config FILE --agent N --world-address IP --agent-addresses IP,...
+//                                             one host's nftables rules for network.loss_*
 
 #include <CLI/CLI.hpp>
 #include <signal.h>
@@ -15,9 +22,14 @@
 #include <ctime>
 #include <exception>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "netlab.hpp"
+#include "network_sweep.hpp"
 #include "paper_study.hpp"
 #include "slurm_study.hpp"
 #include "swarm_launcher.hpp"
@@ -60,6 +72,58 @@ bool parse_shard(const std::string& text, int* k, int* n) {
   }
   return *n >= 1 && *k >= 1 && *k <= *n;
 }
+
+// The scenario's options shared by fly and config: named ones are --set of their keys, in front
+// of the explicit ones.
+struct ScenarioFlags {
+  std::string config_file, scenario, planes, duration, seed, loss_plan, loss_state, loss_command,
+      cut;
+  std::vector<std::string> sets;
+
+  void add_to(CLI::App* app) {
+    app->add_option("--config", config_file, "scenario file to start from (YAML)")
+        ->check(CLI::ExistingFile);
+    app->add_option("--scenario", scenario, "box or search")->check(CLI::IsMember({"box", "search"}));
+    app->add_option("--planes", planes, "number of planes");
+    app->add_option("--duration", duration, "flight time [s]");
+    app->add_option("--seed", seed, "seed of every random draw");
+    app->add_option("--loss-plan", loss_plan, "network.loss_plan: peers' plans dropped [0, 1]");
+    app->add_option("--loss-state", loss_state, "network.loss_state: state to agents dropped [0, 1]");
+    app->add_option("--loss-command", loss_command,
+                    "network.loss_command: commands to the world dropped [0, 1]");
+    app->add_option("--cut", cut, "AGENT,START,SECONDS: that agent's link down for SECONDS from "
+                    "START after the flight starts (network.cut_*)");
+    app->add_option("--set", sets, "KEY=VALUE: any setting of the scenario file")
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  }
+  /// @throws std::invalid_argument for a malformed --cut.
+  std::vector<std::string> all_sets() const {
+    std::vector<std::string> out;
+    const auto named = [&](const char* key, const std::string& v) {
+      if (!v.empty()) out.push_back(std::string(key) + "=" + v);
+    };
+    named("scenario.name", scenario);
+    named("scenario.planes", planes);
+    named("scenario.duration", duration);
+    named("seed", seed);
+    named("network.loss_plan", loss_plan);
+    named("network.loss_state", loss_state);
+    named("network.loss_command", loss_command);
+    if (!cut.empty()) {
+      int agent = 0;
+      double start = 0.0, seconds = 0.0;
+      char tail = 0;
+      if (std::sscanf(cut.c_str(), "%d,%lf,%lf%c", &agent, &start, &seconds, &tail) != 3) {
+        throw std::invalid_argument("--cut wants AGENT,START,SECONDS, not '" + cut + "'");
+      }
+      out.push_back("network.cut_agent=" + std::to_string(agent));
+      out.push_back("network.cut_start=" + std::to_string(start));
+      out.push_back("network.cut_seconds=" + std::to_string(seconds));
+    }
+    out.insert(out.end(), sets.begin(), sets.end());
+    return out;
+  }
+};
 
 }  // namespace
 
@@ -172,23 +236,24 @@ int main(int argc, char** argv) {
   CLI::App* fly = app.add_subcommand(
       "fly", "a distributed flight: wingswarm-world and one wingswarm-agent per plane over DDS");
   analysis::FlyOptions fo;
-  std::string fly_scenario, fly_planes, fly_duration, fly_seed;
-  bool fly_no_report = false, fly_no_progress = false;
-  fly->add_option("--config", fo.config_file, "scenario file to start from (YAML)")
-      ->check(CLI::ExistingFile);
-  fly->add_option("--scenario", fly_scenario, "box or search")->check(CLI::IsMember({"box", "search"}));
-  fly->add_option("--planes", fly_planes, "number of planes");
-  fly->add_option("--duration", fly_duration, "flight time [s]");
-  fly->add_option("--seed", fly_seed, "seed of every random draw");
-  fly->add_option("--set", fo.sets, "KEY=VALUE: any setting of the scenario file")
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  ScenarioFlags fly_flags;
+  bool fly_no_report = false, fly_no_progress = false, fly_no_multicast = false;
+  fly_flags.add_to(fly);
+  fly->add_option("--hosts", fo.hosts,
+                  "local (this host's network) or netns (each process its own host, network "
+                  "faults injected; root)")
+      ->check(CLI::IsMember({"local", "netns"}))
+      ->capture_default_str();
+  fly->add_flag("--no-multicast", fly_no_multicast,
+                "netns: discovery by initial peers, every multicast datagram dropped");
   fly->add_option("--clock", fo.clock, "real (system clock) or lockstep (the world's clock)")
       ->check(CLI::IsMember({"real", "lockstep"}))
       ->capture_default_str();
   fly->add_option("--out", fo.out_dir, "run folder (default: runs/<stamp>-fly)");
   fly->add_option("--domain", fo.domain, "DDS domain")->check(CLI::Range(0, 232))->capture_default_str();
-  fly->add_option("--profile", fo.profile, "DDS participant profile of every process")
-      ->capture_default_str();
+  fly->add_option("--profile", fo.profile,
+                  "DDS participant profile of every process (default: wingswarm.loopback, with "
+                  "--hosts netns wingswarm.udp)");
   fly->add_flag("--no-report", fly_no_report, "merge and summarize only, no report");
   fly->add_flag("--no-progress", fly_no_progress, "no progress line");
 
@@ -199,6 +264,54 @@ int main(int argc, char** argv) {
   merge->add_option("run", merge_dir, "the world's run folder, with agents/N/ inside")
       ->required()
       ->check(CLI::ExistingDirectory);
+
+  // config: a scenario file, validated, as every process reads it.
+  CLI::App* config = app.add_subcommand("config", "write a scenario file (validated)");
+  ScenarioFlags config_flags;
+  std::string config_out;
+  config_flags.add_to(config);
+  config->add_option("--out", config_out, "file to write (default: standard output)");
+
+  // netloss: one host's nftables rules for a scenario's network faults (containers, own labs).
+  CLI::App* netloss = app.add_subcommand(
+      "netloss", "print the nftables ruleset of one host for the scenario's network.loss_*");
+  std::string nl_config, nl_world, nl_agents;
+  int nl_agent = 0, nl_domain = 0;
+  bool nl_block_multicast = false;
+  netloss->add_option("--config", nl_config, "the swarm's scenario file")->required()
+      ->check(CLI::ExistingFile);
+  netloss->add_option("--agent", nl_agent, "agent id of this host (0: the world's host)")
+      ->required()->check(CLI::Range(0, 16));
+  netloss->add_option("--world-address", nl_world, "the world's IPv4 address")->required();
+  netloss->add_option("--agent-addresses", nl_agents, "agents' IPv4 addresses, id order (A,B,...)")
+      ->required();
+  netloss->add_option("--domain", nl_domain, "DDS domain")->check(CLI::Range(0, 232));
+  netloss->add_flag("--block-multicast", nl_block_multicast, "drop every multicast datagram sent");
+
+  // netsweep: the network lab over a grid of injected loss.
+  CLI::App* netsweep = app.add_subcommand(
+      "netsweep", "distributed flights in network namespaces over a grid of injected loss");
+  analysis::SweepOptions sw;
+  std::string sweep_seeds;
+  netsweep->add_option("--losses", sw.losses, "loss fractions (A,B,...)")->delimiter(',')
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->check(CLI::Range(0.0, 1.0));
+  netsweep->add_option("--traffic", sw.traffic, "plan, state and/or command (A,B)")->delimiter(',')
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->check(CLI::IsMember({"plan", "state", "command"}));
+  netsweep->add_option("--scenarios", sw.scenarios, "box and/or search")->delimiter(',')
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->check(CLI::IsMember({"box", "search"}));
+  netsweep->add_option("--seeds", sweep_seeds, "FROM-TO (default 1-3)");
+  netsweep->add_option("--planes", sw.planes, "planes per flight")->check(CLI::Range(1, 16))
+      ->capture_default_str();
+  netsweep->add_option("--duration", sw.duration, "flight time [s]")->check(CLI::Range(1.0, 1e5))
+      ->capture_default_str();
+  netsweep->add_option("--domain", sw.domain, "DDS domain")->check(CLI::Range(0, 232));
+  netsweep->add_option("--set", sw.sets, "KEY=VALUE for every flight")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  netsweep->add_option("--out", sw.out_dir, "sweep folder (a flight already in it is kept)")
+      ->required();
 
   CLI11_PARSE(app, argc, argv);
 
@@ -243,15 +356,56 @@ int main(int argc, char** argv) {
       std::printf("%s", analysis::merge_distributed_run(merge_dir).c_str());
       return 0;
     }
+    if (config->parsed()) {
+      const std::string yaml = analysis::scenario_file_text(config_flags.config_file,
+                                                            config_flags.all_sets());
+      if (config_out.empty()) {
+        std::printf("%s", yaml.c_str());
+      } else {
+        std::ofstream f(config_out);
+        if (!(f << yaml)) throw std::runtime_error("cannot write " + config_out);
+      }
+      return 0;
+    }
+    if (netloss->parsed()) {
+      analysis::HostAddresses a;
+      a.world = nl_world;
+      std::stringstream list(nl_agents);
+      for (std::string ip; std::getline(list, ip, ',');) a.agents.push_back(ip);
+      a.domain = nl_domain;
+      const wingswarm::agent::SwarmConfig c = wingswarm::agent::load_swarm_config(nl_config);
+      c.validate();
+      if (static_cast<int>(a.agents.size()) != c.scenario.planes) {
+        throw std::invalid_argument("--agent-addresses gives " + std::to_string(a.agents.size()) +
+                                    " addresses for " + std::to_string(c.scenario.planes) + " planes");
+      }
+      for (const std::string& ip : a.agents) analysis::check_ipv4(ip);
+      analysis::check_ipv4(a.world);
+      if (nl_agent > c.scenario.planes) {
+        throw std::invalid_argument("--agent " + std::to_string(nl_agent) + " is not a plane");
+      }
+      std::printf("%s", analysis::host_ruleset(c.network, a, nl_agent, nl_block_multicast).c_str());
+      return 0;
+    }
+    if (netsweep->parsed()) {
+      if (!sweep_seeds.empty() && !parse_range(sweep_seeds, &sw.seed_from, &sw.seed_to)) {
+        std::fprintf(stderr, "wingswarm netsweep: --seeds wants FROM-TO (1 <= FROM <= TO), got %s\n",
+                     sweep_seeds.c_str());
+        return 2;
+      }
+      struct sigaction sa {};
+      sa.sa_handler = on_signal;
+      sigaction(SIGINT, &sa, nullptr);
+      sigaction(SIGTERM, &sa, nullptr);
+      const std::string table = analysis::run_network_sweep(sw, g_stop);
+      std::printf("%s\nsweep: %s/sweep.csv, %s/sweep.md\n", table.c_str(), sw.out_dir.c_str(),
+                  sw.out_dir.c_str());
+      return g_stop.load() ? 130 : 0;
+    }
     if (fly->parsed()) {
-      // Named options are --set of their keys, before the explicit ones.
-      std::vector<std::string> sets;
-      if (!fly_scenario.empty()) sets.push_back("scenario.name=" + fly_scenario);
-      if (!fly_planes.empty()) sets.push_back("scenario.planes=" + fly_planes);
-      if (!fly_duration.empty()) sets.push_back("scenario.duration=" + fly_duration);
-      if (!fly_seed.empty()) sets.push_back("seed=" + fly_seed);
-      sets.insert(sets.end(), fo.sets.begin(), fo.sets.end());
-      fo.sets = sets;
+      fo.config_file = fly_flags.config_file;
+      fo.sets = fly_flags.all_sets();
+      fo.multicast = !fly_no_multicast;
       if (fo.out_dir.empty()) {
         char stamp[32];
         const std::time_t now = std::time(nullptr);

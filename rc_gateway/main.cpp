@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
         {settings.domain_id, "rc_gateway_" + std::to_string(settings.agent_id), "",
          settings.udp_only ? wingswarm::dds::Transport::kUdpOnly
                            : wingswarm::dds::Transport::kDefault,
-         ""});
+         "", {}});
 
     std::unique_ptr<rc::DdsLink> link;
     rc::LinkState last_state = rc::LinkState::kDisarmed;

@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_option("--domain", o.domain, "DDS domain of the swarm")->check(CLI::Range(0, 232));
   app.add_option("--profile", o.profile, "DDS participant profile (transports)");
+  app.add_option("--peers", o.peers,
+                 "IPv4 addresses of the other hosts, for discovery without multicast (A,B,...)")
+      ->delimiter(',');
   app.add_option("--qos-file", o.qos_file, "Fast DDS XML profiles (default: the project's)")
       ->check(CLI::ExistingFile);
   app.add_option("--clock", clock, "real (system clock) or lockstep (the world's own clock)")

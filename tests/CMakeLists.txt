@@ -29,3 +29,13 @@ if(TARGET tests_distributed_flight_test)
     WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
     WINGSWARM_ROGUE="$<TARGET_FILE:rogue_participant>")
 endif()
+
+wingswarm_add_gtest(NAME tests_netns_flight_test LABEL network TIMEOUT 900
+  SOURCES network/netns_flight_test.cpp LIBS wingswarm::analysis)
+if(TARGET tests_netns_flight_test)
+  add_dependencies(tests_netns_flight_test wingswarm wingswarm-agent wingswarm-world)
+  target_compile_definitions(tests_netns_flight_test PRIVATE
+    WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
+    WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
+    WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>")
+endif()

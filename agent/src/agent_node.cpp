@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "wingswarm/agent/agent_log.hpp"
+#include "wingswarm/agent/message_channel.hpp"
 #include "wingswarm/agent/peer_links.hpp"
 #include "wingswarm/agent/planning_agent.hpp"
 #include "wingswarm/agent/swarm_config.hpp"
@@ -38,6 +39,8 @@ using SteadyClock = std::chrono::steady_clock;
 // Peers' plans stamped or starting further than this from now are refused [s] (clocks are
 // synchronized to milliseconds; a plan spans about a second).
 constexpr double kMaxPlanSkew = 5.0;
+// peer_links.csv gets a row per peer this often [s].
+constexpr double kPeerLinkLogPeriod = 0.1;
 
 double steady_seconds() {
   return std::chrono::duration<double>(SteadyClock::now().time_since_epoch()).count();
@@ -51,7 +54,9 @@ struct Inbox {
   std::mutex mutex;
   std::condition_variable changed;
   std::optional<core::MeasuredState> state;     // newest own state
-  std::deque<core::SharedPlan> plans;           // peers' plans, in arrival order
+  // Peers' plans in arrival order, each with the swarm time it may be used from (the receive
+  // path's added delay; -inf without one).
+  std::deque<std::pair<double, core::SharedPlan>> plans;
   std::map<core::AgentId, std::uint64_t> plans_from;  // plans received per peer (lockstep)
   std::map<core::AgentId, fdds::InstanceHandle_t> writer_of;  // each peer id's writer
   std::map<core::AgentId, double> writer_seen;  // steady time of its last sample [s]
@@ -107,6 +112,7 @@ msg::Status make_status(const PlanningAgent& agent, double now, const PlanOutcom
     p.plan_age(l.age(now));
     p.loss(l.loss());
     p.received(l.received);
+    p.margin(map.margin(l.id));
     links.push_back(p);
   }
   m.peers(links);
@@ -141,6 +147,7 @@ class AgentNode {
   void drain_plans(double before, double now);
   void publish(const Publication& pub);
   void publish_status(double now, bool ready);
+  void log_peer_links(double now);
   bool discovered() const;
   int run_real_time();
   int run_lockstep();
@@ -156,6 +163,9 @@ class AgentNode {
   AgentLog log_;
   PeerLinks peers_;
   Inbox inbox_;
+  MessageChannel receive_;  // the receive path's added delay (real time)
+  std::uint64_t plans_held_back_ = 0;
+  double peer_links_logged_ = -1e300;  // swarm time of the last peer_links rows
   std::optional<PlanOutcome> last_outcome_;
   std::uint64_t published_ = 0, failsafe_cycles_ = 0, overruns_ = 0;
   std::uint64_t plans_off_time_ = 0;  // peers' plans stamped far from now
@@ -189,7 +199,8 @@ AgentNode::AgentNode(const AgentOptions& o, const std::atomic<bool>& stop)
       model_(core::load_aircraft(config_.aircraft_file)),
       glide_(core::trim_glide(model_, config_.agent.controller.cruise_speed)),
       run_(o.out_dir.empty() ? RunFolder() : RunFolder(o.out_dir)),
-      log_(run_.enabled() ? &run_ : nullptr) {
+      log_(run_.enabled() ? &run_ : nullptr),
+      receive_(config_.network.receive, random_stream(config_.seed, o.id, Purpose::kMessages)) {
   if (options_.clock == ClockMode::kReal) {
     // Real time: a CPU-time stop is Ipopt's safety net; the interval's deadline is the budget.
     config_.agent.planner.cpu_time_budget = config_.agent.controller.replan_interval;
@@ -205,6 +216,7 @@ AgentNode::AgentNode(const AgentOptions& o, const std::atomic<bool>& stop)
   ps.name = "wingswarm-agent-" + std::to_string(o.id);
   ps.qos_file = o.qos_file;
   ps.profile = o.profile;
+  ps.initial_peers = o.peers;
   participant_ = std::make_unique<dds::Participant>(ps);
   const char* traj = lockstep ? dds::profiles::kLockstepTrajectory : dds::profiles::kTrajectory;
   trajectory_writer_ = std::make_unique<dds::Writer<msg::TrajectoryPubSubType>>(
@@ -270,7 +282,13 @@ void AgentNode::on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info) 
     it->second = info.publication_handle;
   }
   inbox_.writer_seen[peer] = now;
-  inbox_.plans.push_back(dds::from_msg(m));
+  double release = -std::numeric_limits<double>::infinity();
+  if (options_.clock == ClockMode::kReal && receive_.active()) {
+    const MessageChannel::Draw d = receive_.draw();
+    release = system_seconds() - options_.epoch + d.delay;
+    if (d.held_back) ++plans_held_back_;
+  }
+  inbox_.plans.emplace_back(release, dds::from_msg(m));
   ++inbox_.plans_from[peer];
   inbox_.changed.notify_all();
 }
@@ -286,17 +304,18 @@ void AgentNode::drain_plans(double before, double now) {
   std::deque<core::SharedPlan> plans;
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
-    if (!std::isfinite(before)) {
-      plans.swap(inbox_.plans);
-    } else {
-      // Lockstep: a plan published at this tick or later waits (the one-process simulator
-      // delivers it after this cycle too).
-      std::deque<core::SharedPlan> later;
-      for (core::SharedPlan& p : inbox_.plans) {
-        (p.stamp < before - 1e-6 ? plans : later).push_back(std::move(p));
+    // Lockstep: a plan published at this tick or later waits (the one-process simulator delivers
+    // it after this cycle too). Real time: a plan waits for its receive-path delay.
+    std::deque<std::pair<double, core::SharedPlan>> later;
+    for (auto& [release, p] : inbox_.plans) {
+      const bool due = std::isfinite(before) ? p.stamp < before - 1e-6 : release <= now;
+      if (due) {
+        plans.push_back(std::move(p));
+      } else {
+        later.emplace_back(release, std::move(p));
       }
-      inbox_.plans.swap(later);
     }
+    inbox_.plans.swap(later);
   }
   for (const core::SharedPlan& p : plans) {
     // A plan is judged on its own stamps: one published or starting far from now is dropped.
@@ -328,6 +347,23 @@ void AgentNode::publish_status(double now, bool ready) {
   }
   status_writer_->write(make_status(*agent_, now, last_outcome_ ? &*last_outcome_ : nullptr, peers_,
                                     published_, rejected, failsafe_cycles_, quality_, ready));
+  log_peer_links(now);
+}
+
+void AgentNode::log_peer_links(double now) {
+  if (!run_.enabled() || now - peer_links_logged_ < kPeerLinkLogPeriod - 1e-9) return;
+  peer_links_logged_ = now;
+  if (!run_.has("peer_links")) {
+    run_.open_csv("peer_links", {"t", "plane", "peer", "plan_age", "loss", "received", "missed",
+                                 "out_of_order", "margin"});
+  }
+  const core::TrajectoryObstacleMap& map = agent_->controller().obstacles();
+  for (const PeerLink& l : peers_.links()) {
+    run_.row("peer_links", {now, static_cast<double>(agent_->id()), static_cast<double>(l.id),
+                            l.age(now), l.loss(), static_cast<double>(l.received),
+                            static_cast<double>(l.missed), static_cast<double>(l.out_of_order),
+                            map.margin(l.id)});
+  }
 }
 
 bool AgentNode::discovered() const {
@@ -573,7 +609,12 @@ int AgentNode::run() {
       << "\nplans_unknown_id: " << unknown
       << "\nstates_rejected: " << states_rejected
       << "\nfailsafe_cycles: " << failsafe_cycles_ << "\nsolve_wall_max: " << s.solve_wall_max
-      << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0) << "\n";
+      << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0)
+      << "\nplans_held_back: " << plans_held_back_ << "\npeers:\n";
+    for (const PeerLink& l : peers_.links()) {
+      o << "  " << l.id << ": {received: " << l.received << ", missed: " << l.missed
+        << ", loss: " << l.loss() << ", out_of_order: " << l.out_of_order << "}\n";
+    }
     run_.write_file("summary.yaml", o.str());
   }
   print_summary();

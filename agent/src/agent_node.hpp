@@ -31,6 +31,7 @@ struct AgentOptions {
   std::vector<std::string> sets;     ///< KEY=VALUE overrides of it
   int domain = 0;                    ///< DDS domain of the swarm
   std::string profile = "wingswarm.default";  ///< participant profile (transports)
+  std::vector<std::string> peers;    ///< initial peers (IPv4); empty: the profile's
   std::string qos_file;              ///< empty: the project's profiles
   ClockMode clock = ClockMode::kReal;
   double epoch = 0.0;                ///< real time: swarm time = system clock - epoch [s]

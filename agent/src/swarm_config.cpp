@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -118,6 +119,15 @@ std::pair<std::string, std::string> split_key(const std::string& key) {
 
 }  // namespace
 
+bool NetworkSettings::loss_on(int id) const {
+  if (loss_agents == "all") return true;
+  std::stringstream ids(loss_agents);
+  for (std::string s; std::getline(ids, s, ',');) {
+    if (std::atoi(s.c_str()) == id) return true;
+  }
+  return false;
+}
+
 std::mt19937_64 random_stream(std::uint64_t seed, std::uint64_t plane, Purpose purpose) {
   const auto p = static_cast<std::uint64_t>(purpose);
   std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
@@ -164,6 +174,34 @@ void SwarmConfig::validate() const {
       !(messages.reorder_hold >= 0.0)) {
     fail("messages.jitter and reorder_hold must be >= 0, reorder in [0, 1]");
   }
+  const NetworkSettings& n = network;
+  for (double l : {n.loss_plan, n.loss_state, n.loss_command}) {
+    if (!(l >= 0.0 && l <= 1.0)) fail("network.loss_plan, loss_state and loss_command must be in [0, 1]");
+  }
+  if (n.loss_direction != "in" && n.loss_direction != "out" && n.loss_direction != "both") {
+    fail("network.loss_direction must be in, out or both, not " + n.loss_direction);
+  }
+  if (n.loss_agents != "all") {
+    std::stringstream ids(n.loss_agents);
+    for (std::string id; std::getline(ids, id, ',');) {
+      char* end = nullptr;
+      const long v = std::strtol(id.c_str(), &end, 10);
+      if (id.empty() || *end != '\0' || v < 1 || v > scenario.planes) {
+        fail("network.loss_agents must be all or plane ids 1.." + std::to_string(scenario.planes) +
+             " separated by commas, not '" + n.loss_agents + "'");
+      }
+    }
+  }
+  if (!(n.receive.delay >= 0.0) || !(n.receive.jitter >= 0.0) ||
+      !(n.receive.reorder >= 0.0 && n.receive.reorder <= 1.0) || !(n.receive.reorder_hold >= 0.0)) {
+    fail("network.delay, jitter and reorder_hold must be >= 0, reorder in [0, 1]");
+  }
+  if (n.cut_agent < 0 || n.cut_agent > scenario.planes) {
+    fail("network.cut_agent must be 0 (none) or a plane id 1.." + std::to_string(scenario.planes));
+  }
+  if (!(n.cut_start >= 0.0) || !(n.cut_seconds >= 0.0)) {
+    fail("network.cut_start and cut_seconds must be >= 0");
+  }
   if (replan_phases < 0) fail("replan_phases must be >= 0");
   if (!(goal_clearance_margin >= 0.0)) fail("goal_clearance_margin must be >= 0");
   if (world.position_noise < 0 || world.attitude_noise < 0 || world.model_error < 0 ||
@@ -205,6 +243,25 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       number("messages.jitter", &m.jitter, 0.0, 5.0, "extra delay, uniform in [0, jitter] [s]"),
       number("messages.reorder", &m.reorder, 0.0, 1.0, "probability a plan is held back"),
       number("messages.reorder_hold", &m.reorder_hold, 0.0, 5.0, "[s]"),
+      number("network.loss_plan", &c.network.loss_plan, 0.0, 1.0,
+             "distributed: peers' plan datagrams dropped on the selected hosts [-]"),
+      number("network.loss_state", &c.network.loss_state, 0.0, 1.0,
+             "distributed: the world's state datagrams to an agent dropped [-]"),
+      number("network.loss_command", &c.network.loss_command, 0.0, 1.0,
+             "distributed: an agent's command and status datagrams to the world dropped [-]"),
+      text("network.loss_direction", &c.network.loss_direction, {"in", "out", "both"},
+           "plan loss on receipt, on sending, or both"),
+      text("network.loss_agents", &c.network.loss_agents, {}, "all, or the ids given the loss (1,3)"),
+      number("network.delay", &c.network.receive.delay, 0.0, 5.0,
+             "distributed: added to each peer plan's arrival [s]"),
+      number("network.jitter", &c.network.receive.jitter, 0.0, 5.0,
+             "distributed: more, uniform in [0, jitter] [s]"),
+      number("network.reorder", &c.network.receive.reorder, 0.0, 1.0,
+             "distributed: probability a plan is held back by reorder_hold"),
+      number("network.reorder_hold", &c.network.receive.reorder_hold, 0.0, 5.0, "[s]"),
+      integer("network.cut_agent", &c.network.cut_agent, 0, 16, "this agent's link goes down; 0: none"),
+      number("network.cut_start", &c.network.cut_start, 0.0, 1e6, "[s] after the flight starts"),
+      number("network.cut_seconds", &c.network.cut_seconds, 0.0, 1e6, "[s]"),
       number("controller.replan_interval", &r.replan_interval, 0.02, 5.0, "T [s]"),
       number("controller.control_period", &r.control_period, 1e-3, 1.0, "tracking period [s]"),
       number("controller.prediction_step", &r.prediction_step, 1e-4, 1.0, "x_hat_0 RK4 step [s]"),

@@ -94,6 +94,25 @@ TEST(SwarmConfig, SetOverridesAnyFieldAndNamesWhatIsWrong) {
   EXPECT_EQ(c.scenario.planes, 3) << "a refused value leaves the field as it was";
 }
 
+TEST(SwarmConfig, NetworkFaultsAreCheckedAgainstTheSwarm) {
+  SwarmConfig c = SwarmConfig::defaults(core::default_aircraft_file());
+  set_field(&c, "network.loss_plan=0.3");
+  set_field(&c, "network.loss_agents=1,3");
+  set_field(&c, "network.cut_agent=2");
+  EXPECT_NO_THROW(c.validate());
+  set_field(&c, "network.loss_agents=1,4");  // 3 planes
+  EXPECT_NE(error_of([&] { c.validate(); }).find("network.loss_agents"), std::string::npos);
+  set_field(&c, "network.loss_agents=all");
+  set_field(&c, "network.cut_agent=5");
+  EXPECT_NE(error_of([&] { c.validate(); }).find("network.cut_agent"), std::string::npos);
+  set_field(&c, "network.cut_agent=0");
+  EXPECT_NE(error_of([&] { set_field(&c, "network.loss_direction=sideways"); }).find("in, out, both"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { set_field(&c, "network.loss_state=1.5"); }).find("network.loss_state"),
+            std::string::npos);
+  EXPECT_NO_THROW(c.validate());
+}
+
 TEST(SwarmConfig, PlaneSetupGivesEachPlaneItsIdPatternAndPhase) {
   const SwarmConfig c = SwarmConfig::defaults(core::default_aircraft_file());
   const core::FlightModel model(core::load_aircraft(c.aircraft_file));

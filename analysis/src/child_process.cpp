@@ -5,9 +5,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 extern char** environ;
@@ -65,6 +68,26 @@ int wait_child(pid_t pid) {
   } while (r < 0 && errno == EINTR);
   if (r < 0) return 255;
   return decode_status(status);
+}
+
+std::string run_capture(const std::vector<std::string>& argv) {
+  static std::atomic<unsigned> serial{0};
+  const std::filesystem::path log =
+      std::filesystem::temp_directory_path() /
+      ("wingswarm_capture_" + std::to_string(getpid()) + "_" + std::to_string(serial++));
+  std::filesystem::remove(log);
+  const int rc = wait_child(spawn_process(argv, log.string()));
+  std::ifstream f(log);
+  std::stringstream text;
+  text << f.rdbuf();
+  f.close();
+  std::filesystem::remove(log);
+  if (rc != 0) {
+    std::string command;
+    for (const std::string& a : argv) command += (command.empty() ? "" : " ") + a;
+    throw std::runtime_error(command + " failed (exit " + std::to_string(rc) + "): " + text.str());
+  }
+  return text.str();
 }
 
 std::string own_executable() { return std::filesystem::read_symlink("/proc/self/exe").string(); }

@@ -20,6 +20,10 @@ pid_t wait_any_child(int* exit_code);
 /// Waits for one child; returns its exit code as wait_any_child.
 int wait_child(pid_t pid);
 
+/// Runs argv to its end; returns what it printed (stdout and stderr).
+/// @throws std::runtime_error with the command and its output if it cannot start or fails.
+std::string run_capture(const std::vector<std::string>& argv);
+
 /// This program's own executable (/proc/self/exe).
 std::string own_executable();
 

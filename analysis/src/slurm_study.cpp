@@ -41,22 +41,6 @@ std::string joined(const std::vector<std::string>& words) {
   return out;
 }
 
-// Runs a program, returns its standard output; throws with its output on failure.
-std::string run_capture(const std::vector<std::string>& argv) {
-  const fs::path log = fs::temp_directory_path() / ("wingswarm_sbatch_" + std::to_string(getpid()));
-  fs::remove(log);
-  const int rc = wait_child(spawn_process(argv, log.string()));
-  std::ifstream f(log);
-  std::stringstream text;
-  text << f.rdbuf();
-  fs::remove(log);
-  if (rc != 0) {
-    throw std::runtime_error(argv.front() + " failed (exit " + std::to_string(rc) + "): " +
-                             text.str());
-  }
-  return text.str();
-}
-
 // The job id sbatch --parsable printed ("123" or "123;cluster").
 std::string job_id_of(const std::string& out) {
   std::string id;

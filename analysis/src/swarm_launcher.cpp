@@ -12,11 +12,14 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 
 #include "child_process.hpp"
+#include "netlab.hpp"
+#include "wingswarm/agent/agent_log.hpp"
 #include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/core/yaml_config.hpp"
@@ -221,6 +224,19 @@ std::string merge_distributed_run(const std::string& out_dir) {
     if (h.empty()) h = "t,plane,other,event,value";
     write_table(out / "events.csv", h, table);
   }
+  // What each agent measured of its peers' plans, over the flight.
+  std::vector<double> plan_ages;
+  {
+    header.clear();
+    const auto links = merge_table(out, "peer_links", {0, 1, 2}, &header);
+    write_table(out / "peer_links.csv", header, links);
+    if (!header.empty()) {
+      const int age = column(header, "plan_age");
+      for (const auto& row : links) {
+        if (std::stod(row[0]) <= t_end) plan_ages.push_back(std::stod(row[static_cast<std::size_t>(age)]));
+      }
+    }
+  }
   // Plan latency, publish to receipt (real time only).
   std::vector<double> latency;
   {
@@ -233,6 +249,7 @@ std::string merge_distributed_run(const std::string& out_dir) {
   const int n = config.scenario.planes;
   std::vector<core::ConfigNode> agents;
   std::uint64_t late = 0, published_total = 0, solves = 0, deadline_stops = 0;
+  double peer_loss_min = 1.0, peer_loss_max = 0.0;  // each agent's measure of each peer's plans
   std::vector<double> published(static_cast<std::size_t>(n), 0.0), received(published);
   std::vector<bool> reported(static_cast<std::size_t>(n), false);  // left a summary
   for (int i = 1; i <= n; ++i) {
@@ -246,6 +263,36 @@ std::string merge_distributed_run(const std::string& out_dir) {
     published[static_cast<std::size_t>(i - 1)] = a.number_or("plans_published", 0.0);
     received[static_cast<std::size_t>(i - 1)] = a.number_or("plans_received", 0.0);
     published_total += static_cast<std::uint64_t>(published[static_cast<std::size_t>(i - 1)]);
+    if (a.has("peers")) {
+      for (const std::string& peer : a["peers"].keys()) {
+        const double loss = a["peers"][peer].number_or("loss", 0.0);
+        peer_loss_min = std::min(peer_loss_min, loss);
+        peer_loss_max = std::max(peer_loss_max, loss);
+      }
+    }
+  }
+  if (peer_loss_min > peer_loss_max) peer_loss_min = peer_loss_max = 0.0;
+  std::uint64_t fallbacks = 0;
+  {
+    std::string h;
+    std::vector<std::string> rows;
+    read_lines(out / "events.csv", &h, &rows);
+    for (const std::string& r : rows) {
+      const std::vector<std::string> f = split_csv_line(r);
+      if (f.size() > 3 && std::stoi(f[3]) == static_cast<int>(agent::Event::kFallback)) ++fallbacks;
+    }
+  }
+  // The network lab's counters (network.yaml), summed over hosts.
+  std::map<std::string, double> net;  // counter name -> packets, over hosts
+  const bool lab = fs::is_regular_file(out / "network.yaml");
+  if (lab) {
+    const core::ConfigNode file = core::ConfigNode::load_file((out / "network.yaml").string());
+    if (file.has("counters")) {
+      for (const std::string& host : file["counters"].keys()) {
+        const core::ConfigNode c = file["counters"][host];
+        for (const std::string& name : c.keys()) net[name] += c.number(name);
+      }
+    }
   }
   double worst_share = 1.0;
   for (int i = 0; i < n; ++i) {
@@ -300,6 +347,25 @@ std::string merge_distributed_run(const std::string& out_dir) {
                   1e3 * percentile(latency, 0.5), 1e3 * percentile(latency, 0.99), latency.size());
     o << line;
   }
+  std::snprintf(line, sizeof line,
+                "  peers' plan age ms: median %.0f, max %.0f; fallbacks %llu\n",
+                1e3 * percentile(plan_ages, 0.5), 1e3 * percentile(plan_ages, 1.0),
+                static_cast<unsigned long long>(fallbacks));
+  o << line;
+  const double net_seen = net["plan_in_seen"], net_dropped = net["plan_in_dropped"];
+  const double state_seen = net["state_in_seen"], state_dropped = net["state_in_dropped"];
+  if (lab || config.network.any_loss()) {
+    std::snprintf(line, sizeof line,
+                  "  network: injected loss plan %.0f %% (%s), state %.0f %%, command %.0f %%; "
+                  "plan datagrams dropped %.1f %% of %.0f, state %.1f %% of %.0f; agents' "
+                  "measured loss of peers' plans %.1f-%.1f %%\n",
+                  100.0 * config.network.loss_plan, config.network.loss_direction.c_str(),
+                  100.0 * config.network.loss_state, 100.0 * config.network.loss_command,
+                  net_seen > 0.0 ? 100.0 * net_dropped / net_seen : 0.0, net_seen,
+                  state_seen > 0.0 ? 100.0 * state_dropped / state_seen : 0.0, state_seen,
+                  100.0 * peer_loss_min, 100.0 * peer_loss_max);
+    o << line;
+  }
   std::snprintf(line, sizeof line, "  wall time %.1f s, real-time factor %.2f\n", wall,
                 wall > 0.0 ? duration / wall : 0.0);
   o << line;
@@ -318,19 +384,53 @@ std::string merge_distributed_run(const std::string& out_dir) {
     << "\ndeadline_stops: " << deadline_stops << "\nplans_published: " << published_total
     << "\nleast_plan_share: " << worst_share
     << "\nplan_latency_median: " << (latency.empty() ? -1.0 : percentile(latency, 0.5))
-    << "\nplan_latency_p99: " << (latency.empty() ? -1.0 : percentile(latency, 0.99)) << "\n";
+    << "\nplan_latency_p99: " << (latency.empty() ? -1.0 : percentile(latency, 0.99))
+    << "\nplan_age_median: " << (plan_ages.empty() ? -1.0 : percentile(plan_ages, 0.5))
+    << "\nplan_age_max: " << (plan_ages.empty() ? -1.0 : percentile(plan_ages, 1.0))
+    << "\nfallbacks: " << fallbacks << "\npeer_plan_loss_min: " << peer_loss_min
+    << "\npeer_plan_loss_max: " << peer_loss_max
+    << "\nnetwork_plan_datagrams: " << net_seen
+    << "\nnetwork_plan_dropped: " << (net_seen > 0.0 ? net_dropped / net_seen : 0.0)
+    << "\nnetwork_state_datagrams: " << state_seen
+    << "\nnetwork_state_dropped: " << (state_seen > 0.0 ? state_dropped / state_seen : 0.0) << "\n";
   std::ofstream(out / "summary.yaml") << y.str();
   return o.str();
 }
 
-FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& stop) {
-  agent::SwarmConfig config = options.config_file.empty()
+namespace {
+agent::SwarmConfig scenario_config(const std::string& config_file,
+                                   const std::vector<std::string>& sets) {
+  agent::SwarmConfig config = config_file.empty()
                                   ? agent::SwarmConfig::defaults(core::default_aircraft_file())
-                                  : agent::load_swarm_config(options.config_file);
-  for (const std::string& s : options.sets) agent::set_field(&config, s);
+                                  : agent::load_swarm_config(config_file);
+  for (const std::string& s : sets) agent::set_field(&config, s);
   config.validate();
+  return config;
+}
+}  // namespace
+
+std::string scenario_file_text(const std::string& config_file, const std::vector<std::string>& sets) {
+  return agent::to_yaml(scenario_config(config_file, sets));
+}
+
+FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& stop) {
+  agent::SwarmConfig config = scenario_config(options.config_file, options.sets);
   if (options.clock != "real" && options.clock != "lockstep") {
     throw std::invalid_argument("--clock must be real or lockstep, not " + options.clock);
+  }
+  if (options.hosts != "local" && options.hosts != "netns") {
+    throw std::invalid_argument("--hosts must be local or netns, not " + options.hosts);
+  }
+  const bool in_lab = options.hosts == "netns";
+  if (!in_lab && (config.network.any_loss() || config.network.cut_agent > 0)) {
+    throw std::invalid_argument("network.loss_* and network.cut_agent need a network to act on: "
+                                "fly with --hosts netns");
+  }
+  const std::string profile =
+      !options.profile.empty() ? options.profile : in_lab ? "wingswarm.udp" : "wingswarm.loopback";
+  if (in_lab && profile == "wingswarm.loopback") {
+    throw std::invalid_argument("the loopback profile cannot reach other hosts: use wingswarm.udp "
+                                "with --hosts netns");
   }
   const fs::path out(options.out_dir);
   if (fs::exists(out) && !fs::is_empty(out)) {
@@ -352,8 +452,31 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   const double epoch = std::floor(std::chrono::duration<double>(
       std::chrono::system_clock::now().time_since_epoch()).count());
   std::vector<std::string> common = {"--config", config_path, "--domain",
-                                     std::to_string(options.domain), "--profile", options.profile,
+                                     std::to_string(options.domain), "--profile", profile,
                                      "--clock", options.clock};
+  // The network lab: made before any process starts, removed when the flight is over (also on an
+  // exception); its rules are in place before the first datagram.
+  std::unique_ptr<NetLab> lab;
+  if (in_lab) {
+    lab = std::make_unique<NetLab>(config.scenario.planes, options.multicast);
+    const HostAddresses addresses = lab->addresses(options.domain);
+    for (int h = 0; h < lab->hosts(); ++h) {
+      lab->apply(h, host_ruleset(config.network, addresses, h, !options.multicast));
+    }
+  }
+  // Without multicast, every process is told the other hosts' addresses.
+  const auto host_args = [&](int host, std::vector<std::string> argv) {
+    if (!lab) return argv;
+    if (!options.multicast) {
+      std::string peers;
+      for (int h = 0; h < lab->hosts(); ++h) {
+        if (h != host) peers += (peers.empty() ? "" : ",") + lab->address(h);
+      }
+      argv.push_back("--peers");
+      argv.push_back(peers);
+    }
+    return lab->inside(host, argv);
+  };
   if (options.clock == "real") {
     common.push_back("--epoch");
     common.push_back(std::to_string(static_cast<long long>(epoch)));
@@ -364,6 +487,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   world.argv.push_back("--out");
   world.argv.push_back(out.string());
   for (const auto& a : options.world_args) world.argv.push_back(a);
+  world.argv = host_args(0, world.argv);
   children.push_back(world);
   for (int i = 1; i <= config.scenario.planes; ++i) {
     const fs::path dir = out / "agents" / std::to_string(i);
@@ -376,12 +500,15 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     for (const auto& arg : common) a.argv.push_back(arg);
     a.argv.push_back("--out");
     a.argv.push_back(dir.string());
+    a.argv = host_args(i, a.argv);
     children.push_back(a);
   }
 
   const auto t0 = SteadyClock::now();
   bool stopping = false;
   double stop_sent = -1.0;
+  double flying_at = -1.0;               // when the world said it flies [s after the launch]
+  double cut_down = -1.0, cut_up = -1.0;  // swarm times of the link cut
   std::size_t log_read = 0;
   std::string progress, shown;
   const bool tty = isatty(STDOUT_FILENO) != 0;
@@ -433,14 +560,29 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
         if (c.pid > 0 && !c.done) kill(c.pid, SIGKILL);
       }
     }
-    if (options.progress) {
+    {
       std::ifstream log(children.front().log);
       log.seekg(static_cast<std::streamoff>(log_read));
       for (std::string l; std::getline(log, l);) {
         log_read += l.size() + 1;
         const auto at = l.find("t = ");
         if (at != std::string::npos) progress = l.substr(at);
+        if (flying_at < 0.0 && l.find("flying") != std::string::npos) flying_at = now;
       }
+    }
+    if (lab && config.network.cut_agent > 0 && flying_at >= 0.0 && !stopping) {
+      const double swarm_now = std::chrono::duration<double>(
+          std::chrono::system_clock::now().time_since_epoch()).count() - epoch;
+      if (cut_down < 0.0 && now >= flying_at + config.network.cut_start) {
+        lab->set_link(config.network.cut_agent, false);
+        cut_down = swarm_now;
+      } else if (cut_down >= 0.0 && cut_up < 0.0 &&
+                 now >= flying_at + config.network.cut_start + config.network.cut_seconds) {
+        lab->set_link(config.network.cut_agent, true);
+        cut_up = swarm_now;
+      }
+    }
+    if (options.progress) {
       if (!progress.empty() && progress != shown) {
         std::printf(tty ? "\rwingswarm fly: %s   " : "wingswarm fly: %s\n", progress.c_str());
         std::fflush(stdout);
@@ -467,6 +609,30 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
       f << (i == 0 ? std::string("world") : "agent_" + std::to_string(i)) << ": {exit: "
         << c.exit_code << ", cpu: " << c.cpu << ", stop_seconds: " << c.stop_seconds << "}\n";
     }
+  }
+  if (lab) {
+    std::ofstream f(out / "network.yaml");
+    f << "hosts: netns\ndiscovery: " << (options.multicast ? "multicast" : "initial_peers")
+      << "\nprofile: " << profile << "\naddresses: {world: " << lab->address(0);
+    for (int h = 1; h < lab->hosts(); ++h) f << ", " << h << ": " << lab->address(h);
+    f << "}\n";
+    if (config.network.cut_agent > 0) {
+      f << "cut: {agent: " << config.network.cut_agent << ", down: " << number(cut_down)
+        << ", up: " << number(cut_up) << "}\n";
+    }
+    f << "counters:\n";
+    for (int h = 0; h < lab->hosts(); ++h) {
+      const auto counters = lab->counters(h);
+      f << "  " << (h == 0 ? std::string("world") : std::to_string(h)) << ": {";
+      bool first = true;
+      for (const auto& [name, packets] : counters) {
+        f << (first ? "" : ", ") << name << ": " << packets;
+        first = false;
+      }
+      f << "}\n";
+    }
+    f.close();
+    lab.reset();
   }
   if (fs::is_regular_file(out / "world_summary.yaml")) {
     summary.text = merge_distributed_run(out.string()) + cpu.str();

@@ -4,7 +4,8 @@
 // the flight's progress, stops every process cleanly at the end, on Ctrl-C or when the world dies
 // (no orphans), merges what the agents wrote into the world's run folder in the one-process
 // simulator's format, and prints the summary: collisions, distances, tracking, solve-time
-// percentiles, deadline misses, plans received and plan latency.
+// percentiles, deadline misses, plans received and plan latency; in a network lab also what the
+// network dropped and what each agent measured of its peers' plans (network.yaml).
 
 #include <atomic>
 #include <string>
@@ -19,7 +20,14 @@ struct FlyOptions {
   std::string clock = "real";      ///< real | lockstep
   std::string out_dir;             ///< run folder
   int domain = 0;                  ///< DDS domain
-  std::string profile = "wingswarm.loopback";  ///< participant profile of every process
+  /// Participant profile of every process; empty: wingswarm.loopback on one host, wingswarm.udp
+  /// between namespaces.
+  std::string profile;
+  /// "local": every process on this host's network; "netns": the world and each agent its own
+  /// host in a network lab (netlab.hpp), with config.network's loss and link cut.
+  std::string hosts = "local";
+  /// netns only: discovery by multicast (true) or by initial peers with multicast blocked.
+  bool multicast = true;
   std::string agent_exe, world_exe;  ///< empty: beside this program (build tree)
   bool progress = true;            ///< a progress line on the terminal
   double stop_timeout = 2.0;       ///< a process not gone this long after SIGTERM is killed [s]
@@ -37,6 +45,10 @@ struct FlySummary {
   std::vector<int> agent_exits;    ///< per agent
   std::string text;                ///< the printed summary
 };
+
+/// A scenario file's text: `config_file` (empty: the defaults) with the KEY=VALUE `sets` applied,
+/// validated. @throws std::exception naming what is wrong.
+std::string scenario_file_text(const std::string& config_file, const std::vector<std::string>& sets);
 
 /// Flies; returns the summary. `stop` (e.g. set by SIGINT) ends the flight early.
 /// @throws std::exception for a bad configuration or a process that cannot start.

@@ -4,6 +4,11 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 
+#include <arpa/inet.h>
+
+#include <fastdds/rtps/common/Locator.h>
+#include <fastrtps/utils/IPLocator.h>
+
 #include <stdexcept>
 
 namespace wingswarm::dds {
@@ -26,6 +31,20 @@ Participant::Participant(const ParticipantSettings& settings) : settings_(settin
                                 "wingswarm.loopback, wingswarm.initial_peers)");
   }
   qos.name(settings_.name);
+  if (!settings_.initial_peers.empty()) {
+    auto& peers = qos.wire_protocol().builtin.initialPeersList;
+    peers.clear();
+    for (const std::string& address : settings_.initial_peers) {
+      in_addr parsed{};
+      if (inet_pton(AF_INET, address.c_str(), &parsed) != 1) {
+        throw std::invalid_argument("initial peer '" + address + "' is not an IPv4 address");
+      }
+      eprosima::fastrtps::rtps::Locator_t locator;  // port 0: the first participant ids' ports
+      locator.kind = LOCATOR_KIND_UDPv4;
+      eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, address);
+      peers.push_back(locator);
+    }
+  }
   if (settings_.transport == Transport::kUdpOnly) {
     qos.transport().use_builtin_transports = false;
     qos.transport().user_transports.push_back(

@@ -25,7 +25,7 @@ int test_domain() { return 100 + static_cast<int>(getpid() % 100); }
 [[noreturn]] void run_publisher(int domain, Transport transport, double seconds) {
   int code = 0;
   try {
-    Participant participant({domain, "pubsub_test_writer", "", transport, ""});
+    Participant participant({domain, "pubsub_test_writer", "", transport, "", {}});
     Writer<msg::StatePubSubType> writer(participant, topics::kState, profiles::kState);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     for (std::uint64_t frame = 0; std::chrono::steady_clock::now() < end; ++frame) {
@@ -54,7 +54,7 @@ void receive_states(Transport transport) {
   int good = 0;
   std::uint64_t last_frame = 0;
   {
-    Participant participant({domain, "pubsub_test_reader", "", transport, ""});
+    Participant participant({domain, "pubsub_test_reader", "", transport, "", {}});
     Reader<msg::StatePubSubType> reader(
         participant, topics::kState, profiles::kState,
         [&](const msg::State& m, const eprosima::fastdds::dds::SampleInfo&) {
@@ -83,7 +83,7 @@ TEST(PubSub, StateSamplesCrossProcessesOverUdpOnly) { receive_states(Transport::
 
 TEST(PubSub, BadDomainIdIsAClearError) {
   try {
-    Participant p({400, "bad", "", Transport::kDefault, ""});
+    Participant p({400, "bad", "", Transport::kDefault, "", {}});
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("400"), std::string::npos);
@@ -92,7 +92,7 @@ TEST(PubSub, BadDomainIdIsAClearError) {
 
 TEST(PubSub, MissingQosFileIsAClearError) {
   try {
-    Participant p({1, "bad", "/nonexistent/profiles.xml", Transport::kDefault, ""});
+    Participant p({1, "bad", "/nonexistent/profiles.xml", Transport::kDefault, "", {}});
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/profiles.xml"), std::string::npos);

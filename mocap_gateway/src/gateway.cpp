@@ -15,7 +15,7 @@ namespace wingswarm::mocap {
 struct Gateway::Dds {
   explicit Dds(const DdsSettings& s)
       : participant({s.domain_id, s.participant_name, s.qos_file,
-                     s.udp_only ? dds::Transport::kUdpOnly : dds::Transport::kDefault, ""}),
+                     s.udp_only ? dds::Transport::kUdpOnly : dds::Transport::kDefault, "", {}}),
         writer(participant, dds::topics::kState, dds::profiles::kState) {}
   dds::Participant participant;
   dds::Writer<msg::StatePubSubType> writer;

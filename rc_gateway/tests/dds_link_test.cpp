@@ -37,7 +37,7 @@ int test_domain() { return 150 + static_cast<int>(getpid() % 80); }
 [[noreturn]] void run_agents(int domain, double seconds) {
   int code = 4;
   try {
-    dds::Participant participant({domain, "rc_dds_link_test_agents", "", dds::Transport::kDefault, ""});
+    dds::Participant participant({domain, "rc_dds_link_test_agents", "", dds::Transport::kDefault, "", {}});
     dds::Writer<msg::CommandPubSubType> writer(participant, dds::topics::kCommand,
                                                dds::profiles::kCommand);
     std::atomic<bool> seen{false};
@@ -84,7 +84,7 @@ TEST(RcDdsLink, ForwardsOnlyItsPlanesCommandsAndPublishesLinkHealth) {
   int status = -1;
   {
     dds::Participant participant(
-        {domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault, ""});
+        {domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault, "", {}});
     DdsLink link(participant, 7, [&](const core::ActuatorCommand& c) {
       std::lock_guard<std::mutex> lock(mutex);
       got.push_back(c);

@@ -13,6 +13,7 @@
 
 #include <time.h>
 
+#include "wingswarm/agent/message_channel.hpp"
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/dds/conversions.hpp"
 
@@ -58,10 +59,8 @@ class SwarmSimulation {
   AgentLog log_;
   std::vector<std::unique_ptr<agent::PlanningAgent>> agents_;
   std::vector<PlaneRecord> records_;
-  std::mt19937_64 message_rng_;
+  agent::MessageChannel channel_;
   std::multimap<double, PendingMessage> in_flight_;  // by delivery time, FIFO for equal times
-  std::bernoulli_distribution lost_, held_back_;
-  std::uniform_real_distribution<double> jitter_{0.0, 1.0};
 };
 
 SwarmSimulation::SwarmSimulation(const SimConfig& config)
@@ -72,9 +71,7 @@ SwarmSimulation::SwarmSimulation(const SimConfig& config)
       run_(config.out_dir.empty() ? RunFolder() : RunFolder(config.out_dir)),
       world_(config, nominal_, run_.enabled() ? &run_ : nullptr),
       log_(run_.enabled() ? &run_ : nullptr),
-      message_rng_(agent::random_stream(config.seed, 0, agent::Purpose::kMessages)),
-      lost_(config.messages.loss),
-      held_back_(config.messages.reorder) {
+      channel_(config.messages, agent::random_stream(config.seed, 0, agent::Purpose::kMessages)) {
   run_.write_file("config.yaml", to_yaml(config_));
   for (int i = 0; i < config.scenario.planes; ++i) {
     agent::PlaneSetup s = agent::plane_setup(config, nominal_, i);
@@ -174,16 +171,13 @@ void SwarmSimulation::share(int i, double t, const agent::Publication& pub) {
   for (std::size_t j = 0; j < agents_.size(); ++j) {
     if (agents_[j]->id() == from) continue;
     PlaneSummary& to = records_[j].summary;
-    if (lost_(message_rng_)) {
+    const agent::MessageChannel::Draw d = channel_.draw();
+    if (d.lost) {
       ++to.plans_lost;
       continue;
     }
-    double delay = config_.messages.delay + config_.messages.jitter * jitter_(message_rng_);
-    if (held_back_(message_rng_)) {
-      delay += config_.messages.reorder_hold;
-      ++to.plans_held_back;
-    }
-    in_flight_.emplace(t + delay, PendingMessage{agents_[j]->id(), wire});
+    if (d.held_back) ++to.plans_held_back;
+    in_flight_.emplace(t + d.delay, PendingMessage{agents_[j]->id(), wire});
   }
 }
 

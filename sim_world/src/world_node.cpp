@@ -112,6 +112,7 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
   ps.name = "wingswarm-world";
   ps.qos_file = o.qos_file;
   ps.profile = o.profile;
+  ps.initial_peers = o.peers;
   participant_ = std::make_unique<dds::Participant>(ps);
   state_writer_ = std::make_unique<dds::Writer<msg::StatePubSubType>>(
       *participant_, dds::topics::kState,

@@ -23,6 +23,7 @@ struct WorldOptions {
   std::vector<std::string> sets;    ///< KEY=VALUE overrides
   int domain = 0;
   std::string profile = "wingswarm.default";
+  std::vector<std::string> peers;    ///< initial peers (IPv4); empty: the profile's
   std::string qos_file;
   WorldClock clock = WorldClock::kReal;
   double epoch = 0.0;               ///< real time: swarm time = system clock - epoch [s]

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "child_process.hpp"
+#include "flight_test_support.hpp"
 #include "csv_table.hpp"
 #include "swarm_launcher.hpp"
 #include "swarm_simulator.hpp"
@@ -27,51 +28,6 @@
 
 namespace wingswarm {
 namespace {
-
-namespace fs = std::filesystem;
-
-int test_domain(int offset) { return 20 + static_cast<int>((getpid() * 7 + offset) % 200); }
-
-std::string fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("wingswarm_net_" + name + "_" +
-                                                  std::to_string(getpid()));
-  fs::remove_all(d);
-  return d.string();
-}
-
-analysis::FlyOptions fly_options(const std::string& name, int planes, double duration,
-                                 const std::string& clock, int domain) {
-  analysis::FlyOptions o;
-  o.out_dir = fresh_dir(name);
-  o.sets = {"scenario.name=box", "scenario.planes=" + std::to_string(planes),
-            "scenario.duration=" + std::to_string(duration), "seed=1"};
-  o.clock = clock;
-  o.domain = domain;
-  o.agent_exe = WINGSWARM_AGENT;
-  o.world_exe = WINGSWARM_WORLD;
-  o.progress = false;
-  return o;
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-double yaml_number(const std::string& file, const std::string& key) {
-  return core::ConfigNode::load_file(file).number(key);
-}
-
-std::uint64_t count_events(const std::string& dir, int event, int plane = 0) {
-  const analysis::CsvTable e = analysis::read_csv(dir + "/events.csv");
-  std::uint64_t n = 0;
-  for (std::size_t r = 0; r < e.rows(); ++r) {
-    if (e.column("event")[r] == event && (plane == 0 || e.column("plane")[r] == plane)) ++n;
-  }
-  return n;
-}
 
 // Collisions among planes other than `except` (0: none excepted).
 std::uint64_t collisions_between_others(const std::string& dir, int except) {

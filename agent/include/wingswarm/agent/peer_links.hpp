@@ -14,7 +14,7 @@ namespace wingswarm::agent {
 struct PeerLink {
   core::AgentId id = 0;
   std::uint64_t received = 0;      ///< plans received (repeats of one number included)
-  std::uint64_t missed = 0;        ///< numbers skipped between consecutive plans
+  std::uint64_t missed = 0;        ///< numbers skipped and not received late
   std::uint64_t out_of_order = 0;  ///< plans older than one already received
   std::uint32_t last_sequence = 0;
   double newest_stamp = 0.0;       ///< publication stamp of the newest plan [s]
@@ -42,7 +42,9 @@ class PeerLinks {
       l.missed += sequence - l.last_sequence - 1;
       l.last_sequence = sequence;
     } else if (sequence < l.last_sequence) {
+      // Late, not lost: it fills a gap counted when a newer one came first.
       ++l.out_of_order;
+      if (l.missed > 0) --l.missed;
     }
     if (stamp > l.newest_stamp) l.newest_stamp = stamp;
   }

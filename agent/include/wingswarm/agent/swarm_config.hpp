@@ -61,12 +61,33 @@ struct MessageSettings {
   double reorder_hold = 0.25;  ///< [s], > T makes it arrive after the sender's next plan
 };
 
+/// Faults a distributed flight's network is given (wingswarm fly --hosts netns, Docker): loss
+/// dropped by nftables on each selected agent's host, delay and reordering added on the agents'
+/// receive path of peers' plans (what the network there cannot add), and a link cut. The
+/// one-process simulator ignores these (it has `MessageSettings`).
+struct NetworkSettings {
+  double loss_plan = 0.0;     ///< peers' plan datagrams dropped [-]
+  double loss_state = 0.0;    ///< the world's state (and clock) datagrams to an agent dropped [-]
+  double loss_command = 0.0;  ///< an agent's command and status datagrams to the world dropped [-]
+  /// Where plan loss applies on the selected hosts: "in" (received), "out" (sent) or "both".
+  std::string loss_direction = "in";
+  std::string loss_agents = "all";  ///< "all" or ids, e.g. "1,3": the hosts given the loss
+  MessageSettings receive{0.0, 0.0, 0.0, 0.0, 0.25};  ///< receive-path delay model (loss unused)
+  int cut_agent = 0;          ///< this agent's link goes down (0: none)
+  double cut_start = 0.0;     ///< [s] after the flight starts
+  double cut_seconds = 0.0;   ///< [s]
+  /// Whether agent `id`'s host is given the loss.
+  bool loss_on(int id) const;
+  bool any_loss() const { return loss_plan > 0.0 || loss_state > 0.0 || loss_command > 0.0; }
+};
+
 struct SwarmConfig {
   std::string aircraft_file;
   std::uint64_t seed = 1;       ///< of every random draw
   ScenarioSettings scenario;
   WorldSettings world;
   MessageSettings messages;
+  NetworkSettings network;
   PlanningAgentSettings agent;  ///< every plane's, before plane_setup() tailors it
   core::Geofence geofence;
   double geofence_inset = 0.35;      ///< planner position bounds this far inside the fence [m]

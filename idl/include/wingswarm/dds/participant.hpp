@@ -37,6 +37,9 @@ struct ParticipantSettings {
   Transport transport = Transport::kDefault;  ///< builtin (UDP + shared memory) or UDPv4 only
   /// A participant profile of the XML file (e.g. "wingswarm.udp"); empty: `transport` decides.
   std::string profile;
+  /// IPv4 addresses where peers' participants may be (discovery without multicast): replaces the
+  /// profile's initial peers; each address is tried for the first participant ids on its host.
+  std::vector<std::string> initial_peers;
 };
 
 /// One DDS domain participant with one publisher and one subscriber, and the topics it uses.

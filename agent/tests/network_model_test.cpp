@@ -1,0 +1,79 @@
+// What an agent measures of its peers' plans (PeerLinks) and the seeded delay model of messages
+// (MessageChannel) shared by the one-process simulator and an agent's receive path.
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "wingswarm/agent/message_channel.hpp"
+#include "wingswarm/agent/peer_links.hpp"
+#include "wingswarm/agent/swarm_config.hpp"
+
+namespace wingswarm::agent {
+namespace {
+
+TEST(PeerLinks, GapsAreLossAndALatePlanFillsItsGap) {
+  PeerLinks links;
+  links.on_plan(2, 1, 10.0);
+  links.on_plan(2, 2, 10.2);
+  links.on_plan(2, 5, 10.8);  // 3 and 4 missing
+  const PeerLink* l = links.link(2);
+  ASSERT_NE(l, nullptr);
+  EXPECT_EQ(l->missed, 2u);
+  EXPECT_DOUBLE_EQ(l->loss(), 2.0 / 5.0);
+  links.on_plan(2, 4, 10.6);  // 4 came late: reordered, not lost
+  EXPECT_EQ(l->missed, 1u);
+  EXPECT_EQ(l->out_of_order, 1u);
+  EXPECT_DOUBLE_EQ(l->newest_stamp, 10.8);  // a late plan does not make the peer fresher
+  EXPECT_DOUBLE_EQ(l->age(11.0), 11.0 - 10.8);
+  links.on_plan(2, 5, 10.8);  // the current plan published again: neither a gap nor late
+  EXPECT_EQ(l->missed, 1u);
+  EXPECT_EQ(l->out_of_order, 1u);
+  EXPECT_EQ(links.link(3), nullptr);
+}
+
+TEST(MessageChannel, DrawsAreSeededAndFollowTheSettings) {
+  MessageSettings s;
+  s.loss = 0.3;
+  s.delay = 0.05;
+  s.jitter = 0.1;
+  s.reorder = 0.2;
+  s.reorder_hold = 0.25;
+  MessageChannel a(s, random_stream(7, 2, Purpose::kMessages));
+  MessageChannel b(s, random_stream(7, 2, Purpose::kMessages));
+  int lost = 0, held = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const MessageChannel::Draw x = a.draw(), y = b.draw();
+    ASSERT_EQ(x.lost, y.lost);
+    ASSERT_EQ(x.delay, y.delay);
+    if (x.lost) {
+      ++lost;
+      continue;
+    }
+    held += x.held_back ? 1 : 0;
+    const double base = x.delay - (x.held_back ? s.reorder_hold : 0.0);
+    ASSERT_GE(base, s.delay);
+    ASSERT_LE(base, s.delay + s.jitter);
+  }
+  EXPECT_NEAR(lost / static_cast<double>(n), 0.3, 0.02);
+  EXPECT_NEAR(held / static_cast<double>(n - lost), 0.2, 0.02);
+  EXPECT_TRUE(a.active());
+  EXPECT_FALSE(MessageChannel(MessageSettings{0.0, 0.0, 0.0, 0.0, 0.25}, std::mt19937_64(1)).active());
+}
+
+TEST(NetworkSettings, LossIsOnTheSelectedAgentsOnly) {
+  SwarmConfig c;
+  c.scenario.planes = 4;
+  EXPECT_TRUE(c.network.loss_on(3));
+  c.network.loss_agents = "1,3";
+  EXPECT_TRUE(c.network.loss_on(1));
+  EXPECT_TRUE(c.network.loss_on(3));
+  EXPECT_FALSE(c.network.loss_on(2));
+  EXPECT_FALSE(c.network.any_loss());
+  c.network.loss_state = 0.1;
+  EXPECT_TRUE(c.network.any_loss());
+}
+
+}  // namespace
+}  // namespace wingswarm::agent
