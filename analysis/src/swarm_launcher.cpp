@@ -210,11 +210,15 @@ std::string merge_distributed_run(const std::string& out_dir) {
   write_table(out / "plans.csv", header, plans);
   header.clear();
   write_table(out / "plan_knots.csv", header, merge_table(out, "plan_knots", {2, 0, 3}, &header));
-  // Events: the world's and the agents'.
+  // Events: the world's and the agents'. The world's own are kept in world_events.csv, so that
+  // merging again gives the same file.
   {
+    if (!fs::exists(out / "world_events.csv") && fs::exists(out / "events.csv")) {
+      fs::copy_file(out / "events.csv", out / "world_events.csv");
+    }
     std::string h;
     std::vector<std::string> rows;
-    read_lines(out / "events.csv", &h, &rows);
+    read_lines(out / "world_events.csv", &h, &rows);
     std::vector<std::vector<std::string>> table;
     for (const std::string& r : rows) table.push_back(split_csv_line(r));
     for (auto& row : merge_table(out, "events", {0, 1}, &h)) table.push_back(std::move(row));
@@ -272,14 +276,19 @@ std::string merge_distributed_run(const std::string& out_dir) {
     }
   }
   if (peer_loss_min > peer_loss_max) peer_loss_min = peer_loss_max = 0.0;
+  // Fallbacks after activation: a plane flies its fallback from activation to its first plan.
   std::uint64_t fallbacks = 0;
   {
     std::string h;
     std::vector<std::string> rows;
     read_lines(out / "events.csv", &h, &rows);
+    std::map<std::string, std::string> activated_at;  // plane -> the activation's t, as written
     for (const std::string& r : rows) {
       const std::vector<std::string> f = split_csv_line(r);
-      if (f.size() > 3 && std::stoi(f[3]) == static_cast<int>(agent::Event::kFallback)) ++fallbacks;
+      if (f.size() < 4) continue;
+      const int code = std::stoi(f[3]);
+      if (code == static_cast<int>(agent::Event::kActivation)) activated_at[f[1]] = f[0];
+      if (code == static_cast<int>(agent::Event::kFallback) && activated_at[f[1]] != f[0]) ++fallbacks;
     }
   }
   // The network lab's counters (network.yaml), summed over hosts.

@@ -181,6 +181,10 @@ TEST_F(NetnsFlight, WithoutMulticastInitialPeersFormTheSwarm) {
   // and multicast was tried and dropped on every host
   const core::ConfigNode net = core::ConfigNode::load_file(o.out_dir + "/network.yaml");
   EXPECT_EQ(net.string("discovery"), "initial_peers");
+  // Merging again (wingswarm merge on a merged folder) changes nothing.
+  const std::string events = read_file(o.out_dir + "/events.csv");
+  analysis::merge_distributed_run(o.out_dir);
+  EXPECT_EQ(read_file(o.out_dir + "/events.csv"), events);
   for (const char* host : {"world", "1", "2", "3"}) {
     EXPECT_GT(net["counters"][host].number("multicast_out_dropped"), 0.0) << host;
   }
