@@ -79,3 +79,49 @@ if(TARGET rc_msp_decoder_fuzz)
   # Seed inputs (reference example, acknowledgement, garbage before frames) into its corpus.
   file(COPY ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/ DESTINATION ${CMAKE_CURRENT_BINARY_DIR}/rc_msp_decoder_fuzz_corpus)
 endif()
+
+# Relay firmware in an AVR emulator
+# rc_relay_emulator_test runs the compiled relay (build_avr.sh's ppm_relay.elf, what is flashed)
+# in simavr as an 8 MHz ATmega328P. It needs avr-gcc and libsimavr, which scripts/setup.sh
+# installs (gcc-avr avr-libc binutils-avr libsimavr-dev); without them it is left out, said so.
+find_program(WINGSWARM_AVR_GXX avr-g++)
+find_path(WINGSWARM_SIMAVR_INCLUDE_DIR sim_avr.h PATH_SUFFIXES simavr)
+find_library(WINGSWARM_SIMAVR_LIBRARY simavr)
+if(WINGSWARM_BUILD_TESTS)
+  if(WINGSWARM_AVR_GXX AND WINGSWARM_SIMAVR_INCLUDE_DIR AND WINGSWARM_SIMAVR_LIBRARY)
+    set(relay_dir ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ppm_relay)
+    set(relay_elf_dir ${CMAKE_CURRENT_BINARY_DIR}/ppm_relay_avr)
+    # build_avr.sh compiles relay_main.cpp and every rc_shared/*.cpp: keep this list in step.
+    set(relay_firmware_inputs
+      ${CMAKE_CURRENT_SOURCE_DIR}/firmware/build_avr.sh
+      ${relay_dir}/relay_main.cpp ${relay_dir}/relay_main.h ${relay_dir}/relay_config.h)
+    foreach(unit crc8_dvb_s2 msp rc_frame failsafe ppm_schedule ppm_relay)
+      list(APPEND relay_firmware_inputs ${rc_shared_dir}/rc_shared/${unit}.cpp
+                                        ${rc_shared_dir}/rc_shared/${unit}.hpp)
+    endforeach()
+    list(APPEND relay_firmware_inputs ${rc_shared_dir}/rc_shared/relay_loop.hpp
+                                      ${rc_shared_dir}/rc_shared/uart_baud.hpp)
+    add_custom_command(
+      OUTPUT ${relay_elf_dir}/ppm_relay.elf ${relay_elf_dir}/ppm_relay.hex
+      COMMAND ${CMAKE_COMMAND} -E env BUILD_DIR=${relay_elf_dir}
+              bash ${CMAKE_CURRENT_SOURCE_DIR}/firmware/build_avr.sh
+      DEPENDS ${relay_firmware_inputs}
+      COMMENT "avr-g++: the PPM relay firmware (ppm_relay.elf)"
+      VERBATIM)
+    add_custom_target(rc_ppm_relay_elf DEPENDS ${relay_elf_dir}/ppm_relay.elf)
+
+    wingswarm_add_gtest(NAME rc_relay_emulator_test LABEL integration
+      SOURCES tests/relay_emulator_test.cpp tests/emulated_relay.cpp
+      LIBS wingswarm::rc_shared ${WINGSWARM_SIMAVR_LIBRARY})
+    # simavr's C headers are not warning-clean C++: included as system headers.
+    target_include_directories(rc_relay_emulator_test SYSTEM PRIVATE ${WINGSWARM_SIMAVR_INCLUDE_DIR})
+    target_include_directories(rc_relay_emulator_test PRIVATE ${relay_dir})
+    target_compile_definitions(rc_relay_emulator_test
+      PRIVATE WINGSWARM_PPM_RELAY_ELF="${relay_elf_dir}/ppm_relay.elf")
+    add_dependencies(rc_relay_emulator_test rc_ppm_relay_elf)
+  else()
+    message(WARNING "wingswarm: rc_relay_emulator_test left out: it needs avr-g++ and libsimavr "
+                    "(apt-get install gcc-avr avr-libc binutils-avr libsimavr-dev, as "
+                    "scripts/setup.sh does)")
+  endif()
+endif()

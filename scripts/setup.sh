@@ -12,6 +12,7 @@ packages=(
   clang libclang-rt-14-dev
   python3 python3-matplotlib python3-numpy
   iproute2 nftables
+  gcc-avr avr-libc binutils-avr libsimavr-dev
   slurm-wlm munge
 )
 

@@ -2,8 +2,8 @@
 // port, PPM out on OC1A (D9) into the transmitter's trainer jack, with its own failsafe.
 //
 //   Timer1, prescaler 8 -> 1 us ticks at 8 MHz, free running (normal mode). Each PPM edge is
-//   made by the output-compare hardware at its exact tick (no ISR jitter); the compare ISR only
-//   schedules the next edge, at least 300 us away. The overflow ISR extends Timer1 to a 32-bit
+//   made by the output-compare hardware at its exact tick (toggle on match, no ISR jitter); the
+//   compare ISR only schedules the next edge, at least 300 us away. The overflow ISR extends Timer1 to a 32-bit
 //   microsecond clock for the failsafe.
 //   USART0 at 250000 baud (U2X, UBRR 3: exact), received by an ISR into a ring buffer; frames
 //   are decoded in loop() by the shared code; each valid frame is acknowledged with an empty

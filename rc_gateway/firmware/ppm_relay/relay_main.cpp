@@ -48,6 +48,12 @@ wingswarm::rc::PpmRelay g_relay(make_settings());
 wingswarm::rc::PpmSchedule g_schedule(relay_config::kFailsafePulses, relay_config::kChannelCount);
 bool g_settings_ok = false;
 
+}  // namespace
+
+volatile RelayDiagnostics relay_diagnostics;
+
+namespace {
+
 // ---- 32-bit microsecond clock from Timer1 --------------------------------------------------
 volatile uint16_t g_timer1_overflows = 0;
 
@@ -70,40 +76,51 @@ uint32_t micros32() {
 }
 
 // ---- PPM by output compare ----------------------------------------------------------------
-// COM1x1:0 = 0b11 sets the pin on the next compare match, 0b10 clears it.
-uint8_t com_bits_for(bool separator_level) {
-  const bool high = separator_level == relay_config::kSeparatorHigh;
-  uint8_t bits = high ? (_BV(COM1A1) | _BV(COM1A0)) : _BV(COM1A1);
-  if (relay_config::kInvertedCopyOnOc1b) bits |= high ? _BV(COM1B1) : (_BV(COM1B1) | _BV(COM1B0));
-  return bits;
-}
+// Both compare units toggle their pin at every match (COM1x1:0 = 0b01): the schedule's levels
+// strictly alternate, so the ISR only moves the compare point; it never writes TCCR1A.
+const uint8_t kToggleA = _BV(COM1A0);
+const uint8_t kToggleB = relay_config::kInvertedCopyOnOc1b ? _BV(COM1B0) : 0;
+// Idle level (between separators) of OC1A, and of OC1B which carries the inverse.
+const bool kIdleHighA = !relay_config::kSeparatorHigh;
+const uint16_t kLevelSetTicks = 16;     // the match that sets the idle levels [us after start]
+const uint16_t kFirstEdgeTicks = 1000;  // first separator [us after start]
 
 }  // namespace
 
-// The hardware has just switched the pin to the level of the segment that starts now.
-ISR(TIMER1_COMPA_vect) {
+// The hardware has just toggled the pins into the segment that starts now. Interruptible (the
+// next match is >= 300 us away), so that the UART's interrupts need not wait the 20-30 us this
+// takes; none of the handlers that may nest here touches a 16-bit Timer1 register, whose writes
+// share one TEMP byte with every other such access.
+ISR(TIMER1_COMPA_vect, ISR_NOBLOCK) {
   const wingswarm::rc::PpmSegment segment = g_schedule.next();
   OCR1A += segment.duration_us;
   OCR1B = OCR1A;
-  TCCR1A = com_bits_for(!segment.active);  // levels alternate: the next edge goes the other way
 }
 
 namespace {
 
+// Each compare unit's output latch is 0 after any reset (datasheet: "If a system reset occur,
+// the OC1x Register is reset to 0"). The outputs that must idle high toggle once, at a real
+// compare match, while their pins are still inputs; then the pins become outputs at their idle
+// levels. No forced compare (FOC1x) and no PORTB bit of PB1/PB2 is needed: PORTB1/2 stay 0.
 void start_ppm() {
-  DDRB |= _BV(DDB1);                                         // OC1A = D9
-  if (relay_config::kInvertedCopyOnOc1b) DDRB |= _BV(DDB2);  // OC1B = D10
   TIMSK1 = 0;
   TCCR1B = 0;  // stop Timer1 (the Arduino core set it up for analogWrite)
-  TCCR1A = com_bits_for(false);
-  TCCR1C = _BV(FOC1A) | _BV(FOC1B);  // force the idle level now
+  TCCR1A = static_cast<uint8_t>((kIdleHighA ? kToggleA : 0) | (kIdleHighA ? 0 : kToggleB));
   TCNT1 = 0;
-  OCR1A = 1000;  // first separator 1 ms after start
-  OCR1B = OCR1A;
-  TCCR1A = com_bits_for(true);
-  TIFR1 = _BV(OCF1A) | _BV(TOV1);
-  TIMSK1 = _BV(OCIE1A) | _BV(TOIE1);
+  OCR1A = kLevelSetTicks;
+  OCR1B = kLevelSetTicks;
+  TIFR1 = _BV(OCF1A) | _BV(OCF1B) | _BV(TOV1);
   TCCR1B = _BV(CS11);  // normal mode, prescaler 8: 1 us per tick at 8 MHz
+  while ((TIFR1 & _BV(OCF1A)) == 0) {
+  }
+  TCCR1A = static_cast<uint8_t>(kToggleA | kToggleB);
+  DDRB |= _BV(DDB1);                                         // OC1A = D9
+  if (relay_config::kInvertedCopyOnOc1b) DDRB |= _BV(DDB2);  // OC1B = D10
+  OCR1A = kLevelSetTicks + kFirstEdgeTicks;
+  OCR1B = OCR1A;
+  TIFR1 = _BV(OCF1A) | _BV(OCF1B);
+  TIMSK1 = _BV(OCIE1A) | _BV(TOIE1);
 }
 
 // ---- USART0 -------------------------------------------------------------------------------
@@ -111,8 +128,6 @@ const uint8_t kRxSize = 64;  // 2.5 ms of bytes at 250000 baud; a power of two
 volatile uint8_t g_rx[kRxSize];
 volatile uint8_t g_rx_head = 0;
 volatile uint8_t g_rx_tail = 0;
-volatile uint16_t g_rx_overflows = 0;    // ring full: byte dropped
-volatile uint16_t g_rx_line_errors = 0;  // framing error (byte dropped) or hardware overrun
 // Replies, sent at line rate by the data-register-empty interrupt.
 const uint8_t kTxSize = 16;  // a power of two, above one reply (10 bytes)
 volatile uint8_t g_tx[kTxSize];
@@ -134,11 +149,11 @@ ISR(USART_UDRE_vect) {
 ISR(USART_RX_vect) {
   const uint8_t status = UCSR0A;
   const uint8_t byte = UDR0;
-  if ((status & (_BV(FE0) | _BV(DOR0))) != 0) ++g_rx_line_errors;
+  if ((status & (_BV(FE0) | _BV(DOR0))) != 0) ++relay_diagnostics.rx_line_errors;
   if ((status & _BV(FE0)) != 0) return;  // a byte with a framing error is not data
   const uint8_t next = static_cast<uint8_t>((g_rx_head + 1U) & (kRxSize - 1U));
   if (next == g_rx_tail) {
-    ++g_rx_overflows;
+    ++relay_diagnostics.rx_overflows;
     return;
   }
   g_rx[g_rx_head] = byte;
@@ -165,8 +180,7 @@ struct AvrPort {
     if (next == g_tx_tail) return false;  // full: the reply waits in the relay's queue
     g_tx[head] = byte;
     g_tx_head = next;
-    UCSR0B |= _BV(UDRIE0);  // the interrupt sends it as soon as the data register is free
-    return true;
+    return true;  // sent once the pass has queued the whole reply: start_tx()
   }
   void set_channels(const uint16_t* channels, uint8_t /*count*/) {
     // Taken by the compare ISR at the next frame start, never in the middle of a frame.
@@ -174,9 +188,16 @@ struct AvrPort {
   }
 };
 
+// The data-register-empty interrupt sends the queue at line rate. Started after a pass has
+// queued all its bytes, so that a reply leaves back to back, not at the pace of the loop.
+void start_tx() {
+  if (g_tx_head != g_tx_tail) UCSR0B |= _BV(UDRIE0);
+}
+
 void start_uart() {
   const uint16_t ubrr = static_cast<uint16_t>(wingswarm::rc::ubrr_u2x(F_CPU, relay_config::kBaud));
-  UCSR0B = 0;
+  // Configured with interrupts off and enabled by the last write. The transmitter is never
+  // disabled afterwards: replies start and stop through UDRIE0 alone.
   UCSR0A = _BV(U2X0);
   UBRR0H = static_cast<uint8_t>(ubrr >> 8);
   UBRR0L = static_cast<uint8_t>(ubrr & 0xFFU);
@@ -202,6 +223,7 @@ void show_state(uint32_t now_us) {
       break;  // ~1 Hz
   }
   if (!g_settings_ok) on = ((now_us >> 17) & 1U) != 0;  // bad relay_config.h: steady fast blink
+  // Single-bit writes (sbi/cbi): nothing else of PORTB is ever written, PB1/PB2's bits included.
   if (on) {
     PORTB |= _BV(PORTB5);
   } else {
@@ -226,6 +248,8 @@ void relay_loop() {
   // A bounded number of bytes per pass, the clock read again for each: the failsafe's time
   // advances under any input (rc_shared/relay_loop.hpp).
   wingswarm::rc::relay_pass(g_relay, port, g_settings_ok);
+  start_tx();
+  relay_diagnostics.link_state = static_cast<uint8_t>(g_relay.state());
   show_state(micros32());
   if (relay_config::kUseWatchdog) wdt_reset();
 }
