@@ -55,8 +55,13 @@ struct Inbox {
   std::condition_variable changed;
   std::optional<core::MeasuredState> state;     // newest own state
   // Peers' plans in arrival order, each with the swarm time it may be used from (the receive
-  // path's added delay; -inf without one).
-  std::deque<std::pair<double, core::SharedPlan>> plans;
+  // path's added delay; -inf without one) and its sender's count of samples sent.
+  struct Arrival {
+    double release;
+    core::SharedPlan plan;
+    std::uint32_t count;
+  };
+  std::deque<Arrival> plans;
   std::map<core::AgentId, std::uint64_t> plans_from;  // plans received per peer (lockstep)
   std::map<core::AgentId, fdds::InstanceHandle_t> writer_of;  // each peer id's writer
   std::map<core::AgentId, double> writer_seen;  // steady time of its last sample [s]
@@ -112,6 +117,7 @@ msg::Status make_status(const PlanningAgent& agent, double now, const PlanOutcom
     p.plan_age(l.age(now));
     p.loss(l.loss());
     p.received(l.received);
+    p.plan_loss(l.plan_loss());
     p.margin(map.margin(l.id));
     links.push_back(p);
   }
@@ -146,6 +152,7 @@ class AgentNode {
   // now [s].
   void drain_plans(double before, double now);
   void publish(const Publication& pub);
+  void publish_copy();  // the next copy of the newest plan, if one is due
   void publish_status(double now, bool ready);
   void log_peer_links(double now);
   bool discovered() const;
@@ -165,6 +172,10 @@ class AgentNode {
   Inbox inbox_;
   MessageChannel receive_;  // the receive path's added delay (real time)
   std::uint64_t plans_held_back_ = 0;
+  std::uint64_t plan_copies_dropped_ = 0;  // copies of plans already held
+  std::uint32_t samples_sent_ = 0;         // trajectory samples written, copies included
+  int copies_left_ = 0;
+  std::optional<msg::Trajectory> copy_;
   double peer_links_logged_ = -1e300;  // swarm time of the last peer_links rows
   std::optional<PlanOutcome> last_outcome_;
   std::uint64_t published_ = 0, failsafe_cycles_ = 0, overruns_ = 0;
@@ -288,7 +299,7 @@ void AgentNode::on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info) 
     release = system_seconds() - options_.epoch + d.delay;
     if (d.held_back) ++plans_held_back_;
   }
-  inbox_.plans.emplace_back(release, dds::from_msg(m));
+  inbox_.plans.push_back({release, dds::from_msg(m), m.send_count()});
   ++inbox_.plans_from[peer];
   inbox_.changed.notify_all();
 }
@@ -301,29 +312,30 @@ void AgentNode::on_clock(const msg::Clock& m) {
 }
 
 void AgentNode::drain_plans(double before, double now) {
-  std::deque<core::SharedPlan> plans;
+  std::deque<Inbox::Arrival> due;
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     // Lockstep: a plan published at this tick or later waits (the one-process simulator delivers
     // it after this cycle too). Real time: a plan waits for its receive-path delay.
-    std::deque<std::pair<double, core::SharedPlan>> later;
-    for (auto& [release, p] : inbox_.plans) {
-      const bool due = std::isfinite(before) ? p.stamp < before - 1e-6 : release <= now;
-      if (due) {
-        plans.push_back(std::move(p));
-      } else {
-        later.emplace_back(release, std::move(p));
-      }
+    std::deque<Inbox::Arrival> later;
+    for (Inbox::Arrival& a : inbox_.plans) {
+      const bool ready = std::isfinite(before) ? a.plan.stamp < before - 1e-6 : a.release <= now;
+      (ready ? due : later).push_back(std::move(a));
     }
     inbox_.plans.swap(later);
   }
-  for (const core::SharedPlan& p : plans) {
+  for (const Inbox::Arrival& a : due) {
+    const core::SharedPlan& p = a.plan;
     // A plan is judged on its own stamps: one published or starting far from now is dropped.
     if (!(std::abs(p.stamp - now) <= kMaxPlanSkew && std::abs(p.start - now) <= kMaxPlanSkew)) {
       ++plans_off_time_;
       continue;
     }
-    peers_.on_plan(p.agent_id, p.sequence, p.stamp);
+    // A second copy of a plan already held is counted by the link, and goes no further.
+    if (!peers_.on_plan(p.agent_id, p.sequence, p.stamp, a.count)) {
+      ++plan_copies_dropped_;
+      continue;
+    }
     agent_->receive(p);
   }
 }
@@ -331,11 +343,23 @@ void AgentNode::drain_plans(double before, double now) {
 void AgentNode::publish(const Publication& pub) {
   if (!pub.plan) return;
   try {
-    trajectory_writer_->write(dds::to_msg(*pub.plan));
+    msg::Trajectory m = dds::to_msg(*pub.plan);
+    m.send_count(++samples_sent_);
+    trajectory_writer_->write(m);
     ++published_;
+    // Real time: the copies follow one control cycle apart (lockstep counts plans exactly).
+    copies_left_ = options_.clock == ClockMode::kReal ? config_.plan_copies - 1 : 0;
+    if (copies_left_ > 0) copy_ = std::move(m);
   } catch (const std::exception& e) {  // more knots than a datagram carries: a bug, not a crash
     std::fprintf(stderr, "wingswarm-agent %u: plan not published: %s\n", agent_->id(), e.what());
   }
+}
+
+void AgentNode::publish_copy() {
+  if (copies_left_ <= 0 || !copy_) return;
+  copy_->send_count(++samples_sent_);
+  trajectory_writer_->write(*copy_);
+  if (--copies_left_ == 0) copy_.reset();
 }
 
 void AgentNode::publish_status(double now, bool ready) {
@@ -355,14 +379,15 @@ void AgentNode::log_peer_links(double now) {
   peer_links_logged_ = now;
   if (!run_.has("peer_links")) {
     run_.open_csv("peer_links", {"t", "plane", "peer", "plan_age", "loss", "received", "missed",
-                                 "out_of_order", "margin"});
+                                 "out_of_order", "margin", "plans", "plans_missed"});
   }
   const core::TrajectoryObstacleMap& map = agent_->controller().obstacles();
   for (const PeerLink& l : peers_.links()) {
     run_.row("peer_links", {now, static_cast<double>(agent_->id()), static_cast<double>(l.id),
                             l.age(now), l.loss(), static_cast<double>(l.received),
                             static_cast<double>(l.missed), static_cast<double>(l.out_of_order),
-                            map.margin(l.id)});
+                            map.margin(l.id), static_cast<double>(l.plans),
+                            static_cast<double>(l.plans_missed)});
   }
 }
 
@@ -499,6 +524,7 @@ int AgentNode::run_real_time() {
     next += step;
     if (SteadyClock::now() > next) next = SteadyClock::now() + step;  // fell behind: no burst
     const double t = system_seconds() - options_.epoch;
+    publish_copy();
     drain_plans(std::numeric_limits<double>::infinity(), t);
     std::optional<PlanOutcome> outcome;
     {
@@ -610,10 +636,13 @@ int AgentNode::run() {
       << "\nstates_rejected: " << states_rejected
       << "\nfailsafe_cycles: " << failsafe_cycles_ << "\nsolve_wall_max: " << s.solve_wall_max
       << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0)
-      << "\nplans_held_back: " << plans_held_back_ << "\npeers:\n";
+      << "\nplans_held_back: " << plans_held_back_ << "\nplan_copies_dropped: "
+      << plan_copies_dropped_ << "\nsamples_sent: " << samples_sent_ << "\npeers:\n";
     for (const PeerLink& l : peers_.links()) {
       o << "  " << l.id << ": {received: " << l.received << ", missed: " << l.missed
-        << ", loss: " << l.loss() << ", out_of_order: " << l.out_of_order << "}\n";
+        << ", loss: " << l.loss() << ", out_of_order: " << l.out_of_order
+        << ", plans: " << l.plans << ", plans_missed: " << l.plans_missed
+        << ", plan_loss: " << l.plan_loss() << "}\n";
     }
     run_.write_file("summary.yaml", o.str());
   }

@@ -324,6 +324,8 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       integer("replan_phases", &c.replan_phases, 0, 16, "0: one per plane"),
       flag("fallback_to_pattern_altitude", &c.fallback_to_pattern_altitude, ""),
       number("fallback_return_margin", &c.fallback_return_margin, 0.0, 100.0, "[m]"),
+      integer("plan_copies", &c.plan_copies, 1, 4,
+              "distributed, real time: each plan sent this many times, a control cycle apart"),
   };
 }
 

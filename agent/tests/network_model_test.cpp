@@ -12,23 +12,31 @@
 namespace wingswarm::agent {
 namespace {
 
-TEST(PeerLinks, GapsAreLossAndALatePlanFillsItsGap) {
+TEST(PeerLinks, SampleGapsAreTheLinksLossAndPlanGapsThePlansMissed) {
   PeerLinks links;
-  links.on_plan(2, 1, 10.0);
-  links.on_plan(2, 2, 10.2);
-  links.on_plan(2, 5, 10.8);  // 3 and 4 missing
+  // Each plan sent twice (send counts 1 2 | 3 4 | ...); plan 2's second copy and both of plan 3's
+  // are lost.
+  EXPECT_TRUE(links.on_plan(2, 1, 10.0, 1));
+  EXPECT_FALSE(links.on_plan(2, 1, 10.0, 2));  // the copy: counted, not handed on
+  EXPECT_TRUE(links.on_plan(2, 2, 10.2, 3));
+  EXPECT_TRUE(links.on_plan(2, 4, 10.6, 7));
   const PeerLink* l = links.link(2);
   ASSERT_NE(l, nullptr);
+  EXPECT_EQ(l->received, 4u);
+  EXPECT_EQ(l->missed, 3u);  // counts 4, 5, 6
+  EXPECT_DOUBLE_EQ(l->loss(), 3.0 / 7.0);
+  EXPECT_EQ(l->plans, 3u);
+  EXPECT_EQ(l->plans_missed, 1u);  // plan 3
+  EXPECT_DOUBLE_EQ(l->plan_loss(), 1.0 / 4.0);
+  // Plan 3 arrives late: reordered, not lost, and older than the plan held.
+  EXPECT_FALSE(links.on_plan(2, 3, 10.4, 5));
   EXPECT_EQ(l->missed, 2u);
-  EXPECT_DOUBLE_EQ(l->loss(), 2.0 / 5.0);
-  links.on_plan(2, 4, 10.6);  // 4 came late: reordered, not lost
-  EXPECT_EQ(l->missed, 1u);
   EXPECT_EQ(l->out_of_order, 1u);
-  EXPECT_DOUBLE_EQ(l->newest_stamp, 10.8);  // a late plan does not make the peer fresher
-  EXPECT_DOUBLE_EQ(l->age(11.0), 11.0 - 10.8);
-  links.on_plan(2, 5, 10.8);  // the current plan published again: neither a gap nor late
-  EXPECT_EQ(l->missed, 1u);
-  EXPECT_EQ(l->out_of_order, 1u);
+  EXPECT_EQ(l->plans_missed, 0u);
+  EXPECT_DOUBLE_EQ(l->newest_stamp, 10.6);  // a late plan does not make the peer fresher
+  EXPECT_DOUBLE_EQ(l->age(11.0), 11.0 - 10.6);
+  // The current plan published again after a failed solve (same number, a newer stamp) is new.
+  EXPECT_TRUE(links.on_plan(2, 4, 10.8, 8));
   EXPECT_EQ(links.link(3), nullptr);
 }
 

@@ -253,7 +253,8 @@ std::string merge_distributed_run(const std::string& out_dir) {
   const int n = config.scenario.planes;
   std::vector<core::ConfigNode> agents;
   std::uint64_t late = 0, published_total = 0, solves = 0, deadline_stops = 0;
-  double peer_loss_min = 1.0, peer_loss_max = 0.0;  // each agent's measure of each peer's plans
+  // Each agent's measure of each peer: the link's loss of samples, the plans of which no copy came.
+  double peer_loss_min = 1.0, peer_loss_max = 0.0, plan_loss_max = 0.0;
   std::vector<double> published(static_cast<std::size_t>(n), 0.0), received(published);
   std::vector<bool> reported(static_cast<std::size_t>(n), false);  // left a summary
   for (int i = 1; i <= n; ++i) {
@@ -272,6 +273,7 @@ std::string merge_distributed_run(const std::string& out_dir) {
         const double loss = a["peers"][peer].number_or("loss", 0.0);
         peer_loss_min = std::min(peer_loss_min, loss);
         peer_loss_max = std::max(peer_loss_max, loss);
+        plan_loss_max = std::max(plan_loss_max, a["peers"][peer].number_or("plan_loss", 0.0));
       }
     }
   }
@@ -367,12 +369,13 @@ std::string merge_distributed_run(const std::string& out_dir) {
     std::snprintf(line, sizeof line,
                   "  network: injected loss plan %.0f %% (%s), state %.0f %%, command %.0f %%; "
                   "plan datagrams dropped %.1f %% of %.0f, state %.1f %% of %.0f; agents' "
-                  "measured loss of peers' plans %.1f-%.1f %%\n",
+                  "measured loss of peers' plan samples %.1f-%.1f %%, plans with no copy "
+                  "received at most %.1f %%\n",
                   100.0 * config.network.loss_plan, config.network.loss_direction.c_str(),
                   100.0 * config.network.loss_state, 100.0 * config.network.loss_command,
                   net_seen > 0.0 ? 100.0 * net_dropped / net_seen : 0.0, net_seen,
                   state_seen > 0.0 ? 100.0 * state_dropped / state_seen : 0.0, state_seen,
-                  100.0 * peer_loss_min, 100.0 * peer_loss_max);
+                  100.0 * peer_loss_min, 100.0 * peer_loss_max, 100.0 * plan_loss_max);
     o << line;
   }
   std::snprintf(line, sizeof line, "  wall time %.1f s, real-time factor %.2f\n", wall,
@@ -397,7 +400,7 @@ std::string merge_distributed_run(const std::string& out_dir) {
     << "\nplan_age_median: " << (plan_ages.empty() ? -1.0 : percentile(plan_ages, 0.5))
     << "\nplan_age_max: " << (plan_ages.empty() ? -1.0 : percentile(plan_ages, 1.0))
     << "\nfallbacks: " << fallbacks << "\npeer_plan_loss_min: " << peer_loss_min
-    << "\npeer_plan_loss_max: " << peer_loss_max
+    << "\npeer_plan_loss_max: " << peer_loss_max << "\npeer_plans_missed_max: " << plan_loss_max
     << "\nnetwork_plan_datagrams: " << net_seen
     << "\nnetwork_plan_dropped: " << (net_seen > 0.0 ? net_dropped / net_seen : 0.0)
     << "\nnetwork_state_datagrams: " << state_seen

@@ -71,6 +71,7 @@ class WorldNode {
   std::vector<bool> active_;           // lockstep: still answering
   std::vector<int> rc_state_;          // 0 armed, 1 hold, 2 failsafe (real time)
   std::uint64_t commands_rejected_ = 0, statuses_rejected_ = 0;
+  std::map<std::uint32_t, std::pair<std::uint32_t, double>> latest_plan_;  // plane -> (number, stamp)
   double progress_printed_ = -1e9;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::Writer<msg::StatePubSubType>> state_writer_;
@@ -180,6 +181,10 @@ void WorldNode::on_plan(const msg::Trajectory& m) {
   const double now = system_seconds() - options_.epoch;
   const double stamp = dds::from_msg_time(m.stamp());
   std::lock_guard<std::mutex> lock(mutex_);
+  // The first copy of each plan to arrive (agents send each plan more than once, plan_copies).
+  auto& last = latest_plan_[m.agent_id()];
+  if (last.first == m.plan_number() && last.second == stamp) return;
+  last = {m.plan_number(), stamp};
   if (std::isfinite(stamp)) {
     run_.row("plan_latency", {now, static_cast<double>(m.agent_id()),
                               static_cast<double>(m.plan_number()), now - stamp});

@@ -1,7 +1,9 @@
 #pragma once
-// What an agent measures of each peer's plans as they arrive: how many, how many were missed
-// (gaps in the sequence numbers), how old the newest is by its own stamp, and how many came out
-// of order. Pure bookkeeping, no DDS: the agent executable feeds it every plan it receives.
+// What an agent measures of each peer's plans as they arrive: the link's loss (gaps in the
+// count of trajectory samples the peer sent, every copy of a plan counted), the plans missed
+// altogether (gaps in the plan numbers: no copy arrived), how old the newest is by its own stamp,
+// and how many came out of order. Pure bookkeeping, no DDS: the agent executable feeds it every
+// sample it receives.
 
 #include <cstdint>
 #include <map>
@@ -13,40 +15,66 @@ namespace wingswarm::agent {
 
 struct PeerLink {
   core::AgentId id = 0;
-  std::uint64_t received = 0;      ///< plans received (repeats of one number included)
-  std::uint64_t missed = 0;        ///< numbers skipped and not received late
-  std::uint64_t out_of_order = 0;  ///< plans older than one already received
-  std::uint32_t last_sequence = 0;
+  std::uint64_t received = 0;      ///< samples received (every copy)
+  std::uint64_t missed = 0;        ///< samples the peer sent that did not arrive (count gaps)
+  std::uint64_t out_of_order = 0;  ///< samples older than one already received
+  std::uint64_t plans = 0;         ///< distinct plans received
+  std::uint64_t plans_missed = 0;  ///< plan numbers skipped: not one copy arrived
+  std::uint32_t last_count = 0;    ///< the peer's send count of the newest sample
+  std::uint32_t last_sequence = 0; ///< the newest plan number
   double newest_stamp = 0.0;       ///< publication stamp of the newest plan [s]
-  /// Fraction of the peer's plans that did not arrive [-].
+  /// Fraction of the peer's samples that did not arrive: the link's loss [-].
   double loss() const {
     const double n = static_cast<double>(received + missed);
     return n > 0.0 ? static_cast<double>(missed) / n : 0.0;
+  }
+  /// Fraction of the peer's plans of which no copy arrived [-].
+  double plan_loss() const {
+    const double n = static_cast<double>(plans + plans_missed);
+    return n > 0.0 ? static_cast<double>(plans_missed) / n : 0.0;
   }
   double age(double now) const { return now - newest_stamp; }  ///< [s]
 };
 
 class PeerLinks {
  public:
-  /// One plan received from `peer`.
-  void on_plan(core::AgentId peer, std::uint32_t sequence, double stamp) {
+  /// One sample received from `peer`: its plan number, publication stamp and the peer's count of
+  /// samples sent. Returns false for a copy of a plan already received (to be dropped).
+  bool on_plan(core::AgentId peer, std::uint32_t sequence, double stamp, std::uint32_t count) {
     PeerLink& l = links_[peer];
     l.id = peer;
     ++l.received;
     if (l.received == 1) {
+      l.last_count = count;
       l.last_sequence = sequence;
       l.newest_stamp = stamp;
-      return;
+      l.plans = 1;
+      return true;
     }
-    if (sequence > l.last_sequence) {
-      l.missed += sequence - l.last_sequence - 1;
-      l.last_sequence = sequence;
-    } else if (sequence < l.last_sequence) {
+    if (count > l.last_count) {
+      l.missed += count - l.last_count - 1;
+      l.last_count = count;
+    } else if (count < l.last_count) {
       // Late, not lost: it fills a gap counted when a newer one came first.
       ++l.out_of_order;
       if (l.missed > 0) --l.missed;
     }
+    bool fresh = true;
+    if (sequence > l.last_sequence) {
+      l.plans_missed += sequence - l.last_sequence - 1;
+      l.last_sequence = sequence;
+      ++l.plans;
+    } else if (sequence == l.last_sequence) {
+      fresh = stamp > l.newest_stamp;  // the same plan published again after a failed solve
+    } else {
+      fresh = false;  // an older plan, late
+      if (l.plans_missed > 0) {
+        --l.plans_missed;
+        ++l.plans;
+      }
+    }
     if (stamp > l.newest_stamp) l.newest_stamp = stamp;
+    return fresh;
   }
   std::vector<PeerLink> links() const {
     std::vector<PeerLink> out;

@@ -98,6 +98,9 @@ struct SwarmConfig {
   int replan_phases = 0;
   bool fallback_to_pattern_altitude = true;  ///< the fallback flies back to the pattern altitude
   double fallback_return_margin = 1.0;  ///< fallback turns back this close to the fence [m]
+  /// A distributed agent in real time sends each plan this many times, one control cycle apart
+  /// (same number and stamp; receivers keep the first): a plan is lost only if every copy is.
+  int plan_copies = 2;
   std::string out_dir;                  ///< run folder; empty: none (not in the file)
 
   /// Defaults for an airframe: planner defaults at 0.9 m separation, the geofence as bounds,
