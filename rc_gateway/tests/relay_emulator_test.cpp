@@ -534,24 +534,11 @@ TEST_F(RelayFirmware, ValidFramesAt50HzAreAllAppliedAndRepliedAtLineRate) {
                  std::to_string((ends.back() + 50000 - t) / 1e6 / wall_s));
 }
 
-// n bytes of garbage of one kind, seeded.
+// n bytes of garbage of one kind, seeded (test_streams.hpp); bad CRCs on random armed frames.
 std::vector<std::uint8_t> garbage(const std::string& kind, std::size_t n, std::mt19937& rng) {
-  std::vector<std::uint8_t> out;
-  while (out.size() < n) {
-    if (kind == "random") {
-      out.push_back(static_cast<std::uint8_t>(rng()));
-    } else if (kind == "dollars") {
-      out.push_back('$');
-    } else if (kind == "text") {
-      for (char c : std::string("GET / HTTP/1.1\r\nHost: relay\r\n\r\n")) out.push_back(c);
-    } else {  // bad CRCs: valid frames with their checksum wrong
-      auto f = testing::rc_frame_bytes(testing::random_pulses(rng, kChannels, kArm));
-      f.back() ^= 0x5A;
-      out.insert(out.end(), f.begin(), f.end());
-    }
-  }
-  out.resize(n);
-  return out;
+  return testing::garbage(kind, n, rng, [&rng] {
+    return testing::rc_frame_bytes(testing::random_pulses(rng, kChannels, kArm));
+  });
 }
 
 class LineRateGarbage : public RelayFirmware, public ::testing::WithParamInterface<const char*> {};

@@ -113,24 +113,9 @@ Timeline fly(SimulatedChip* chip, PpmRelay* relay, std::uint32_t end, Pass pass)
   return tl;
 }
 
-// n bytes of garbage of one kind.
+// n bytes of garbage of one kind (test_streams.hpp); bad CRCs on the flying frame.
 std::vector<std::uint8_t> garbage(const std::string& kind, std::size_t n, std::mt19937& rng) {
-  std::vector<std::uint8_t> out;
-  while (out.size() < n) {
-    if (kind == "random") {
-      out.push_back(static_cast<std::uint8_t>(rng()));
-    } else if (kind == "dollars") {
-      out.push_back('$');
-    } else if (kind == "text") {
-      for (char c : std::string("GET / HTTP/1.1\r\nHost: relay\r\n\r\n")) out.push_back(c);
-    } else {  // bad CRCs: valid frames with their checksum wrong
-      std::vector<std::uint8_t> f = testing::rc_frame_bytes(kFlying);
-      f.back() ^= 0x5A;
-      out.insert(out.end(), f.begin(), f.end());
-    }
-  }
-  out.resize(n);
-  return out;
+  return testing::garbage(kind, n, rng, [] { return testing::rc_frame_bytes(kFlying); });
 }
 
 // Armed by 50 Hz frames, then 600 ms of garbage of one kind back to back at line rate: when the

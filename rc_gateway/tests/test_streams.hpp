@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "rc_shared/msp.hpp"
@@ -55,6 +56,29 @@ inline std::vector<std::uint16_t> pulses_of(const MspFrame& f) {
     p[i] = static_cast<std::uint16_t>(f.payload[2 * i] | (f.payload[2 * i + 1] << 8));
   }
   return p;
+}
+
+/// n bytes of line noise of one kind: "random" bytes, "dollars" ('$' again and again), "text", or
+/// (any other kind) back-to-back frames with their CRC wrong, made by `frame()`.
+template <class Frame>
+std::vector<std::uint8_t> garbage(const std::string& kind, std::size_t n, std::mt19937& rng,
+                                  Frame frame) {
+  std::vector<std::uint8_t> out;
+  while (out.size() < n) {
+    if (kind == "random") {
+      out.push_back(static_cast<std::uint8_t>(rng()));
+    } else if (kind == "dollars") {
+      out.push_back('$');
+    } else if (kind == "text") {
+      for (char c : std::string("GET / HTTP/1.1\r\nHost: relay\r\n\r\n")) out.push_back(c);
+    } else {
+      std::vector<std::uint8_t> f = frame();
+      f.back() ^= 0x5A;
+      out.insert(out.end(), f.begin(), f.end());
+    }
+  }
+  out.resize(n);
+  return out;
 }
 
 }  // namespace wingswarm::rc::testing
