@@ -393,9 +393,14 @@ void AgentNode::log_peer_links(double now) {
 
 bool AgentNode::discovered() const {
   const int peers = config_.scenario.planes - 1;
-  // Every peer's trajectory reader and writer, and the world's state, clock and command ends.
-  return trajectory_writer_->matched_readers() >= peers &&
-         trajectory_reader_->matched_writers() >= peers && state_reader_->matched_writers() >= 1 &&
+  // Every peer's trajectory writer matched with our reader and its reader with our writer (the
+  // participants, not the endpoints: our own endpoints match each other, and the world reads
+  // plans too), and the world's state, clock and command ends.
+  const auto writers = trajectory_reader_->matched_participants();
+  const auto readers = trajectory_writer_->matched_participants();
+  int both = 0;
+  for (const auto& p : writers) both += readers.count(p) != 0 ? 1 : 0;
+  return both >= peers && state_reader_->matched_writers() >= 1 &&
          command_writer_->matched_readers() >= 1 &&
          (clock_reader_ == nullptr || clock_reader_->matched_writers() >= 1);
 }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <stdexcept>
 #include <system_error>
 
@@ -46,10 +47,19 @@ void RunFolder::text_row(const std::string& name, const std::string& line) {
 
 void RunFolder::write_file(const std::string& name, const std::string& text) const {
   if (!enabled()) return;
+  // Written beside and renamed over: a reader of the file (another process given it as its
+  // scenario file, or a run interrupted mid-write) sees the old text or the new, never half.
   const std::string path = dir_ + "/" + name;
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("run folder: cannot write " + path);
-  f << text;
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream f(partial);
+    if (!f || !(f << text) || !f.flush()) {
+      throw std::runtime_error("run folder: cannot write " + partial);
+    }
+  }
+  std::error_code e;
+  std::filesystem::rename(partial, path, e);
+  if (e) throw std::runtime_error("run folder: cannot rename " + partial + ": " + e.message());
 }
 
 void RunFolder::flush() {

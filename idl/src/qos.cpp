@@ -31,8 +31,10 @@ void load_profiles(const std::string& path) {
 }
 
 fdds::DataWriter* create_writer(fdds::Publisher* publisher, fdds::Topic* topic,
-                                const std::string& profile) {
-  fdds::DataWriter* writer = publisher->create_datawriter_with_profile(topic, profile);
+                                const std::string& profile, fdds::DataWriterListener* listener) {
+  fdds::DataWriter* writer = publisher->create_datawriter_with_profile(
+      topic, profile, listener,
+      listener != nullptr ? fdds::StatusMask::publication_matched() : fdds::StatusMask::none());
   if (writer == nullptr) {
     throw std::runtime_error("cannot create a data writer on '" + topic->get_name() +
                              "' with profile '" + profile + "'");
@@ -57,6 +59,23 @@ int matched_subscriptions(fdds::DataWriter* writer) {
   fdds::PublicationMatchedStatus status;
   writer->get_publication_matched_status(status);
   return status.current_count;
+}
+
+void MatchedParticipants::on_change(const eprosima::fastrtps::rtps::GUID_t& own,
+                                    const fdds::InstanceHandle_t& remote, int change) {
+  const eprosima::fastrtps::rtps::GUID_t guid = eprosima::fastrtps::rtps::iHandle2GUID(remote);
+  if (guid.guidPrefix == own.guidPrefix || change == 0) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  int& n = endpoints_[guid.guidPrefix];
+  n += change;
+  if (n <= 0) endpoints_.erase(guid.guidPrefix);
+}
+
+std::set<eprosima::fastrtps::rtps::GuidPrefix_t> MatchedParticipants::participants() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::set<eprosima::fastrtps::rtps::GuidPrefix_t> out;
+  for (const auto& [prefix, n] : endpoints_) out.insert(prefix);
+  return out;
 }
 
 }  // namespace wingswarm::dds

@@ -99,5 +99,33 @@ TEST(PubSub, MissingQosFileIsAClearError) {
   }
 }
 
+TEST(PubSub, MatchedParticipantsLeaveTheOwnEndpointsOut) {
+  // GIVEN a participant with a trajectory writer and reader (which match each other), and two
+  // others each with one of them
+  const int domain = 200 + static_cast<int>(getpid() % 30);  // apart from the other tests'
+  Participant a({domain, "pubsub_test_a", "", Transport::kUdpOnly, "", {}});
+  Writer<msg::TrajectoryPubSubType> a_writer(a, topics::kTrajectory, profiles::kTrajectory);
+  Reader<msg::TrajectoryPubSubType> a_reader(a, topics::kTrajectory, profiles::kTrajectory, {});
+  Participant b({domain, "pubsub_test_b", "", Transport::kUdpOnly, "", {}});
+  Reader<msg::TrajectoryPubSubType> b_reader(b, topics::kTrajectory, profiles::kTrajectory, {});
+  Participant c({domain, "pubsub_test_c", "", Transport::kUdpOnly, "", {}});
+  Writer<msg::TrajectoryPubSubType> c_writer(c, topics::kTrajectory, profiles::kTrajectory);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while ((a_writer.matched_readers() < 2 || a_reader.matched_writers() < 2) &&
+         std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  // THEN each endpoint counts two matches, but only one other participant
+  ASSERT_EQ(a_writer.matched_readers(), 2);  // its own reader and b's
+  ASSERT_EQ(a_reader.matched_writers(), 2);  // its own writer and c's
+  const auto readers = a_writer.matched_participants();
+  const auto writers = a_reader.matched_participants();
+  ASSERT_EQ(readers.size(), 1u);
+  ASSERT_EQ(writers.size(), 1u);
+  EXPECT_NE(*readers.begin(), *writers.begin());  // b and c
+  EXPECT_EQ(*readers.begin(), b.get()->guid().guidPrefix);
+  EXPECT_EQ(*writers.begin(), c.get()->guid().guidPrefix);
+}
+
 }  // namespace
 }  // namespace wingswarm::dds

@@ -28,7 +28,7 @@ class RunFolder {
   void row(const std::string& name, const std::vector<double>& values);
   /// Appends one row given as text (for rows mixing text and numbers).
   void text_row(const std::string& name, const std::string& line);
-  /// Writes a whole text file (config.yaml, summary.yaml).
+  /// Writes a whole text file (config.yaml, summary.yaml), atomically (a temporary, renamed).
   void write_file(const std::string& name, const std::string& text) const;
   void flush();
 

@@ -21,6 +21,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -80,9 +81,12 @@ class Writer {
       : participant_(participant) {
     auto* topic = participant.topic(topic_name,
                                     eprosima::fastdds::dds::TypeSupport(new PubSubType()));
-    writer_ = create_writer(participant.publisher(), topic, profile);
+    writer_ = create_writer(participant.publisher(), topic, profile, &listener_);
   }
-  ~Writer() { participant_.publisher()->delete_datawriter(writer_); }
+  ~Writer() {
+    writer_->set_listener(nullptr);
+    participant_.publisher()->delete_datawriter(writer_);
+  }
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
@@ -94,11 +98,25 @@ class Writer {
 
   /// Number of readers currently matched (discovered and compatible).
   int matched_readers() const { return matched_subscriptions(writer_); }
+  /// Other participants with a reader matched with this writer.
+  std::set<eprosima::fastrtps::rtps::GuidPrefix_t> matched_participants() const {
+    return listener_.matched.participants();
+  }
   /// The writer's handle, as readers see it in SampleInfo::publication_handle.
   eprosima::fastdds::dds::InstanceHandle_t handle() const { return writer_->get_instance_handle(); }
 
  private:
+  class Listener : public eprosima::fastdds::dds::DataWriterListener {
+   public:
+    void on_publication_matched(eprosima::fastdds::dds::DataWriter* writer,
+                                const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
+      matched.on_change(writer->guid(), s.last_subscription_handle, s.current_count_change);
+    }
+    MatchedParticipants matched;
+  };
+
   Participant& participant_;
+  Listener listener_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
 };
 
@@ -127,6 +145,10 @@ class Reader {
   std::uint64_t received() const { return listener_.received.load(); }
   /// Writers currently matched.
   int matched_writers() const { return listener_.matched.load(); }
+  /// Other participants with a writer matched with this reader.
+  std::set<eprosima::fastrtps::rtps::GuidPrefix_t> matched_participants() const {
+    return listener_.participants.participants();
+  }
 
  private:
   class Listener : public eprosima::fastdds::dds::DataReaderListener {
@@ -142,12 +164,15 @@ class Reader {
       }
     }
     void on_subscription_matched(
-        eprosima::fastdds::dds::DataReader* /*reader*/,
+        eprosima::fastdds::dds::DataReader* reader,
         const eprosima::fastdds::dds::SubscriptionMatchedStatus& status) override {
       matched.store(status.current_count);
+      participants.on_change(reader->guid(), status.last_publication_handle,
+                             status.current_count_change);
     }
     std::atomic<std::uint64_t> received{0};
     std::atomic<int> matched{0};
+    MatchedParticipants participants;
 
    private:
     Callback callback_;

@@ -9,7 +9,14 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 
+#include <map>
+#include <mutex>
+#include <set>
 #include <string>
+
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/rtps/common/Guid.h>
+#include <fastdds/rtps/common/InstanceHandle.h>
 
 namespace wingswarm::dds {
 
@@ -51,10 +58,11 @@ std::string default_qos_file();
 /// @throws std::runtime_error naming the file if Fast DDS rejects it.
 void load_profiles(const std::string& path);
 
-/// Creates a writer from the named data-writer profile. @throws std::runtime_error on failure.
-eprosima::fastdds::dds::DataWriter* create_writer(eprosima::fastdds::dds::Publisher* publisher,
-                                                  eprosima::fastdds::dds::Topic* topic,
-                                                  const std::string& profile);
+/// Creates a writer from the named data-writer profile, with a listener of its matches (may be
+/// null). @throws std::runtime_error on failure.
+eprosima::fastdds::dds::DataWriter* create_writer(
+    eprosima::fastdds::dds::Publisher* publisher, eprosima::fastdds::dds::Topic* topic,
+    const std::string& profile, eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
 
 /// Creates a reader from the named data-reader profile. @throws std::runtime_error on failure.
 eprosima::fastdds::dds::DataReader* create_reader(
@@ -63,5 +71,21 @@ eprosima::fastdds::dds::DataReader* create_reader(
 
 /// Number of readers matched with a writer.
 int matched_subscriptions(eprosima::fastdds::dds::DataWriter* writer);
+
+/// The other participants an endpoint is matched with, kept from its matched-status callbacks
+/// (Fast DDS 2.9 does not list matched endpoints): a participant's own endpoints, which match
+/// each other, are left out. Thread-safe.
+class MatchedParticipants {
+ public:
+  /// One remote endpoint matched (+1) or unmatched (-1); `own` is the local endpoint's GUID.
+  void on_change(const eprosima::fastrtps::rtps::GUID_t& own,
+                 const eprosima::fastdds::dds::InstanceHandle_t& remote, int change);
+  /// The participants (GUID prefixes) with at least one endpoint matched now.
+  std::set<eprosima::fastrtps::rtps::GuidPrefix_t> participants() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<eprosima::fastrtps::rtps::GuidPrefix_t, int> endpoints_;  // per participant
+};
 
 }  // namespace wingswarm::dds
