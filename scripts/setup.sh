@@ -11,7 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
   python3 python3-matplotlib python3-numpy
-  iproute2 nftables
+  iproute2 nftables docker.io docker-compose mmdebstrap
   gcc-avr avr-libc binutils-avr libsimavr-dev
   slurm-wlm munge
 )

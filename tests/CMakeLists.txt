@@ -39,3 +39,11 @@ if(TARGET tests_netns_flight_test)
     WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
     WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>")
 endif()
+
+# Docker flight (docker_swarm.sh)
+# The swarm in containers, 30 s box twice (no loss, 20 % plan loss); starts its own dockerd when
+# none runs. Needs root and the Debian packages docker.io, docker-compose, mmdebstrap.
+add_test(NAME tests_docker_flight_test
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/network/docker_flight_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(tests_docker_flight_test PROPERTIES
+  LABELS network TIMEOUT 1200 RUN_SERIAL TRUE)

@@ -160,7 +160,7 @@ TEST(DistributedFlight, ARogueParticipantIsCountedAndIgnored) {
                               "/idl/qos/wingswarm_profiles.xml";
       execl(WINGSWARM_ROGUE, WINGSWARM_ROGUE, "--domain", std::to_string(domain).c_str(),
             "--seconds", "15", "--epoch", std::to_string(epoch).c_str(), "--qos-file",
-            qos.c_str(), "--profile", o.profile.c_str(), nullptr);
+            qos.c_str(), "--profile", "wingswarm.loopback", nullptr);  // fly's, on one host
       _exit(127);
     }
     return pid;
