@@ -24,7 +24,8 @@ struct Row {
   std::uint64_t seed = 0;
   int world_exit = 0;
   double collisions = 0, min_distance = 0, age_median = 0, age_max = 0, network_dropped = 0,
-         measured_min = 0, measured_max = 0, fallbacks = 0, deadline_misses = 0;
+         measured_min = 0, measured_max = 0, plans_missed_max = 0, fallbacks = 0,
+         deadline_misses = 0;
 };
 
 std::string percent_label(double loss) {
@@ -43,6 +44,7 @@ Row read_row(const fs::path& dir, Row r) {
                                                        : "network_plan_dropped", 0.0);
   r.measured_min = s.number_or("peer_plan_loss_min", 0.0);
   r.measured_max = s.number_or("peer_plan_loss_max", 0.0);
+  r.plans_missed_max = s.number_or("peer_plans_missed_max", 0.0);
   r.fallbacks = s.number_or("fallbacks", 0.0);
   r.deadline_misses = s.number_or("deadline_misses", 0.0);
   const fs::path processes = dir / "processes.yaml";
@@ -118,13 +120,14 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
   {
     std::ofstream csv(fs::path(o.out_dir) / "sweep.csv");
     csv << "traffic,loss,scenario,seed,world_exit,collisions,min_distance,plan_age_median,"
-           "plan_age_max,network_dropped,agents_measured_min,agents_measured_max,fallbacks,"
-           "deadline_misses\n";
+           "plan_age_max,network_dropped,agents_measured_min,agents_measured_max,"
+           "plans_missed_max,fallbacks,deadline_misses\n";
     for (const Row& r : rows) {
       csv << r.traffic << ',' << r.loss << ',' << r.scenario << ',' << r.seed << ',' << r.world_exit
           << ',' << r.collisions << ',' << r.min_distance << ',' << r.age_median << ','
           << r.age_max << ',' << r.network_dropped << ',' << r.measured_min << ','
-          << r.measured_max << ',' << r.fallbacks << ',' << r.deadline_misses << '\n';
+          << r.measured_max << ',' << r.plans_missed_max << ',' << r.fallbacks << ','
+          << r.deadline_misses << '\n';
     }
   }
   // The grid summed over seeds.
@@ -132,8 +135,9 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
   for (const Row& r : rows) cells[{r.traffic, r.loss, r.scenario}].push_back(r);
   std::ostringstream md;
   md << "| traffic | injected loss | scenario | flights | collisions | min distance [m] | plan age "
-        "median [ms] | plan age max [ms] | dropped by the network | agents' measured plan loss | "
-        "fallbacks | deadline misses |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "median [ms] | plan age max [ms] | dropped by the network | loss the agents measured | "
+        "plans with no copy, worst peer | fallbacks | deadline misses |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char line[512];
   for (const std::string& traffic : o.traffic) {
     for (double loss : o.losses) {
@@ -142,7 +146,7 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
         if (it == cells.end()) continue;
         const std::vector<Row>& v = it->second;
         double collisions = 0, dmin = 1e9, age_max = 0, dropped = 0, mmin = 1, mmax = 0,
-               fallbacks = 0, misses = 0;
+               missed = 0, fallbacks = 0, misses = 0;
         std::vector<double> medians;
         for (const Row& r : v) {
           collisions += r.collisions;
@@ -151,6 +155,7 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
           dropped += r.network_dropped / static_cast<double>(v.size());
           mmin = std::min(mmin, r.measured_min);
           mmax = std::max(mmax, r.measured_max);
+          missed = std::max(missed, r.plans_missed_max);
           fallbacks += r.fallbacks;
           misses += r.deadline_misses;
           medians.push_back(r.age_median);
@@ -158,10 +163,10 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
         std::sort(medians.begin(), medians.end());
         std::snprintf(line, sizeof line,
                       "| %s | %.0f %% | %s | %zu | %.0f | %.3f | %.0f | %.0f | %.1f %% | %.1f-%.1f %% "
-                      "| %.0f | %.0f |\n",
+                      "| %.1f %% | %.0f | %.0f |\n",
                       traffic.c_str(), 100.0 * loss, scenario.c_str(), v.size(), collisions, dmin,
                       1e3 * medians[medians.size() / 2], 1e3 * age_max, 100.0 * dropped,
-                      100.0 * mmin, 100.0 * mmax, fallbacks, misses);
+                      100.0 * mmin, 100.0 * mmax, 100.0 * missed, fallbacks, misses);
         md << line;
       }
     }
