@@ -25,7 +25,7 @@ struct Row {
   int world_exit = 0;
   double collisions = 0, min_distance = 0, age_median = 0, age_max = 0, network_dropped = 0,
          measured_min = 0, measured_max = 0, plans_missed_max = 0, fallbacks = 0,
-         deadline_misses = 0;
+         deadline_misses = 0, failsafe_cycles = 0, planes_down = 0;
 };
 
 std::string percent_label(double loss) {
@@ -47,6 +47,16 @@ Row read_row(const fs::path& dir, Row r) {
   r.plans_missed_max = s.number_or("peer_plans_missed_max", 0.0);
   r.fallbacks = s.number_or("fallbacks", 0.0);
   r.deadline_misses = s.number_or("deadline_misses", 0.0);
+  r.failsafe_cycles = s.number_or("failsafe_cycles", 0.0);
+  std::ifstream events(dir / "events.csv");
+  for (std::string line; std::getline(events, line);) {
+    // t,plane,other,event,value: event 10 is a plane on the floor
+    std::stringstream f(line);
+    std::string field;
+    for (int i = 0; i < 4 && std::getline(f, field, ','); ++i) {
+    }
+    if (field == "10") ++r.planes_down;
+  }
   const fs::path processes = dir / "processes.yaml";
   if (fs::is_regular_file(processes)) {
     r.world_exit = static_cast<int>(
@@ -121,13 +131,13 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
     std::ofstream csv(fs::path(o.out_dir) / "sweep.csv");
     csv << "traffic,loss,scenario,seed,world_exit,collisions,min_distance,plan_age_median,"
            "plan_age_max,network_dropped,agents_measured_min,agents_measured_max,"
-           "plans_missed_max,fallbacks,deadline_misses\n";
+           "plans_missed_max,fallbacks,deadline_misses,failsafe_cycles,planes_down\n";
     for (const Row& r : rows) {
       csv << r.traffic << ',' << r.loss << ',' << r.scenario << ',' << r.seed << ',' << r.world_exit
           << ',' << r.collisions << ',' << r.min_distance << ',' << r.age_median << ','
           << r.age_max << ',' << r.network_dropped << ',' << r.measured_min << ','
           << r.measured_max << ',' << r.plans_missed_max << ',' << r.fallbacks << ','
-          << r.deadline_misses << '\n';
+          << r.deadline_misses << ',' << r.failsafe_cycles << ',' << r.planes_down << '\n';
     }
   }
   // The grid summed over seeds.
@@ -136,8 +146,8 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
   std::ostringstream md;
   md << "| traffic | injected loss | scenario | flights | collisions | min distance [m] | plan age "
         "median [ms] | plan age max [ms] | dropped by the network | loss the agents measured | "
-        "plans with no copy, worst peer | fallbacks | deadline misses |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "plans with no copy, worst peer | fallbacks | deadline misses | failsafe cycles | planes "
+        "down |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char line[512];
   for (const std::string& traffic : o.traffic) {
     for (double loss : o.losses) {
@@ -146,7 +156,7 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
         if (it == cells.end()) continue;
         const std::vector<Row>& v = it->second;
         double collisions = 0, dmin = 1e9, age_max = 0, dropped = 0, mmin = 1, mmax = 0,
-               missed = 0, fallbacks = 0, misses = 0;
+               missed = 0, fallbacks = 0, misses = 0, failsafe = 0, down = 0;
         std::vector<double> medians;
         for (const Row& r : v) {
           collisions += r.collisions;
@@ -158,15 +168,18 @@ std::string run_network_sweep(const SweepOptions& o, const std::atomic<bool>& st
           missed = std::max(missed, r.plans_missed_max);
           fallbacks += r.fallbacks;
           misses += r.deadline_misses;
+          failsafe += r.failsafe_cycles;
+          down += r.planes_down;
           medians.push_back(r.age_median);
         }
         std::sort(medians.begin(), medians.end());
         std::snprintf(line, sizeof line,
                       "| %s | %.0f %% | %s | %zu | %.0f | %.3f | %.0f | %.0f | %.1f %% | %.1f-%.1f %% "
-                      "| %.1f %% | %.0f | %.0f |\n",
+                      "| %.1f %% | %.0f | %.0f | %.0f | %.0f |\n",
                       traffic.c_str(), 100.0 * loss, scenario.c_str(), v.size(), collisions, dmin,
                       1e3 * medians[medians.size() / 2], 1e3 * age_max, 100.0 * dropped,
-                      100.0 * mmin, 100.0 * mmax, 100.0 * missed, fallbacks, misses);
+                      100.0 * mmin, 100.0 * mmax, 100.0 * missed, fallbacks, misses, failsafe,
+                      down);
         md << line;
       }
     }

@@ -2,8 +2,9 @@
 // `wingswarm netsweep`: distributed flights in a network lab (`wingswarm fly --hosts netns`)
 // over a grid of injected loss, on plan traffic and then on state traffic, for each scenario and
 // seed; one row per flight (collisions, minimum distance, peers' plan age, injected against
-// measured loss, fallbacks, deadline misses) in sweep.csv, and the same grid summed over seeds in
-// sweep.md. Each flight's run folder stays in OUT/<traffic>-<loss>-<scenario>-s<seed>/.
+// measured loss, fallbacks, deadline misses, failsafe cycles, planes down) in sweep.csv, and the
+// same grid summed over seeds in sweep.md. Each flight's run folder stays in
+// OUT/<traffic>-<loss>-<scenario>-s<seed>/.
 
 #include <atomic>
 #include <cstdint>
