@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "agent_node.hpp"
+#include "wingswarm/dds/security_options.hpp"
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 3600.0));
   app.add_option("--state-timeout", o.state_timeout, "own state older than this: failsafe [s]")
       ->check(CLI::Range(0.001, 10.0));
+  wingswarm::dds::add_security_options(app, &o.security, "agent<id>");
   CLI11_PARSE(app, argc, argv);
   o.clock = clock == "lockstep" ? wingswarm::agent::ClockMode::kLockstep
                                 : wingswarm::agent::ClockMode::kReal;

@@ -254,6 +254,9 @@ int main(int argc, char** argv) {
   fly->add_option("--profile", fo.profile,
                   "DDS participant profile of every process (default: wingswarm.loopback, with "
                   "--hosts netns wingswarm.udp)");
+  fly->add_option("--secure", fo.secure_dir,
+                  "DDS Security: the folder made by scripts/swarm_pki.sh (default: off)")
+      ->check(CLI::ExistingDirectory);
   fly->add_flag("--no-report", fly_no_report, "merge and summarize only, no report");
   fly->add_flag("--no-progress", fly_no_progress, "no progress line");
 

@@ -11,6 +11,7 @@
 #include <exception>
 
 #include "gateway.hpp"
+#include "wingswarm/dds/security_options.hpp"
 #include "gateway_config.hpp"
 
 namespace {
@@ -29,12 +30,16 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 232));
   app.add_option("--stats-interval", stats_interval, "seconds between counter lines (0: never)")
       ->check(CLI::Range(0.0, 3600.0));
+  wingswarm::dds::SecuritySettings security;
+  wingswarm::dds::add_security_options(app, &security, "mocap_gateway");
   CLI11_PARSE(app, argc, argv);
 
   try {
     auto config = wingswarm::mocap::load_gateway_config(
         wingswarm::core::ConfigNode::load_file(config_file));
     if (domain >= 0) config.dds.domain_id = domain;
+    config.dds.secure_dir = security.dir;
+    config.dds.identity = security.identity;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     wingswarm::mocap::Gateway gateway(config);

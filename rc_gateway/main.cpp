@@ -10,6 +10,7 @@
 
 #include "rc_shared/uart_baud.hpp"
 #include "wingswarm/dds/participant.hpp"
+#include "wingswarm/dds/security_options.hpp"
 #include "wingswarm/rc/dds_link.hpp"
 #include "wingswarm/rc/gateway_runner.hpp"
 #include "wingswarm/rc/gateway_settings.hpp"
@@ -47,6 +48,8 @@ int main(int argc, char** argv) {
   app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--baud", baud, "serial rate [baud], overrides serial.baud");
+  wingswarm::dds::SecuritySettings security;
+  wingswarm::dds::add_security_options(app, &security, "rc_gateway<agent id>");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -64,11 +67,17 @@ int main(int argc, char** argv) {
 
     rc::RcGateway gateway(settings);
     rc::SerialPort serial(settings.serial_port, settings.baud);
-    wingswarm::dds::Participant participant(
-        {settings.domain_id, "rc_gateway_" + std::to_string(settings.agent_id), "",
-         settings.udp_only ? wingswarm::dds::Transport::kUdpOnly
-                           : wingswarm::dds::Transport::kDefault,
-         "", {}});
+    wingswarm::dds::ParticipantSettings ps;
+    ps.domain_id = settings.domain_id;
+    ps.name = "rc_gateway_" + std::to_string(settings.agent_id);
+    ps.transport = settings.udp_only ? wingswarm::dds::Transport::kUdpOnly
+                                     : wingswarm::dds::Transport::kDefault;
+    ps.partition = wingswarm::dds::plane_partition(settings.agent_id);
+    ps.security = security;
+    if (ps.security.enabled() && ps.security.identity.empty()) {
+      ps.security.identity = "rc_gateway" + std::to_string(settings.agent_id);
+    }
+    wingswarm::dds::Participant participant(ps);
 
     std::unique_ptr<rc::DdsLink> link;
     rc::LinkState last_state = rc::LinkState::kDisarmed;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "wingswarm/dds/security_options.hpp"
 #include "world_node.hpp"
 
 namespace {
@@ -48,6 +49,7 @@ int main(int argc, char** argv) {
                  "PLANE,START,SECONDS: no state of that plane published for SECONDS from START "
                  "(a body hidden from the cameras; repeatable)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  wingswarm::dds::add_security_options(app, &o.security, "sim_world");
   CLI11_PARSE(app, argc, argv);
   for (const std::string& d : dropouts) {
     wingswarm::sim::WorldOptions::Dropout x;

@@ -68,6 +68,7 @@ struct Inbox {
   std::deque<msg::Clock> ticks;
   std::uint64_t states_rejected = 0;            // malformed own states
   std::uint64_t plans_impostor = 0;             // plans under our id, or a second writer's
+  std::uint64_t plans_wrong_partition = 0;      // a plane's partition carrying another id's plan
   std::uint64_t plans_unknown = 0;              // plans under an id that is no plane of the swarm
   std::uint64_t plans_late = 0;                 // lockstep: stamps beyond the current tick
 };
@@ -146,7 +147,7 @@ class AgentNode {
 
  private:
   void on_state(const msg::State& m);
-  void on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info);
+  void on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info, core::AgentId partition);
   void on_clock(const msg::Clock& m);
   // Hands plans received to the agent (lockstep: only those stamped before `before`); swarm time
   // now [s].
@@ -173,6 +174,7 @@ class AgentNode {
   MessageChannel receive_;  // the receive path's added delay (real time)
   std::uint64_t plans_held_back_ = 0;
   std::uint64_t plan_copies_dropped_ = 0;  // copies of plans already held
+  std::uint64_t plans_old_ = 0;            // older than a plan held: late, or replayed
   std::uint32_t samples_sent_ = 0;         // trajectory samples written, copies included
   int copies_left_ = 0;
   std::optional<msg::Trajectory> copy_;
@@ -187,7 +189,9 @@ class AgentNode {
   std::unique_ptr<dds::Writer<msg::CommandPubSubType>> command_writer_;
   std::unique_ptr<dds::Writer<msg::StatusPubSubType>> status_writer_;
   std::unique_ptr<dds::Reader<msg::StatePubSubType>> state_reader_;
-  std::unique_ptr<dds::Reader<msg::TrajectoryPubSubType>> trajectory_reader_;
+  // One reader per plane, of that plane's partition: access control lets only that plane's agent
+  // write there. Our own partition's reader finds a second agent started under our id.
+  std::vector<std::unique_ptr<dds::Reader<msg::TrajectoryPubSubType>>> trajectory_readers_;
   std::unique_ptr<dds::Reader<msg::ClockPubSubType>> clock_reader_;
 };
 
@@ -228,6 +232,11 @@ AgentNode::AgentNode(const AgentOptions& o, const std::atomic<bool>& stop)
   ps.qos_file = o.qos_file;
   ps.profile = o.profile;
   ps.initial_peers = o.peers;
+  ps.partition = dds::plane_partition(o.id);
+  ps.security = o.security;
+  if (ps.security.enabled() && ps.security.identity.empty()) {
+    ps.security.identity = "agent" + std::to_string(o.id);
+  }
   participant_ = std::make_unique<dds::Participant>(ps);
   const char* traj = lockstep ? dds::profiles::kLockstepTrajectory : dds::profiles::kTrajectory;
   trajectory_writer_ = std::make_unique<dds::Writer<msg::TrajectoryPubSubType>>(
@@ -242,9 +251,15 @@ AgentNode::AgentNode(const AgentOptions& o, const std::atomic<bool>& stop)
       *participant_, dds::topics::kState,
       lockstep ? dds::profiles::kLockstepState : dds::profiles::kState,
       [this](const msg::State& m, const fdds::SampleInfo&) { on_state(m); });
-  trajectory_reader_ = std::make_unique<dds::Reader<msg::TrajectoryPubSubType>>(
-      *participant_, dds::topics::kTrajectory, traj,
-      [this](const msg::Trajectory& m, const fdds::SampleInfo& info) { on_plan(m, info); });
+  for (core::AgentId peer = 1; peer <= static_cast<core::AgentId>(config_.scenario.planes);
+       ++peer) {
+    trajectory_readers_.push_back(std::make_unique<dds::Reader<msg::TrajectoryPubSubType>>(
+        *participant_, dds::topics::kTrajectory, traj,
+        [this, peer](const msg::Trajectory& m, const fdds::SampleInfo& info) {
+          on_plan(m, info, peer);
+        },
+        dds::plane_partition(peer)));
+  }
   if (lockstep) {
     clock_reader_ = std::make_unique<dds::Reader<msg::ClockPubSubType>>(
         *participant_, dds::topics::kClock, dds::profiles::kClock,
@@ -266,19 +281,22 @@ void AgentNode::on_state(const msg::State& m) {
   inbox_.changed.notify_all();
 }
 
-void AgentNode::on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info) {
+void AgentNode::on_plan(const msg::Trajectory& m, const fdds::SampleInfo& info,
+                        core::AgentId partition) {
   const core::AgentId peer = m.agent_id();
-  if (peer == agent_->id()) {
-    // Our own writer's samples come back to our reader; anyone else's under our id is an impostor.
-    if (info.publication_handle != trajectory_writer_->handle()) {
-      std::lock_guard<std::mutex> lock(inbox_.mutex);
-      ++inbox_.plans_impostor;
-    }
+  std::lock_guard<std::mutex> lock(inbox_.mutex);
+  if (partition == agent_->id()) {
+    // Our own writer's samples come back; anyone else's in our partition is an impostor.
+    if (info.publication_handle != trajectory_writer_->handle()) ++inbox_.plans_impostor;
     return;
   }
-  std::lock_guard<std::mutex> lock(inbox_.mutex);
   if (peer < 1 || peer > static_cast<core::AgentId>(config_.scenario.planes)) {
     ++inbox_.plans_unknown;  // not a plane of this swarm
+    return;
+  }
+  if (peer != partition) {
+    // Plane `partition`'s writer (the only one access control admits there) speaking for another.
+    ++inbox_.plans_wrong_partition;
     return;
   }
   const double now = steady_seconds();
@@ -331,11 +349,12 @@ void AgentNode::drain_plans(double before, double now) {
       ++plans_off_time_;
       continue;
     }
-    // A second copy of a plan already held is counted by the link, and goes no further.
-    if (!peers_.on_plan(p.agent_id, p.sequence, p.stamp, a.count)) {
-      ++plan_copies_dropped_;
-      continue;
-    }
+    // A copy of the plan held is counted by the link and goes no further; so does an older plan
+    // (late, or replayed by someone who captured it).
+    const PeerLinks::Arrival arrival = peers_.on_plan(p.agent_id, p.sequence, p.stamp, a.count);
+    if (arrival == PeerLinks::Arrival::kCopy) ++plan_copies_dropped_;
+    if (arrival == PeerLinks::Arrival::kOld) ++plans_old_;
+    if (arrival != PeerLinks::Arrival::kNew) continue;
     agent_->receive(p);
   }
 }
@@ -367,7 +386,7 @@ void AgentNode::publish_status(double now, bool ready) {
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     rejected = inbox_.states_rejected + inbox_.plans_impostor + inbox_.plans_unknown +
-               plans_off_time_;
+               inbox_.plans_wrong_partition + plans_off_time_;
   }
   status_writer_->write(make_status(*agent_, now, last_outcome_ ? &*last_outcome_ : nullptr, peers_,
                                     published_, rejected, failsafe_cycles_, quality_, ready));
@@ -393,13 +412,20 @@ void AgentNode::log_peer_links(double now) {
 
 bool AgentNode::discovered() const {
   const int peers = config_.scenario.planes - 1;
-  // Every peer's trajectory writer matched with our reader and its reader with our writer (the
-  // participants, not the endpoints: our own endpoints match each other, and the world reads
-  // plans too), and the world's state, clock and command ends.
-  const auto writers = trajectory_reader_->matched_participants();
+  // Every peer's trajectory writer matched with our reader of its partition, and that peer's
+  // reader with our writer (participants, not endpoints: the world reads plans too), and the
+  // world's state, clock and command ends.
   const auto readers = trajectory_writer_->matched_participants();
   int both = 0;
-  for (const auto& p : writers) both += readers.count(p) != 0 ? 1 : 0;
+  for (std::size_t i = 0; i < trajectory_readers_.size(); ++i) {
+    if (static_cast<core::AgentId>(i + 1) == agent_->id()) continue;
+    for (const auto& p : trajectory_readers_[i]->matched_participants()) {
+      if (readers.count(p) != 0) {
+        ++both;
+        break;
+      }
+    }
+  }
   return both >= peers && state_reader_->matched_writers() >= 1 &&
          command_writer_->matched_readers() >= 1 &&
          (clock_reader_ == nullptr || clock_reader_->matched_writers() >= 1);
@@ -623,10 +649,11 @@ int AgentNode::run() {
   run_.flush();
   if (run_.enabled()) {
     const AgentStats s = agent_->stats();
-    std::uint64_t impostors = 0, states_rejected = 0, unknown = 0;
+    std::uint64_t impostors = 0, states_rejected = 0, unknown = 0, wrong_partition = 0;
     {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       impostors = inbox_.plans_impostor;
+      wrong_partition = inbox_.plans_wrong_partition;
       unknown = inbox_.plans_unknown;
       states_rejected = inbox_.states_rejected;
     }
@@ -637,7 +664,8 @@ int AgentNode::run() {
       << "\ndeadline_stops: " << s.deadline_stops << "\nplans_published: " << published_
       << "\nplans_received: " << s.plans_received << "\nplans_rejected: " << s.plans_rejected
       << "\nplans_off_time: " << plans_off_time_ << "\nplans_impostor: " << impostors
-      << "\nplans_unknown_id: " << unknown
+      << "\nplans_unknown_id: " << unknown << "\nplans_wrong_partition: " << wrong_partition
+      << "\nplans_old: " << plans_old_
       << "\nstates_rejected: " << states_rejected
       << "\nfailsafe_cycles: " << failsafe_cycles_ << "\nsolve_wall_max: " << s.solve_wall_max
       << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0)

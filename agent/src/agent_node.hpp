@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "wingswarm/core/swarm_types.hpp"
+#include "wingswarm/dds/security.hpp"
 
 namespace wingswarm::agent {
 
@@ -33,6 +34,7 @@ struct AgentOptions {
   std::string profile = "wingswarm.default";  ///< participant profile (transports)
   std::vector<std::string> peers;    ///< initial peers (IPv4); empty: the profile's
   std::string qos_file;              ///< empty: the project's profiles
+  dds::SecuritySettings security;    ///< DDS Security; identity empty: agent<id>
   ClockMode clock = ClockMode::kReal;
   double epoch = 0.0;                ///< real time: swarm time = system clock - epoch [s]
   std::string out_dir;               ///< this agent's run-folder tables; empty: none

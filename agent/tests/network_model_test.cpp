@@ -16,10 +16,11 @@ TEST(PeerLinks, SampleGapsAreTheLinksLossAndPlanGapsThePlansMissed) {
   PeerLinks links;
   // Each plan sent twice (send counts 1 2 | 3 4 | ...); plan 2's second copy and both of plan 3's
   // are lost.
-  EXPECT_TRUE(links.on_plan(2, 1, 10.0, 1));
-  EXPECT_FALSE(links.on_plan(2, 1, 10.0, 2));  // the copy: counted, not handed on
-  EXPECT_TRUE(links.on_plan(2, 2, 10.2, 3));
-  EXPECT_TRUE(links.on_plan(2, 4, 10.6, 7));
+  EXPECT_EQ(links.on_plan(2, 1, 10.0, 1), PeerLinks::Arrival::kNew);
+  // The copy: counted, not handed on.
+  EXPECT_EQ(links.on_plan(2, 1, 10.0, 2), PeerLinks::Arrival::kCopy);
+  EXPECT_EQ(links.on_plan(2, 2, 10.2, 3), PeerLinks::Arrival::kNew);
+  EXPECT_EQ(links.on_plan(2, 4, 10.6, 7), PeerLinks::Arrival::kNew);
   const PeerLink* l = links.link(2);
   ASSERT_NE(l, nullptr);
   EXPECT_EQ(l->received, 4u);
@@ -29,15 +30,28 @@ TEST(PeerLinks, SampleGapsAreTheLinksLossAndPlanGapsThePlansMissed) {
   EXPECT_EQ(l->plans_missed, 1u);  // plan 3
   EXPECT_DOUBLE_EQ(l->plan_loss(), 1.0 / 4.0);
   // Plan 3 arrives late: reordered, not lost, and older than the plan held.
-  EXPECT_FALSE(links.on_plan(2, 3, 10.4, 5));
+  EXPECT_EQ(links.on_plan(2, 3, 10.4, 5), PeerLinks::Arrival::kOld);
   EXPECT_EQ(l->missed, 2u);
   EXPECT_EQ(l->out_of_order, 1u);
   EXPECT_EQ(l->plans_missed, 0u);
   EXPECT_DOUBLE_EQ(l->newest_stamp, 10.6);  // a late plan does not make the peer fresher
   EXPECT_DOUBLE_EQ(l->age(11.0), 11.0 - 10.6);
   // The current plan published again after a failed solve (same number, a newer stamp) is new.
-  EXPECT_TRUE(links.on_plan(2, 4, 10.8, 8));
+  EXPECT_EQ(links.on_plan(2, 4, 10.8, 8), PeerLinks::Arrival::kNew);
   EXPECT_EQ(links.link(3), nullptr);
+}
+
+TEST(PeerLinks, AReplayedPlanIsOldAndCounted) {
+  PeerLinks links;
+  ASSERT_EQ(links.on_plan(1, 7, 20.0, 13), PeerLinks::Arrival::kNew);
+  ASSERT_EQ(links.on_plan(1, 8, 20.2, 15), PeerLinks::Arrival::kNew);
+  // Captured plan 7 sent again, by its own sender's key, under a newer send count: still old.
+  EXPECT_EQ(links.on_plan(1, 7, 20.0, 16), PeerLinks::Arrival::kOld);
+  // Plan 8 re-sent with a forged older stamp: old too; its true copy is a copy.
+  EXPECT_EQ(links.on_plan(1, 8, 19.9, 17), PeerLinks::Arrival::kOld);
+  EXPECT_EQ(links.on_plan(1, 8, 20.2, 18), PeerLinks::Arrival::kCopy);
+  EXPECT_EQ(links.link(1)->old, 2u);
+  EXPECT_DOUBLE_EQ(links.link(1)->newest_stamp, 20.2);
 }
 
 TEST(MessageChannel, DrawsAreSeededAndFollowTheSettings) {

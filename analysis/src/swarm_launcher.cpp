@@ -489,6 +489,10 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     }
     return lab->inside(host, argv);
   };
+  if (!options.secure_dir.empty()) {
+    common.push_back("--secure");
+    common.push_back(fs::absolute(options.secure_dir).string());
+  }
   if (options.clock == "real") {
     common.push_back("--epoch");
     common.push_back(std::to_string(static_cast<long long>(epoch)));

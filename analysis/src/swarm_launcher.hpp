@@ -28,6 +28,8 @@ struct FlyOptions {
   std::string hosts = "local";
   /// netns only: discovery by multicast (true) or by initial peers with multicast blocked.
   bool multicast = true;
+  /// DDS Security folder (scripts/swarm_pki.sh) for the world and every agent; empty: off.
+  std::string secure_dir;
   std::string agent_exe, world_exe;  ///< empty: beside this program (build tree)
   bool progress = true;            ///< a progress line on the terminal
   double stop_timeout = 2.0;       ///< a process not gone this long after SIGTERM is killed [s]

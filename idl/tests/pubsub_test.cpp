@@ -25,7 +25,7 @@ int test_domain() { return 100 + static_cast<int>(getpid() % 100); }
 [[noreturn]] void run_publisher(int domain, Transport transport, double seconds) {
   int code = 0;
   try {
-    Participant participant({domain, "pubsub_test_writer", "", transport, "", {}});
+    Participant participant({domain, "pubsub_test_writer", "", transport, "", {}, {}, {}});
     Writer<msg::StatePubSubType> writer(participant, topics::kState, profiles::kState);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     for (std::uint64_t frame = 0; std::chrono::steady_clock::now() < end; ++frame) {
@@ -54,7 +54,7 @@ void receive_states(Transport transport) {
   int good = 0;
   std::uint64_t last_frame = 0;
   {
-    Participant participant({domain, "pubsub_test_reader", "", transport, "", {}});
+    Participant participant({domain, "pubsub_test_reader", "", transport, "", {}, {}, {}});
     Reader<msg::StatePubSubType> reader(
         participant, topics::kState, profiles::kState,
         [&](const msg::State& m, const eprosima::fastdds::dds::SampleInfo&) {
@@ -83,7 +83,7 @@ TEST(PubSub, StateSamplesCrossProcessesOverUdpOnly) { receive_states(Transport::
 
 TEST(PubSub, BadDomainIdIsAClearError) {
   try {
-    Participant p({400, "bad", "", Transport::kDefault, "", {}});
+    Participant p({400, "bad", "", Transport::kDefault, "", {}, {}, {}});
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("400"), std::string::npos);
@@ -92,7 +92,7 @@ TEST(PubSub, BadDomainIdIsAClearError) {
 
 TEST(PubSub, MissingQosFileIsAClearError) {
   try {
-    Participant p({1, "bad", "/nonexistent/profiles.xml", Transport::kDefault, "", {}});
+    Participant p({1, "bad", "/nonexistent/profiles.xml", Transport::kDefault, "", {}, {}, {}});
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/profiles.xml"), std::string::npos);
@@ -103,12 +103,12 @@ TEST(PubSub, MatchedParticipantsLeaveTheOwnEndpointsOut) {
   // GIVEN a participant with a trajectory writer and reader (which match each other), and two
   // others each with one of them
   const int domain = 200 + static_cast<int>(getpid() % 30);  // apart from the other tests'
-  Participant a({domain, "pubsub_test_a", "", Transport::kUdpOnly, "", {}});
+  Participant a({domain, "pubsub_test_a", "", Transport::kUdpOnly, "", {}, {}, {}});
   Writer<msg::TrajectoryPubSubType> a_writer(a, topics::kTrajectory, profiles::kTrajectory);
   Reader<msg::TrajectoryPubSubType> a_reader(a, topics::kTrajectory, profiles::kTrajectory, {});
-  Participant b({domain, "pubsub_test_b", "", Transport::kUdpOnly, "", {}});
+  Participant b({domain, "pubsub_test_b", "", Transport::kUdpOnly, "", {}, {}, {}});
   Reader<msg::TrajectoryPubSubType> b_reader(b, topics::kTrajectory, profiles::kTrajectory, {});
-  Participant c({domain, "pubsub_test_c", "", Transport::kUdpOnly, "", {}});
+  Participant c({domain, "pubsub_test_c", "", Transport::kUdpOnly, "", {}, {}, {}});
   Writer<msg::TrajectoryPubSubType> c_writer(c, topics::kTrajectory, profiles::kTrajectory);
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while ((a_writer.matched_readers() < 2 || a_reader.matched_writers() < 2) &&

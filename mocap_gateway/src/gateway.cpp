@@ -12,10 +12,20 @@
 
 namespace wingswarm::mocap {
 
+dds::ParticipantSettings participant_settings(const DdsSettings& s) {
+  dds::ParticipantSettings ps;
+  ps.domain_id = s.domain_id;
+  ps.name = s.participant_name;
+  ps.qos_file = s.qos_file;
+  ps.transport = s.udp_only ? dds::Transport::kUdpOnly : dds::Transport::kDefault;
+  ps.partition = dds::kMocapPartition;
+  ps.security = {s.secure_dir, s.identity.empty() ? "mocap_gateway" : s.identity};
+  return ps;
+}
+
 struct Gateway::Dds {
   explicit Dds(const DdsSettings& s)
-      : participant({s.domain_id, s.participant_name, s.qos_file,
-                     s.udp_only ? dds::Transport::kUdpOnly : dds::Transport::kDefault, "", {}}),
+      : participant(participant_settings(s)),
         writer(participant, dds::topics::kState, dds::profiles::kState) {}
   dds::Participant participant;
   dds::Writer<msg::StatePubSubType> writer;

@@ -52,6 +52,8 @@ struct DdsSettings {
   std::string qos_file;        ///< "" : the project's profiles
   bool udp_only = false;       ///< UDPv4 only (across namespaces and containers)
   std::string participant_name = "mocap_gateway";
+  std::string secure_dir;  ///< DDS Security folder (--secure, not in the YAML file); "": off
+  std::string identity;    ///< its identity; "": mocap_gateway
 };
 
 /// Axis convention of the stream and its placement in the world frame.

@@ -452,7 +452,7 @@ int GatewayProcess::stop(double timeout) {
 
 // ---------------------------------------------------------------------------------------------
 StateRecorder::StateRecorder(int domain)
-    : participant_({domain, "mocap_test_reader", "", dds::Transport::kDefault, "", {}}),
+    : participant_({domain, "mocap_test_reader", "", dds::Transport::kDefault, "", {}, {}, {}}),
       reader_(participant_, dds::topics::kState, dds::profiles::kState,
               [this](const msg::State& m, const eprosima::fastdds::dds::SampleInfo&) {
                 const auto s = dds::from_msg(m);

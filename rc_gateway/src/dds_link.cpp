@@ -45,7 +45,9 @@ DdsLink::DdsLink(dds::Participant& participant, core::AgentId agent_id, CommandC
                 }
                 ++received_;
                 if (on_command_) on_command_(*command);
-              }) {}
+              },
+              // This plane's partition only: access control admits only its agent there.
+              dds::plane_partition(agent_id)) {}
 
 bool DdsLink::publish(const LinkHealth& health) {
   const double now =

@@ -37,9 +37,15 @@ int test_domain() { return 150 + static_cast<int>(getpid() % 80); }
 [[noreturn]] void run_agents(int domain, double seconds) {
   int code = 4;
   try {
-    dds::Participant participant({domain, "rc_dds_link_test_agents", "", dds::Transport::kDefault, "", {}});
+    // Plane 7's agent (its partition), and plane 8's claiming to command plane 7.
+    dds::Participant participant({domain, "rc_dds_link_test_agents", "", dds::Transport::kDefault,
+                                  "", {}, dds::plane_partition(7), {}});
     dds::Writer<msg::CommandPubSubType> writer(participant, dds::topics::kCommand,
                                                dds::profiles::kCommand);
+    dds::Participant other({domain, "rc_dds_link_test_other", "", dds::Transport::kDefault, "", {},
+                            dds::plane_partition(8), {}});
+    dds::Writer<msg::CommandPubSubType> other_writer(other, dds::topics::kCommand,
+                                                     dds::profiles::kCommand);
     std::atomic<bool> seen{false};
     dds::Reader<msg::RcLinkHealthPubSubType> reader(
         participant, dds::topics::kRcLinkHealth, dds::profiles::kRcLinkHealth,
@@ -61,6 +67,10 @@ int test_domain() { return 150 + static_cast<int>(getpid() % 80); }
         c.armed = true;
         c.mode = core::CommandMode::kTracking;
         writer.write(dds::to_msg(c));
+        if (id == 7) {
+          c.aileron = 0.9;  // never forwarded: plane 8's partition is not plane 7's
+          other_writer.write(dds::to_msg(c));
+        }
       }
       next += std::chrono::milliseconds(20);  // the agents' 50 Hz command rate
       std::this_thread::sleep_until(next);
@@ -84,7 +94,7 @@ TEST(RcDdsLink, ForwardsOnlyItsPlanesCommandsAndPublishesLinkHealth) {
   int status = -1;
   {
     dds::Participant participant(
-        {domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault, "", {}});
+        {domain, "rc_dds_link_test_gateway", "", dds::Transport::kDefault, "", {}, {}, {}});
     DdsLink link(participant, 7, [&](const core::ActuatorCommand& c) {
       std::lock_guard<std::mutex> lock(mutex);
       got.push_back(c);

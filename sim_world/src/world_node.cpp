@@ -15,6 +15,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -50,9 +51,10 @@ class WorldNode {
   int run();
 
  private:
-  void on_command(const msg::Command& m);
-  void on_status(const msg::Status& m);
-  void on_plan(const msg::Trajectory& m);
+  // Samples of plane `plane`'s partition (access control admits only that plane's agent there).
+  void on_command(const msg::Command& m, const fdds::SampleInfo& info, std::uint32_t plane);
+  void on_status(const msg::Status& m, std::uint32_t plane);
+  void on_plan(const msg::Trajectory& m, std::uint32_t plane);
   bool wait_until_ready();
   void publish_states(double flown);  // flown: time since the start [s]
   void progress(double t, double t_end);
@@ -71,14 +73,17 @@ class WorldNode {
   std::vector<bool> active_;           // lockstep: still answering
   std::vector<int> rc_state_;          // 0 armed, 1 hold, 2 failsafe (real time)
   std::uint64_t commands_rejected_ = 0, statuses_rejected_ = 0;
+  std::uint64_t samples_wrong_partition_ = 0;  // a plane's partition carrying another id
+  std::map<std::uint32_t, std::set<fdds::InstanceHandle_t>> command_writers_;  // per plane
   std::map<std::uint32_t, std::pair<std::uint32_t, double>> latest_plan_;  // plane -> (number, stamp)
   double progress_printed_ = -1e9;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::Writer<msg::StatePubSubType>> state_writer_;
   std::unique_ptr<dds::Writer<msg::ClockPubSubType>> clock_writer_;
-  std::unique_ptr<dds::Reader<msg::CommandPubSubType>> command_reader_;
-  std::unique_ptr<dds::Reader<msg::StatusPubSubType>> status_reader_;
-  std::unique_ptr<dds::Reader<msg::TrajectoryPubSubType>> plan_reader_;
+  // One reader per plane and topic, of that plane's partition.
+  std::vector<std::unique_ptr<dds::Reader<msg::CommandPubSubType>>> command_readers_;
+  std::vector<std::unique_ptr<dds::Reader<msg::StatusPubSubType>>> status_readers_;
+  std::vector<std::unique_ptr<dds::Reader<msg::TrajectoryPubSubType>>> plan_readers_;
 };
 
 agent::SwarmConfig load(const WorldOptions& o) {
@@ -114,6 +119,9 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
   ps.qos_file = o.qos_file;
   ps.profile = o.profile;
   ps.initial_peers = o.peers;
+  ps.partition = dds::kWorldPartition;
+  ps.security = o.security;
+  if (ps.security.enabled() && ps.security.identity.empty()) ps.security.identity = "sim_world";
   participant_ = std::make_unique<dds::Participant>(ps);
   state_writer_ = std::make_unique<dds::Writer<msg::StatePubSubType>>(
       *participant_, dds::topics::kState,
@@ -122,21 +130,30 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
     clock_writer_ = std::make_unique<dds::Writer<msg::ClockPubSubType>>(
         *participant_, dds::topics::kClock, dds::profiles::kClock);
   }
-  command_reader_ = std::make_unique<dds::Reader<msg::CommandPubSubType>>(
-      *participant_, dds::topics::kCommand,
-      lockstep_ ? dds::profiles::kLockstepCommand : dds::profiles::kCommand,
-      [this](const msg::Command& m, const fdds::SampleInfo&) { on_command(m); });
-  status_reader_ = std::make_unique<dds::Reader<msg::StatusPubSubType>>(
-      *participant_, dds::topics::kStatus,
-      lockstep_ ? dds::profiles::kLockstepStatus : dds::profiles::kStatus,
-      [this](const msg::Status& m, const fdds::SampleInfo&) { on_status(m); });
-  plan_reader_ = std::make_unique<dds::Reader<msg::TrajectoryPubSubType>>(
-      *participant_, dds::topics::kTrajectory,
-      lockstep_ ? dds::profiles::kLockstepTrajectory : dds::profiles::kTrajectory,
-      [this](const msg::Trajectory& m, const fdds::SampleInfo&) { on_plan(m); });
+  for (std::uint32_t plane = 1; plane <= agents_.size(); ++plane) {
+    const std::string partition = dds::plane_partition(plane);
+    command_readers_.push_back(std::make_unique<dds::Reader<msg::CommandPubSubType>>(
+        *participant_, dds::topics::kCommand,
+        lockstep_ ? dds::profiles::kLockstepCommand : dds::profiles::kCommand,
+        [this, plane](const msg::Command& m, const fdds::SampleInfo& info) {
+          on_command(m, info, plane);
+        },
+        partition));
+    status_readers_.push_back(std::make_unique<dds::Reader<msg::StatusPubSubType>>(
+        *participant_, dds::topics::kStatus,
+        lockstep_ ? dds::profiles::kLockstepStatus : dds::profiles::kStatus,
+        [this, plane](const msg::Status& m, const fdds::SampleInfo&) { on_status(m, plane); },
+        partition));
+    plan_readers_.push_back(std::make_unique<dds::Reader<msg::TrajectoryPubSubType>>(
+        *participant_, dds::topics::kTrajectory,
+        lockstep_ ? dds::profiles::kLockstepTrajectory : dds::profiles::kTrajectory,
+        [this, plane](const msg::Trajectory& m, const fdds::SampleInfo&) { on_plan(m, plane); },
+        partition));
+  }
 }
 
-void WorldNode::on_command(const msg::Command& m) {
+void WorldNode::on_command(const msg::Command& m, const fdds::SampleInfo& info,
+                           std::uint32_t plane) {
   std::string why;
   const std::optional<core::ActuatorCommand> c = dds::from_msg(m, &why);
   std::lock_guard<std::mutex> lock(mutex_);
@@ -144,6 +161,11 @@ void WorldNode::on_command(const msg::Command& m) {
     ++commands_rejected_;
     return;
   }
+  if (c->agent_id != plane) {
+    ++samples_wrong_partition_;
+    return;
+  }
+  command_writers_[plane].insert(info.publication_handle);
   AgentInbox& a = agents_[c->agent_id - 1];
   if (a.command && c->stamp < a.command->stamp) return;  // reordered, older
   a.command = *c;
@@ -151,11 +173,15 @@ void WorldNode::on_command(const msg::Command& m) {
   changed_.notify_all();
 }
 
-void WorldNode::on_status(const msg::Status& m) {
+void WorldNode::on_status(const msg::Status& m, std::uint32_t plane) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (m.agent_id() < 1 || m.agent_id() > agents_.size() ||
       !std::isfinite(dds::from_msg_time(m.stamp()))) {
     ++statuses_rejected_;
+    return;
+  }
+  if (m.agent_id() != plane) {
+    ++samples_wrong_partition_;
     return;
   }
   AgentInbox& a = agents_[m.agent_id() - 1];
@@ -176,8 +202,8 @@ void WorldNode::on_status(const msg::Status& m) {
   changed_.notify_all();
 }
 
-void WorldNode::on_plan(const msg::Trajectory& m) {
-  if (lockstep_) return;  // virtual time: no latency to measure
+void WorldNode::on_plan(const msg::Trajectory& m, std::uint32_t plane) {
+  if (lockstep_ || m.agent_id() != plane) return;  // virtual time: no latency to measure
   const double now = system_seconds() - options_.epoch;
   const double stamp = dds::from_msg_time(m.stamp());
   std::lock_guard<std::mutex> lock(mutex_);
@@ -350,6 +376,7 @@ int WorldNode::run() {
 void WorldNode::write_summary(double flown, double wall) {
   const WorldTotals w = world_.totals();
   auto finite = [](double v) { return std::isfinite(v) ? v : -1.0; };
+  std::lock_guard<std::mutex> lock(mutex_);  // the readers' counters and rows
   std::ostringstream o;
   o.precision(8);
   o << "scenario: " << config_.scenario.name << "\nplanes: " << config_.scenario.planes
@@ -360,17 +387,17 @@ void WorldNode::write_summary(double flown, double wall) {
     << "\nmin_part_distance: " << finite(w.min_part_distance) << "\ncollisions: " << w.collisions
     << "\nhull_contacts: " << w.hull_contacts << "\npair_crossings: " << w.pair_crossings
     << "\ncommands_rejected: " << commands_rejected_ << "\nstatuses_rejected: " << statuses_rejected_
-    << "\nplanes_detail:\n";
+    << "\nsamples_wrong_partition: " << samples_wrong_partition_
+    << "\nsecurity: " << (options_.security.enabled() ? "on" : "off") << "\nplanes_detail:\n";
   for (int i = 0; i < world_.planes(); ++i) {
     o << "  - id: " << i + 1 << "\n    altitude_violations: " << world_.fence(i).altitude_violations()
       << "\n    geofence_violations: " << world_.fence(i).horizontal_violations()
       << "\n    time_outside: " << world_.fence(i).time_outside()
-      << "\n    down: " << (world_.down(i) ? "true" : "false") << "\n";
+      << "\n    down: " << (world_.down(i) ? "true" : "false")
+      << "\n    command_writers: " << command_writers_[static_cast<std::uint32_t>(i + 1)].size()
+      << "\n";
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    run_.flush();
-  }
+  run_.flush();
   run_.write_file("world_summary.yaml", o.str());
   std::printf("wingswarm-world: flew %.1f s in %.1f s; collisions %llu, minimum distance %.3f m\n",
               flown, wall, static_cast<unsigned long long>(w.collisions), w.min_distance);

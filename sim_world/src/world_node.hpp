@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "wingswarm/dds/security.hpp"
+
 namespace wingswarm::sim {
 
 enum class WorldClock { kReal, kLockstep };
@@ -25,6 +27,7 @@ struct WorldOptions {
   std::string profile = "wingswarm.default";
   std::vector<std::string> peers;    ///< initial peers (IPv4); empty: the profile's
   std::string qos_file;
+  dds::SecuritySettings security;   ///< DDS Security; identity empty: sim_world
   WorldClock clock = WorldClock::kReal;
   double epoch = 0.0;               ///< real time: swarm time = system clock - epoch [s]
   std::string out_dir;              ///< run folder; empty: none

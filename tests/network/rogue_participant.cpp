@@ -89,7 +89,13 @@ int main(int argc, char** argv) {
   type.register_type(participant);
   fdds::Topic* topic =
       participant->create_topic("rt/wingswarm/trajectory", type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-  fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  // In every plane's partition (as no participant of the swarm may be), and the default one.
+  fdds::PublisherQos pubqos = fdds::PUBLISHER_QOS_DEFAULT;
+  for (int plane = 1; plane <= 9; ++plane) {
+    pubqos.partition().push_back(("plane" + std::to_string(plane)).c_str());
+  }
+  pubqos.partition().push_back("");
+  fdds::Publisher* publisher = participant->create_publisher(pubqos);
   fdds::DataWriterQos wqos = fdds::DATAWRITER_QOS_DEFAULT;
   wqos.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
   wqos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;

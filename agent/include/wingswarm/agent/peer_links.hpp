@@ -18,6 +18,7 @@ struct PeerLink {
   std::uint64_t received = 0;      ///< samples received (every copy)
   std::uint64_t missed = 0;        ///< samples the peer sent that did not arrive (count gaps)
   std::uint64_t out_of_order = 0;  ///< samples older than one already received
+  std::uint64_t old = 0;           ///< samples of a plan number below the newest (late, replayed)
   std::uint64_t plans = 0;         ///< distinct plans received
   std::uint64_t plans_missed = 0;  ///< plan numbers skipped: not one copy arrived
   std::uint32_t last_count = 0;    ///< the peer's send count of the newest sample
@@ -38,9 +39,16 @@ struct PeerLink {
 
 class PeerLinks {
  public:
+  /// What a received sample is, judged on its plan number and publication stamp.
+  enum class Arrival {
+    kNew,   ///< a newer plan than any held: to be used
+    kCopy,  ///< a copy of the newest plan (plan_copies): dropped
+    kOld,   ///< older than one already received (late, or replayed): dropped
+  };
+
   /// One sample received from `peer`: its plan number, publication stamp and the peer's count of
-  /// samples sent. Returns false for a copy of a plan already received (to be dropped).
-  bool on_plan(core::AgentId peer, std::uint32_t sequence, double stamp, std::uint32_t count) {
+  /// samples sent.
+  Arrival on_plan(core::AgentId peer, std::uint32_t sequence, double stamp, std::uint32_t count) {
     PeerLink& l = links_[peer];
     l.id = peer;
     ++l.received;
@@ -49,7 +57,7 @@ class PeerLinks {
       l.last_sequence = sequence;
       l.newest_stamp = stamp;
       l.plans = 1;
-      return true;
+      return Arrival::kNew;
     }
     if (count > l.last_count) {
       l.missed += count - l.last_count - 1;
@@ -59,22 +67,27 @@ class PeerLinks {
       ++l.out_of_order;
       if (l.missed > 0) --l.missed;
     }
-    bool fresh = true;
+    Arrival a = Arrival::kNew;
     if (sequence > l.last_sequence) {
       l.plans_missed += sequence - l.last_sequence - 1;
       l.last_sequence = sequence;
       ++l.plans;
     } else if (sequence == l.last_sequence) {
-      fresh = stamp > l.newest_stamp;  // the same plan published again after a failed solve
+      // The same plan number again: a copy, or the plan published anew after a failed solve
+      // (a newer stamp), or an older publication of it replayed.
+      if (stamp == l.newest_stamp) a = Arrival::kCopy;
+      else if (stamp < l.newest_stamp) a = Arrival::kOld;
+      if (a == Arrival::kOld) ++l.old;
     } else {
-      fresh = false;  // an older plan, late
+      a = Arrival::kOld;  // an older plan: late, or replayed
+      ++l.old;
       if (l.plans_missed > 0) {
         --l.plans_missed;
         ++l.plans;
       }
     }
     if (stamp > l.newest_stamp) l.newest_stamp = stamp;
-    return fresh;
+    return a;
   }
   std::vector<PeerLink> links() const {
     std::vector<PeerLink> out;

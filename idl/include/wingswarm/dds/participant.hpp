@@ -5,6 +5,7 @@
 // destructor, in reverse order.
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -27,6 +28,7 @@
 #include <vector>
 
 #include "wingswarm/dds/qos.hpp"
+#include "wingswarm/dds/security.hpp"
 
 namespace wingswarm::dds {
 
@@ -41,7 +43,16 @@ struct ParticipantSettings {
   /// IPv4 addresses where peers' participants may be (discovery without multicast): replaces the
   /// profile's initial peers; each address is tried for the first participant ids on its host.
   std::vector<std::string> initial_peers;
+  /// The partition of every writer of this participant (plane_partition(i), kWorldPartition, ...);
+  /// empty: the default partition only. Without security the writers are in the default partition
+  /// too, so that plain DDS tools (ROS 2's, Fast DDS's) still see them.
+  std::string partition;
+  SecuritySettings security;
 };
+
+/// Sets the DDS Security properties of `qos` from `security` (nothing if it is off).
+/// @throws std::invalid_argument naming the file that is missing or unreadable.
+void apply_security(const SecuritySettings& security, eprosima::fastdds::dds::DomainParticipantQos* qos);
 
 /// One DDS domain participant with one publisher and one subscriber, and the topics it uses.
 class Participant {
@@ -58,7 +69,10 @@ class Participant {
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
   eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
+  /// The subscriber of every partition (and of the default one): for samples of any plane.
   eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
+  /// A subscriber of one partition only (created on first use): for one plane's samples.
+  eprosima::fastdds::dds::Subscriber* subscriber(const std::string& partition);
   const ParticipantSettings& settings() const { return settings_; }
 
  private:
@@ -68,6 +82,7 @@ class Participant {
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::mutex mutex_;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, eprosima::fastdds::dds::Subscriber*> partition_subscribers_;
 };
 
 /// A typed data writer. PubSubType is a fastddsgen TopicDataType (e.g. msg::StatePubSubType).
@@ -127,16 +142,19 @@ class Reader {
   using Sample = typename PubSubType::type;
   using Callback = std::function<void(const Sample&, const eprosima::fastdds::dds::SampleInfo&)>;
 
+  /// @param partition empty: samples of every partition; else that partition's only.
   Reader(Participant& participant, const std::string& topic_name, const std::string& profile,
-         Callback on_sample)
-      : participant_(participant), listener_(std::move(on_sample)) {
+         Callback on_sample, const std::string& partition = {})
+      : subscriber_(partition.empty() ? participant.subscriber()
+                                      : participant.subscriber(partition)),
+        listener_(std::move(on_sample)) {
     auto* topic = participant.topic(topic_name,
                                     eprosima::fastdds::dds::TypeSupport(new PubSubType()));
-    reader_ = create_reader(participant.subscriber(), topic, profile, &listener_);
+    reader_ = create_reader(subscriber_, topic, profile, &listener_);
   }
   ~Reader() {
     reader_->set_listener(nullptr);
-    participant_.subscriber()->delete_datareader(reader_);
+    subscriber_->delete_datareader(reader_);
   }
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
@@ -178,7 +196,7 @@ class Reader {
     Callback callback_;
   };
 
-  Participant& participant_;
+  eprosima::fastdds::dds::Subscriber* subscriber_;
   Listener listener_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
 };
