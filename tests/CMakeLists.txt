@@ -40,6 +40,20 @@ if(TARGET tests_netns_flight_test)
     WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>")
 endif()
 
+# DDS Security: the swarm with scripts/swarm_pki.sh's PKI, and intruders of every kind.
+add_executable(secure_intruder network/secure_intruder.cpp)
+target_link_libraries(secure_intruder PRIVATE wingswarm::dds wingswarm::warnings)
+wingswarm_add_gtest(NAME tests_secure_flight_test LABEL network TIMEOUT 600
+  SOURCES network/secure_flight_test.cpp LIBS wingswarm::analysis)
+if(TARGET tests_secure_flight_test)
+  add_dependencies(tests_secure_flight_test wingswarm-agent wingswarm-world secure_intruder)
+  target_compile_definitions(tests_secure_flight_test PRIVATE
+    WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
+    WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
+    WINGSWARM_INTRUDER="$<TARGET_FILE:secure_intruder>"
+    WINGSWARM_PKI_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/swarm_pki.sh")
+endif()
+
 # Docker flight (docker_swarm.sh)
 # The swarm in containers, 30 s box twice (no loss, 20 % plan loss); starts its own dockerd when
 # none runs. Needs root and the Debian packages docker.io, docker-compose, mmdebstrap.
