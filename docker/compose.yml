@@ -12,6 +12,8 @@
 #   WINGSWARM_EPOCH            swarm time = system clock - epoch [s, integer Unix time]
 #   WINGSWARM_NET              first three octets of the network's /24: world .10, agent i .(10 + i)
 #   WINGSWARM_AGENT_ADDRESSES  every agent's address in id order, comma-separated
+#   WINGSWARM_PKI              DDS Security folder on the host, mounted read-only at /wingswarm-pki
+#   WINGSWARM_SECURE           /wingswarm-pki with security on, empty without
 
 x-environment: &environment
   WINGSWARM_RUN: ${WINGSWARM_RUN:?run folder}
@@ -20,12 +22,14 @@ x-environment: &environment
   WINGSWARM_PROFILE: wingswarm.udp
   WINGSWARM_WORLD_ADDRESS: ${WINGSWARM_NET:?network}.10
   WINGSWARM_AGENT_ADDRESSES: ${WINGSWARM_AGENT_ADDRESSES:?agent addresses}
+  WINGSWARM_SECURE: ${WINGSWARM_SECURE:-}
 
 x-process: &process
   image: ${WINGSWARM_IMAGE:?image}
   volumes:
     - ${WINGSWARM_RUN}:${WINGSWARM_RUN}
     - ${WINGSWARM_CONFIG}:${WINGSWARM_CONFIG}:ro
+    - ${WINGSWARM_PKI:?security folder}:/wingswarm-pki:ro
   cap_add: [NET_ADMIN]
   stop_grace_period: 5s
 

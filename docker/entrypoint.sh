@@ -16,6 +16,7 @@
 #   WINGSWARM_WORLD_ADDRESS    the world's IPv4 address (loss rules)
 #   WINGSWARM_AGENT_ADDRESSES  every agent's IPv4 address in id order, comma-separated
 #   WINGSWARM_ID               agent: plane id, 1..planes
+#   WINGSWARM_SECURE           DDS Security folder (mounted read-only); empty: security off
 set -euo pipefail
 
 role=${1:-}
@@ -25,6 +26,7 @@ for v in WINGSWARM_RUN WINGSWARM_CONFIG WINGSWARM_EPOCH WINGSWARM_PROFILE \
 done
 common=(--config "$WINGSWARM_CONFIG" --profile "$WINGSWARM_PROFILE" --clock real
         --epoch "$WINGSWARM_EPOCH")
+if [ -n "${WINGSWARM_SECURE:-}" ]; then common+=(--secure "$WINGSWARM_SECURE"); fi
 case $role in
   world)
     host=0  # netloss: the world's host

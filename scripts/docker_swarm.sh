@@ -30,6 +30,8 @@
 #   --set KEY=VALUE     any setting of the scenario file (repeatable)
 #   --loss-plan P       network.loss_plan: peers' plans dropped at each agent, 0..1
 #   --loss-state P      network.loss_state: the world's state dropped at each agent, 0..1
+#   --secure DIR        DDS Security with the PKI in DIR (scripts/swarm_pki.sh), mounted read-only
+#                       into every container (never copied into the image or the run folder)
 #   --out DIR           run folder, new or empty (default runs/<UTC stamp>-docker-<scenario><N>)
 #   --build-dir DIR     take the executables from this CMake build folder as they are (default:
 #                       run scripts/setup.sh and build build/release first, as scripts/main.sh does)
@@ -47,6 +49,7 @@ fail() { echo "$me: $*" >&2; exit 1; }
 bad_usage() { echo "$me: $*" >&2; echo "$me: see --help" >&2; exit 2; }
 
 scenario='' planes='' duration='' seed='' config_file='' out='' build_dir='' keep_daemon=0
+secure=''
 sets=()
 while [ $# -gt 0 ]; do
   opt=$1
@@ -54,7 +57,7 @@ while [ $# -gt 0 ]; do
     -h|--help) usage; exit 0 ;;
     --keep-daemon) keep_daemon=1; shift; continue ;;
     --planes|--scenario|--duration|--seed|--config|--set|--loss-plan|--loss-state|--out|\
-    --build-dir)
+    --build-dir|--secure)
       [ $# -ge 2 ] || bad_usage "$opt needs a value"
       val=$2; shift 2 ;;
     *) bad_usage "unknown option '$opt'" ;;
@@ -89,6 +92,10 @@ while [ $# -gt 0 ]; do
     --build-dir)
       [ -d "$val" ] || bad_usage "--build-dir: no folder '$val'"
       build_dir=$(realpath "$val") ;;
+    --secure)
+      [ -f "$val/ca.pem" ] && [ -f "$val/governance.p7s" ] ||
+        bad_usage "--secure: '$val' holds no PKI (ca.pem, governance.p7s; scripts/swarm_pki.sh)"
+      secure=$(realpath "$val") ;;
   esac
 done
 if [ -z "$config_file" ]; then  # the main job's flight unless told otherwise
@@ -377,8 +384,11 @@ for i in $(seq 1 "$planes"); do
 done
 
 project=wingswarm-$$
+# Security off: an empty folder is mounted where the PKI would be (compose needs a source).
+mkdir -p "$tmp/no-pki"
 export WINGSWARM_IMAGE=$image WINGSWARM_RUN=$run WINGSWARM_CONFIG=$tmp/config.yaml \
-  WINGSWARM_NET=$net WINGSWARM_AGENT_ADDRESSES=$addresses
+  WINGSWARM_NET=$net WINGSWARM_AGENT_ADDRESSES=$addresses \
+  WINGSWARM_PKI=${secure:-$tmp/no-pki} WINGSWARM_SECURE=${secure:+/wingswarm-pki}
 WINGSWARM_EPOCH=$(date +%s)
 export WINGSWARM_EPOCH
 # Created first (with vfs each container copies the image: seconds), then all started at once.

@@ -2,7 +2,7 @@
 # The swarm's DDS Security material: a CA, one identity per process, the governance document and
 # each participant's permissions, all signed by the CA (OpenSSL 3, EC P-256, ECDSA-SHA256).
 #
-#   swarm_pki.sh create  --out DIR --planes N [--days D] [--swarm NAME] [--force]
+#   swarm_pki.sh create  --out DIR --planes N [--days D | --minutes M] [--swarm NAME] [--force]
 #   swarm_pki.sh add     --out DIR --plane I          (identity + permissions of agent I, rc_gateway I)
 #   swarm_pki.sh add     --out DIR --name NAME --role ROLE   (ROLE: recorder, mocap_gateway, sim_world)
 #   swarm_pki.sh revoke  --out DIR --name NAME        (certificate revoked: DIR/crl.pem grows)
@@ -28,13 +28,14 @@ usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 die() { echo "swarm_pki: $*" >&2; exit 1; }
 
 cmd=${1:-}; [ -n "$cmd" ] || usage; shift
-out="" planes="" days=365 swarm="WingSwarm" force=0 plane="" name="" role=""
+out="" planes="" days=365 minutes="" swarm="WingSwarm" force=0 plane="" name="" role=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=${2:?--out needs a folder}; shift 2 ;;
     --planes) planes=${2:?}; shift 2 ;;
     --plane) plane=${2:?}; shift 2 ;;
     --days) days=${2:?}; shift 2 ;;
+    --minutes) minutes=${2:?}; shift 2 ;;  # short-lived identities (tests of expiry)
     --swarm) swarm=${2:?}; shift 2 ;;
     --name) name=${2:?}; shift 2 ;;
     --role) role=${2:?}; shift 2 ;;
@@ -46,6 +47,10 @@ done
 [ -n "$out" ] || die "--out DIR is required"
 is_count() { [[ "$1" =~ ^[1-9][0-9]{0,2}$ ]]; }
 is_count "$days" || die "--days '$days' is not a whole number of days (1..999)"
+[ -z "$minutes" ] || is_count "$minutes" || die "--minutes '$minutes' is not a whole number (1..999)"
+# The end of validity of identities and permissions issued now.
+if [ -n "$minutes" ]; then validity="$minutes minutes"; else validity="$days days"; fi
+until_expr="+$validity"
 [[ "$swarm" =~ ^[A-Za-z0-9_-]{1,40}$ ]] || die "--swarm '$swarm': letters, digits, _ and - only"
 command -v openssl >/dev/null || die "openssl is not installed (scripts/setup.sh installs it)"
 
@@ -130,8 +135,8 @@ make_identity() {  # name
   chmod 0600 "$out/$n/key.pem"
   openssl req -new -config "$d/openssl.cnf" -key "$out/$n/key.pem" -subj "$(subject_of "$n")" \
     -out "$out/$n/request.csr" 2>/dev/null
-  openssl ca -batch -config "$d/openssl.cnf" -extensions identity_ext -days "$days" \
-    -notext -in "$out/$n/request.csr" -out "$out/$n/cert.pem" 2>/dev/null \
+  openssl ca -batch -config "$d/openssl.cnf" -extensions identity_ext \
+    -enddate "$(date -u +%Y%m%d%H%M%SZ -d "$until_expr")" -notext -in "$out/$n/request.csr" -out "$out/$n/cert.pem" 2>/dev/null \
     || die "the CA could not sign $n's certificate"
   rm -f "$out/$n/request.csr"
   chmod 0644 "$out/$n/cert.pem"
@@ -235,7 +240,7 @@ write_permissions() {  # name
   pub=${g%%;*}; sub=${g#*;}
   local from to
   from=$(date -u +%Y-%m-%dT%H:%M:%S -d '-1 hour')
-  to=$(date -u +%Y-%m-%dT%H:%M:%S -d "+$days days")
+  to=$(date -u +%Y-%m-%dT%H:%M:%S -d "$until_expr")
   set -f  # the partition and topic patterns hold '*'
   {
     cat <<EOF
@@ -285,7 +290,7 @@ case "$cmd" in
     write_governance
     for ((i = 1; i <= planes; ++i)); do add_participant "agent$i"; add_participant "rc_gateway$i"; done
     for n in sim_world mocap_gateway recorder; do add_participant "$n"; done
-    echo "swarm_pki: $out: CA '$swarm', $planes planes, valid $days days" ;;
+    echo "swarm_pki: $out: CA '$swarm', $planes planes, valid $validity" ;;
   add)
     need_ca
     if [ -n "$plane" ]; then
@@ -309,7 +314,7 @@ case "$cmd" in
     for f in "$out"/*/permissions.xml; do write_permissions "$(basename "$(dirname "$f")")"; done
     write_governance
     make_crl
-    echo "swarm_pki: permissions, governance and CRL signed anew for $days days" ;;
+    echo "swarm_pki: permissions, governance and CRL signed anew for $validity" ;;
   check)
     [ -f "$out/ca.pem" ] || die "$out has no ca.pem"
     status=0
