@@ -98,7 +98,19 @@ TEST(SecureFlight, InRealTimeItFliesAndNoIntruderReachesAPlane) {
       intruder(7.0, args({"--target", "1", "--secure", o.secure_dir, "--identity", "agent3",
                           "--partition", "plane3"}),
                logs + "/other_id.log");
+  // An RC gateway's identity reads its own plane's commands, and may not read another's.
+  const pid_t own_gateway =
+      intruder(7.0, args({"--secure", o.secure_dir, "--identity", "rc_gateway1", "--partition",
+                          "plane1", "--read-commands", "plane1"}),
+               logs + "/own_gateway.log");
+  const pid_t other_gateway =
+      intruder(7.0, args({"--secure", o.secure_dir, "--identity", "rc_gateway2", "--partition",
+                          "plane2", "--read-commands", "plane1"}),
+               logs + "/other_gateway.log");
   const analysis::FlySummary s = analysis::fly_distributed(o, stop);
+  EXPECT_EQ(analysis::wait_child(own_gateway), 0) << read_file(logs + "/own_gateway.log");
+  EXPECT_GT(printed(logs + "/own_gateway.log", "commands_received"), 100.0);
+  EXPECT_EQ(analysis::wait_child(other_gateway), 3) << read_file(logs + "/other_gateway.log");
   const int plain_exit = analysis::wait_child(plain);
   const int other_ca_exit = analysis::wait_child(other_ca);
   const int as_other_plane_exit = analysis::wait_child(as_other_plane);

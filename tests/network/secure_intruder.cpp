@@ -10,6 +10,7 @@
 // --move-to: create in --partition, then move the publisher to this partition (a partition change
 //   after creation, which the local permission check does not see; the victims' must refuse it).
 // --replay: capture plane <target>'s plans for the first half, publish them again in the second.
+// --read-commands P: only read commands in partition P for --seconds (an RC gateway's access).
 
 #include <unistd.h>
 
@@ -43,7 +44,7 @@ struct Options {
   std::uint32_t target = 1;
   std::string profile = "wingswarm.loopback";
   dds::SecuritySettings security;
-  std::string partition, move_to;
+  std::string partition, move_to, read_commands;
   bool replay = false;
 };
 
@@ -84,6 +85,24 @@ msg::Trajectory hostile_plan(std::uint32_t plane, std::uint32_t number, double s
   return m;
 }
 
+// Reads commands of one partition, as an RC gateway does.
+int read_commands(dds::Participant& participant, const Options& o) {
+  std::atomic<std::uint64_t> commands{0};
+  try {
+    dds::Reader<msg::CommandPubSubType> reader(
+        participant, dds::topics::kCommand, dds::profiles::kCommand,
+        [&](const msg::Command&, const fdds::SampleInfo&) { ++commands; }, o.read_commands);
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.seconds));
+  } catch (const std::exception& e) {
+    std::printf("refused: %s\n", e.what());
+    std::fflush(stdout);
+    return 3;
+  }
+  std::printf("commands_received: %llu\n", static_cast<unsigned long long>(commands.load()));
+  std::fflush(stdout);
+  return 0;
+}
+
 int run(const Options& o) {
   dds::ParticipantSettings ps;
   ps.domain_id = o.domain;
@@ -92,6 +111,7 @@ int run(const Options& o) {
   ps.security = o.security;
   ps.partition = o.partition.empty() ? dds::plane_partition(o.target) : o.partition;
   dds::Participant participant(ps);
+  if (!o.read_commands.empty()) return read_commands(participant, o);
 
   std::atomic<std::uint64_t> states{0}, plans{0};
   std::mutex mutex;
@@ -199,6 +219,7 @@ int main(int argc, char** argv) {
     else if (a == "--move-to") o.move_to = value();
     else if (a == "--profile") o.profile = value();
     else if (a == "--replay") o.replay = true;
+    else if (a == "--read-commands") o.read_commands = value();
     else {
       std::fprintf(stderr, "secure_intruder: unknown option %s\n", a.c_str());
       return 2;
