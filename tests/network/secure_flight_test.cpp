@@ -49,6 +49,56 @@ double printed(const std::string& log, const std::string& key) {
   return std::regex_search(text, m, line) ? std::stod(m[2].str()) : -1.0;
 }
 
+fs::perms mode_of(const std::string& path) {
+  return fs::status(path).permissions() & fs::perms::mask;
+}
+
+TEST(SwarmPki, KeysArePrivateNothingIsOverwrittenAndARevokedIdentityCannotJoin) {
+  const std::string dir = make_pki("script", "WingSwarm", 2);
+  EXPECT_EQ(mode_of(dir + "/agent1/key.pem"), fs::perms::owner_read | fs::perms::owner_write);
+  const fs::perms public_file = fs::perms::owner_read | fs::perms::owner_write |
+                                fs::perms::group_read | fs::perms::others_read;
+  for (const char* f : {"/ca.pem", "/crl.pem", "/governance.p7s", "/agent1/cert.pem",
+                        "/rc_gateway2/permissions.p7s"}) {
+    EXPECT_EQ(mode_of(dir + f), public_file) << f;
+  }
+  EXPECT_EQ(mode_of(dir + "/ca"), fs::perms::owner_all);
+  for (const char* n : {"agent1", "agent2", "rc_gateway1", "rc_gateway2", "sim_world",
+                        "mocap_gateway", "recorder"}) {
+    EXPECT_TRUE(fs::exists(dir + "/" + n + "/permissions.p7s")) << n;
+  }
+  const std::string ca_before = read_file(dir + "/ca.pem");
+  // A second create, or an identity made again, is refused unless told.
+  EXPECT_THROW(analysis::run_capture({"bash", WINGSWARM_PKI_SCRIPT, "create", "--out", dir,
+                                      "--planes", "2"}),
+               std::runtime_error);
+  EXPECT_THROW(analysis::run_capture({"bash", WINGSWARM_PKI_SCRIPT, "add", "--out", dir,
+                                      "--plane", "1"}),
+               std::runtime_error);
+  EXPECT_EQ(read_file(dir + "/ca.pem"), ca_before);
+  EXPECT_NO_THROW(analysis::run_capture({"bash", WINGSWARM_PKI_SCRIPT, "check", "--out", dir}));
+  // Revoked: `check` says so, and the identity cannot start a participant.
+  analysis::run_capture({"bash", WINGSWARM_PKI_SCRIPT, "revoke", "--out", dir, "--name",
+                         "agent2"});
+  EXPECT_THROW(analysis::run_capture({"bash", WINGSWARM_PKI_SCRIPT, "check", "--out", dir}),
+               std::runtime_error);
+  const std::string log = dir + "/revoked.log";
+  const pid_t revoked = analysis::spawn_process(
+      {WINGSWARM_INTRUDER, "--domain", std::to_string(test_domain(15)), "--seconds", "1",
+       "--target", "2", "--secure", dir, "--identity", "agent2"},
+      log);
+  EXPECT_EQ(analysis::wait_child(revoked), 4) << read_file(log);
+  EXPECT_NE(read_file(log).find("revoked"), std::string::npos) << read_file(log);
+  // A missing identity is named.
+  const pid_t missing = analysis::spawn_process(
+      {WINGSWARM_INTRUDER, "--domain", std::to_string(test_domain(15)), "--seconds", "1",
+       "--secure", dir, "--identity", "agent9"},
+      log);
+  EXPECT_EQ(analysis::wait_child(missing), 4);
+  EXPECT_NE(read_file(log).find("no identity 'agent9'"), std::string::npos) << read_file(log);
+  fs::remove_all(dir);
+}
+
 TEST(SecureFlight, InLockstepItIsThePlainFlight) {
   const std::atomic<bool> stop{false};
   analysis::FlyOptions plain = fly_options("plain", 3, 8.0, "lockstep", test_domain(11));
