@@ -34,7 +34,8 @@ AgentLog::AgentLog(RunFolder* run) : run_(run) {
                            "solve_wall_time", "solver_time", "overrun", "cost", "max_defect",
                            "min_clearance_margin", "collision_constraints", "peers_considered",
                            "peers_total", "h", "sequence", "attempts", "attempt",
-                           "recovering_peers", "first_status", "iterations_all", "deadline"});
+                           "recovering_peers", "first_status", "iterations_all", "deadline",
+                           "tube_radius"});
   cols = {"plane", "sequence", "t0", "k", "t"};
   for (const auto& c : state_columns("")) cols.push_back(c);
   for (const auto& c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -80,7 +81,8 @@ void AgentLog::plan(double t, core::AgentId id, const PlanOutcome& o, bool overr
                       static_cast<double>(o.attempts), static_cast<double>(o.taken),
                       static_cast<double>(r.recovering_peers),
                       static_cast<double>(static_cast<int>(o.first_status)),
-                      static_cast<double>(o.iterations), o.hit_deadline ? 1.0 : 0.0});
+                      static_cast<double>(o.iterations), o.hit_deadline ? 1.0 : 0.0,
+                      pub.plan ? pub.plan->tube_radius : -1.0});  // -1: nothing published
   if (!pub.fresh) return;
   const auto& xs = r.plan.knot_states();
   const auto& us = r.plan.knot_inputs();

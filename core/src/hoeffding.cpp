@@ -133,4 +133,51 @@ CrossValidationFold split_validate(const std::vector<FlightTrials>& flights, dou
   return make_fold(flights, permutation(flights.size(), rng), bound_count, delta);
 }
 
+void OnlineTubeSettings::validate() const {
+  const auto fail = [](const std::string& what) {
+    throw std::invalid_argument("online tube: " + what);
+  };
+  if (window < 1) fail("window must be at least 1 plan");
+  if (min_samples > window) fail("min_samples must not exceed window");
+  if (!(delta > 0.0 && delta < 1.0)) fail("delta must be in (0, 1)");
+  if (!(violation_rate > 0.0 && violation_rate < 1.0)) fail("violation_rate must be in (0, 1)");
+  if (!(min_radius >= 0.0 && max_radius >= min_radius && std::isfinite(max_radius))) {
+    fail("need 0 <= min_radius <= max_radius");
+  }
+}
+
+OnlineTube::OnlineTube(OnlineTubeSettings settings)
+    : settings_(settings), radius_(settings.min_radius) {
+  settings_.validate();
+}
+
+void OnlineTube::add(double deviation) {
+  if (!std::isfinite(deviation) || deviation < 0.0) return;
+  samples_.push_back(deviation);
+  while (samples_.size() > settings_.window) samples_.pop_front();
+  update_radius();
+}
+
+void OnlineTube::update_radius() {
+  const std::size_t n = samples_.size();
+  if (!settings_.enabled || n < std::max<std::size_t>(settings_.min_samples, 1)) {
+    radius_ = settings_.min_radius;
+    return;
+  }
+  const double eps = std::sqrt(-std::log(settings_.delta / 2.0) / (2.0 * static_cast<double>(n)));
+  const double allowed = settings_.violation_rate - eps;
+  if (allowed < 0.0) {  // too few samples for the bound to say anything: the assumption holds
+    radius_ = settings_.min_radius;
+    return;
+  }
+  // At most k samples may lie above r: r is the (n - k)-th smallest.
+  const auto k = static_cast<std::size_t>(std::floor(allowed * static_cast<double>(n)));
+  std::vector<double> sorted(samples_.begin(), samples_.end());
+  const std::size_t index = k >= n ? 0 : n - k - 1;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(index),
+                   sorted.end());
+  const double r = k >= n ? 0.0 : sorted[index];
+  radius_ = std::clamp(r, settings_.min_radius, settings_.max_radius);
+}
+
 }  // namespace wingswarm::core

@@ -59,8 +59,15 @@ RecedingHorizonController::RecedingHorizonController(const FlightModel& model, A
       id_(id),
       settings_(std::move(settings)),
       reference_(std::move(reference)),
-      obstacles_(id) {
+      obstacles_(id),
+      tube_([&] {
+        OnlineTubeSettings t = settings_.tube;  // settings_ is made before tube_
+        t.min_radius = settings_.tube_radius;
+        t.max_radius = std::max(t.max_radius, t.min_radius);
+        return t;
+      }()) {
   settings_.validate();
+  obstacles_.set_tubes(settings_.tube_radius, tube_.radius());
   if (!reference_) throw std::invalid_argument("receding-horizon controller: no reference");
   const TrimResult trim = trim_level_flight(model_, settings_.cruise_speed);
   if (!trim.converged) {
@@ -319,9 +326,19 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
           : law == Law::kTrack ? CommandMode::kTracking
                                : CommandMode::kFallback;
   if (law == Law::kFallback && stats_.accepted > 0) ++stats_.fallback_cycles;
+  if (out.switched) {  // the plan flown until now has had its interval: one sample
+    if (sample_deviation_ >= 0.0) tube_.add(sample_deviation_);
+    sample_deviation_ = law == Law::kTrack ? 0.0 : -1.0;
+    sample_until_ = t + settings_.replan_interval;
+    obstacles_.set_tubes(settings_.tube_radius, tube_.radius());
+  }
   if (law == Law::kTrack) {
     out.tracking = true;
     out.p_desired = policy_.plan().state(t).segment<3>(ix::kPx);
+    if (sample_deviation_ >= 0.0 && t <= sample_until_ + kTimeEps) {
+      sample_deviation_ =
+          std::max(sample_deviation_, (x.segment<3>(ix::kPx) - out.p_desired).norm());
+    }
   }
   integrate_actuators(u, &actuators_);
 
@@ -354,12 +371,12 @@ std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& re
   answer_ = result.plan;
   last_solve_usable_ = true;
   answer_sequence_ = ++sequence_;
-  return result.plan.to_shared_plan(id_, answer_sequence_, now, settings_.tube_radius);
+  return result.plan.to_shared_plan(id_, answer_sequence_, now, tube_.radius());
 }
 
 std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double now) const {
   if (policy_.empty() || policy_sequence_ == 0 || policy_.end_time() <= now) return std::nullopt;
-  return policy_.plan().to_shared_plan(id_, policy_sequence_, now, settings_.tube_radius);
+  return policy_.plan().to_shared_plan(id_, policy_sequence_, now, tube_.radius());
 }
 
 std::optional<HermiteTrajectory> RecedingHorizonController::fallback_flight(double t_law,
@@ -390,7 +407,7 @@ std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double
   const std::optional<HermiteTrajectory> predicted =
       fallback_flight(now, last_update_time_, last_estimate_);
   if (!predicted) return std::nullopt;
-  return predicted->to_shared_plan(id_, ++sequence_, now, settings_.tube_radius);
+  return predicted->to_shared_plan(id_, ++sequence_, now, tube_.radius());
 }
 
 PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {

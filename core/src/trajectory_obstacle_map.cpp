@@ -91,9 +91,16 @@ void TrajectoryObstacleMap::prune(double now) {
 double TrajectoryObstacleMap::margin(AgentId peer) const {
   const auto it = plans_.find(peer);
   if (it == plans_.end()) return 0.0;
+  const double tubes = std::max(0.0, own_tube_ - nominal_tube_) +
+                       std::max(0.0, it->second.tube_radius - nominal_tube_);
   const double stale = now_ - it->second.stamp - settings_.stale_after;
-  if (!(stale > 0.0)) return 0.0;
-  return std::min(settings_.stale_growth * stale, settings_.stale_margin_max);
+  if (!(stale > 0.0)) return tubes;
+  return tubes + std::min(settings_.stale_growth * stale, settings_.stale_margin_max);
+}
+
+void TrajectoryObstacleMap::set_tubes(double nominal, double own) {
+  nominal_tube_ = nominal;
+  own_tube_ = own;
 }
 
 std::vector<AgentId> TrajectoryObstacleMap::peers() const {

@@ -173,5 +173,54 @@ TEST(SplitValidate, IsDeterministicForASeed) {
   EXPECT_DOUBLE_EQ(a.held_out_mean, b.held_out_mean);
 }
 
+TEST(OnlineTube, HoldsTheConfiguredRadiusUntilItHasSamplesAndInCalmAir) {
+  OnlineTubeSettings st;
+  OnlineTube tube(st);
+  EXPECT_DOUBLE_EQ(tube.radius(), 0.35);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> calm(0.0, 0.25);  // always inside rho
+  for (int i = 0; i < 400; ++i) {
+    tube.add(calm(rng));
+    EXPECT_DOUBLE_EQ(tube.radius(), 0.35) << i;
+  }
+  EXPECT_EQ(tube.samples(), st.window);
+}
+
+TEST(OnlineTube, GrowsInRoughAirAndShrinksBackWhenItCalms) {
+  OnlineTubeSettings st;
+  OnlineTube tube(st);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> rough(0.2, 0.8);
+  for (int i = 0; i < 150; ++i) tube.add(rough(rng));
+  // Window 150, delta 0.01: eps = sqrt(ln 200 / 300) = 0.133, so at most floor(0.067 * 150) =
+  // 10 samples above r: r is the window's 140th smallest.
+  const double eps = std::sqrt(-std::log(0.005) / 300.0);
+  const auto k = static_cast<std::size_t>(std::floor((0.2 - eps) * 150.0));
+  EXPECT_EQ(k, 10u);
+  EXPECT_GT(tube.radius(), 0.7);
+  EXPECT_LT(tube.radius(), 0.8);
+  // The promise holds on the window: at most k samples above the radius.
+  std::uniform_real_distribution<double> calm(0.0, 0.25);
+  for (int i = 0; i < 150; ++i) tube.add(calm(rng));
+  EXPECT_DOUBLE_EQ(tube.radius(), 0.35);
+}
+
+TEST(OnlineTube, IsCappedAndIgnoresBadSamples) {
+  OnlineTubeSettings st;
+  st.max_radius = 0.5;
+  OnlineTube tube(st);
+  for (int i = 0; i < 150; ++i) tube.add(2.0);
+  EXPECT_DOUBLE_EQ(tube.radius(), 0.5);
+  tube.add(std::nan(""));
+  tube.add(-1.0);
+  EXPECT_EQ(tube.samples(), 150u);
+  st.enabled = false;
+  OnlineTube off(st);
+  for (int i = 0; i < 150; ++i) off.add(2.0);
+  EXPECT_DOUBLE_EQ(off.radius(), 0.35);
+  st.min_samples = 151;
+  EXPECT_THROW(OnlineTube{st}, std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace wingswarm::core

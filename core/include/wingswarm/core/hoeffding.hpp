@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -55,5 +56,42 @@ std::vector<CrossValidationFold> cross_validate(const std::vector<FlightTrials>&
 CrossValidationFold split_validate(const std::vector<FlightTrials>& flights,
                                    double bound_fraction, std::uint64_t seed,
                                    double delta = 0.01);
+
+/// How a plane measures its own tube online: the same bound over a sliding window of its own
+/// plans, the sample of each plan being how far the plane flew from it during its first replan
+/// interval ([0, T], the paper's first window).
+struct OnlineTubeSettings {
+  bool enabled = true;            ///< false: the tube is min_radius, always
+  std::size_t window = 150;       ///< plans remembered (at 0.2 s each, the last 30 s)
+  /// Below this many (or while the bound's term alone exceeds violation_rate), min_radius holds.
+  std::size_t min_samples = 100;
+  double delta = 0.01;            ///< 1 - confidence of the bound
+  /// The bound on P(a plan's path leaves its tube) that the radius must keep.
+  double violation_rate = 0.2;
+  double min_radius = 0.35;       ///< never smaller: the configured rho [m]
+  double max_radius = 1.0;        ///< never larger [m]
+  /// @throws std::invalid_argument naming the field if inconsistent.
+  void validate() const;
+};
+
+/// A tube radius from a plane's own recent tracking: the smallest r in [min_radius, max_radius]
+/// for which the Hoeffding bound on P(deviation > r) over the window is at most violation_rate
+/// (at most floor((violation_rate - eps) N) of the N samples above r, eps the bound's term).
+class OnlineTube {
+ public:
+  explicit OnlineTube(OnlineTubeSettings settings);
+  /// One plan's largest deviation over its first interval [m]; non-finite samples are dropped.
+  void add(double deviation);
+  double radius() const { return radius_; }  ///< [m]
+  std::size_t samples() const { return samples_.size(); }
+  const OnlineTubeSettings& settings() const { return settings_; }
+
+ private:
+  void update_radius();
+
+  OnlineTubeSettings settings_;
+  std::deque<double> samples_;
+  double radius_;
+};
 
 }  // namespace wingswarm::core

@@ -30,6 +30,7 @@
 #include "wingswarm/core/flight_model.hpp"
 #include "wingswarm/core/scenario.hpp"
 #include "wingswarm/core/swarm_types.hpp"
+#include "wingswarm/core/hoeffding.hpp"
 #include "wingswarm/core/trajectory_obstacle_map.hpp"
 #include "wingswarm/core/trajectory_optimizer.hpp"
 #include "wingswarm/core/tvlqr.hpp"
@@ -40,7 +41,10 @@ struct RecedingHorizonSettings {
   double replan_interval = 0.2;     ///< T [s]
   double control_period = 0.02;     ///< tracking period (50 Hz) [s]
   double prediction_step = 0.01;    ///< RK4 step of the x_hat_0 prediction [s]
-  double tube_radius = 0.35;        ///< rho, published with each plan [m]
+  double tube_radius = 0.35;        ///< rho: the tube assumed, and its floor when measured [m]
+  /// The tube measured online from this plane's own tracking (its min_radius is tube_radius),
+  /// published with each plan; peers keep the excess over rho as extra separation.
+  OnlineTubeSettings tube;
   double cruise_speed = 4.0;        ///< trim speed of goals and fallback [m/s]
   double horizon = 1.0;             ///< goal look-ahead and initial guess of N h [s]
   TvlqrWeights weights = TvlqrWeights::reference();
@@ -146,6 +150,9 @@ class RecedingHorizonController {
   const ControllerStats& stats() const { return stats_; }
   const TvlqrPolicy& policy() const { return policy_; }
   const TrajectoryObstacleMap& obstacles() const { return obstacles_; }
+  /// The tube radius this plane promises now, measured (OnlineTube) [m].
+  double tube_radius() const { return tube_.radius(); }
+  const OnlineTube& tube() const { return tube_; }
   const StateVector& actuators() const { return actuators_; }
   const StateVector& trim_state() const { return trim_x_; }
   const InputVector& trim_input() const { return trim_u_; }
@@ -196,6 +203,10 @@ class RecedingHorizonController {
   std::uint32_t sequence_ = 0;
   std::uint32_t answer_sequence_ = 0;  // shared sequence number of answer_
   std::uint32_t policy_sequence_ = 0;  // ... and of the plan being tracked
+  // The tube: the largest deviation from the plan tracked over its first interval.
+  OnlineTube tube_;
+  double sample_until_ = -1.0;    // the open sample's interval ends then [s]
+  double sample_deviation_ = -1.0;  // its largest deviation so far; < 0: none open [m]
   StateVector last_estimate_ = StateVector::Zero();  // x of the last update()
   double last_update_time_ = -1.0;                    // [s]
 };

@@ -63,9 +63,13 @@ class TrajectoryObstacleMap {
   /// the stale margins are taken at.
   void prune(double now);
 
-  /// The extra separation to keep from a peer for its plan's age at the last prune() [m]: 0 while
-  /// fresh (and for an unknown peer, or before any prune()).
+  /// The extra separation to keep from a peer [m]: the tubes' excess over rho (set_tubes), plus a
+  /// margin for its plan's age at the last prune() (0 while fresh); 0 for an unknown peer.
   double margin(AgentId peer) const;
+  /// The tubes: `nominal` is rho, which the planner's separation already holds on each side;
+  /// the excess of this plane's `own` tube and of each peer's published one over it is added to
+  /// the margin. [m]
+  void set_tubes(double nominal, double own);
 
   /// Peers with a stored plan, in id order.
   std::vector<AgentId> peers() const;
@@ -94,6 +98,8 @@ class TrajectoryObstacleMap {
   ObstacleMapSettings settings_;
   std::map<AgentId, SharedPlan> plans_;
   double now_ = -std::numeric_limits<double>::infinity();  // of the last prune() [s]
+  // set_tubes() [m]; until it is called no tube counts (+inf: no excess over it).
+  double nominal_tube_ = std::numeric_limits<double>::infinity(), own_tube_ = 0.0;
   std::uint64_t accepted_ = 0;
   std::array<std::uint64_t, static_cast<std::size_t>(PlanRejection::kCount)> rejected_{};
 };
