@@ -57,3 +57,5 @@ foreach(component IN ITEMS agent sim_world mocap_gateway rc_gateway tests)
   endif()
 endforeach()
 add_subdirectory(analysis)
+# After analysis: the viewer replays run folders with its reader.
+add_subdirectory(viewer)

@@ -74,6 +74,25 @@
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
     </data_reader>
 
+    <!-- view: the viewer's readers of every topic (wingswarm-view). Best effort, so that no
+         writer ever waits for it or resends to it, in real time and in lockstep alike (a best
+         effort reader matches a reliable writer); keep last 1 per plane and at most 64 planes,
+         so that its queue is bounded; no deadline asked (lockstep writers offer none). -->
+    <data_reader profile_name="wingswarm.view">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>64</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+    </data_reader>
+
     <!-- clock: reliable, for lockstep simulation only. -->
     <data_writer profile_name="wingswarm.clock">
       <qos>
