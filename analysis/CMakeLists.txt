@@ -24,8 +24,8 @@ target_compile_definitions(wingswarm_analysis PRIVATE
 
 add_executable(wingswarm main.cpp)
 target_link_libraries(wingswarm PRIVATE wingswarm::analysis CLI11::CLI11 wingswarm::warnings)
-# `wingswarm fly` starts these from the build tree.
-add_dependencies(wingswarm wingswarm-agent wingswarm-world)
+# `wingswarm fly` starts these from the build tree (and `wingswarm view` runs wingswarm-view).
+add_dependencies(wingswarm wingswarm-agent wingswarm-world wingswarm-view)
 
 wingswarm_add_gtest(NAME analysis_csv_table_test LABEL unit
   SOURCES tests/csv_table_test.cpp LIBS wingswarm::analysis)

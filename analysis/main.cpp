@@ -8,6 +8,8 @@
 //                                             the same, each process its own host, faults injected
 //   wingswarm netsweep --out DIR [--losses 0,0.1,0.3,0.5] [--traffic plan,state] [--seeds 1-3]
 //                                             the network lab over a grid of injected loss
+//   wingswarm fly ... --view [PORT]           the same, with the live view on localhost:PORT (8080)
+//   wingswarm view [RUN_DIR] [...]            wingswarm-view: the live swarm or a run's replay
 //   wingswarm merge RUN                       merges a flight flown by hand (agents in RUN/agents/N)
 //   wingswarm config [--scenario ...] [--set KEY=VALUE] [--out FILE]   a scenario file
 //   wingswarm netloss --config FILE --agent N --world-address IP --agent-addresses IP,...
@@ -15,10 +17,13 @@
 
 #include <CLI/CLI.hpp>
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <exception>
 #include <filesystem>
@@ -32,6 +37,7 @@
 #include "network_sweep.hpp"
 #include "paper_study.hpp"
 #include "slurm_study.hpp"
+#include "child_process.hpp"
 #include "swarm_launcher.hpp"
 #include "report_writer.hpp"
 
@@ -259,6 +265,16 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   fly->add_flag("--no-report", fly_no_report, "merge and summarize only, no report");
   fly->add_flag("--no-progress", fly_no_progress, "no progress line");
+  fly->add_option("--view", fo.view_port,
+                  "the live view in the browser beside the flight, on this port of localhost")
+      ->expected(0, 1)
+      ->default_str("8080")
+      ->check(CLI::Range(1, 65535));
+
+  // view: wingswarm-view (built beside this program), with every argument passed on.
+  CLI::App* view = app.add_subcommand(
+      "view", "the swarm in the browser: live over DDS, or RUN_DIR replayed (wingswarm-view)");
+  view->prefix_command();
 
   // merge: a distributed flight's folder flown by hand (world and agents started one by one).
   CLI::App* merge = app.add_subcommand(
@@ -317,6 +333,19 @@ int main(int argc, char** argv) {
       ->required();
 
   CLI11_PARSE(app, argc, argv);
+
+  if (view->parsed()) {
+    const std::string exe = (std::filesystem::path(analysis::own_executable()).parent_path()
+                                 .parent_path() / "viewer" / "wingswarm-view").string();
+    std::vector<std::string> args = {exe};
+    for (const std::string& a : view->remaining()) args.push_back(a);
+    std::vector<char*> argv_view;
+    for (std::string& a : args) argv_view.push_back(a.data());
+    argv_view.push_back(nullptr);
+    execv(exe.c_str(), argv_view.data());
+    std::fprintf(stderr, "wingswarm view: cannot run %s: %s\n", exe.c_str(), std::strerror(errno));
+    return 1;
+  }
 
   try {
     if (report->parsed()) {

@@ -30,11 +30,16 @@ wingswarm_add_gtest(NAME viewer_swarm_view_test LABEL unit
 # The server on a port of its own: silent clients, many connections, bad requests, live DDS.
 wingswarm_add_gtest(NAME viewer_server_test LABEL integration TIMEOUT 300
   SOURCES tests/view_server_test.cpp LIBS wingswarm::viewer PkgConfig::CPP_HTTPLIB)
+if(TARGET viewer_server_test)
+  add_dependencies(viewer_server_test wingswarm-view)
+  target_compile_definitions(viewer_server_test PRIVATE
+    WINGSWARM_VIEW="$<TARGET_FILE:wingswarm-view>")
+endif()
 # Headless Chromium (Debian's chromium) on the page: a replay and a live 3-agent lockstep flight.
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 wingswarm_add_gtest(NAME viewer_page_test LABEL network TIMEOUT 600
   SOURCES tests/page_test.cpp tests/headless_chromium.cpp
-  LIBS wingswarm::viewer PkgConfig::LIBPNG nlohmann_json::nlohmann_json)
+  LIBS wingswarm::viewer PkgConfig::LIBPNG PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json)
 if(TARGET viewer_page_test)
   add_dependencies(viewer_page_test wingswarm-view wingswarm wingswarm-agent wingswarm-world)
   target_compile_definitions(viewer_page_test PRIVATE

@@ -47,6 +47,18 @@ struct Child {
   double stop_seconds = -1;  // from our SIGTERM to its exit [s]; < 0: not stopped by us
 };
 
+// Reaps c if it has ended (without waiting), with its exit code and CPU time; true if it has.
+bool reap(Child* c) {
+  int status = 0;
+  rusage usage{};
+  if (wait4(c->pid, &status, WNOHANG, &usage) != c->pid) return false;
+  c->done = true;
+  c->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  c->cpu = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  return true;
+}
+
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> out;
   std::size_t start = 0;
@@ -520,6 +532,40 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     children.push_back(a);
   }
 
+  // The live view (--view): a read-only participant beside the flight, started first so that it
+  // sees the swarm from discovery on. It neither keeps the flight alive nor ends it.
+  Child view{"view", {}, (out / "view.log").string()};
+  if (options.view_port >= 0) {
+    if (lab) {
+      throw std::invalid_argument("--view shows a flight on this host's network: not with "
+                                  "--hosts netns");
+    }
+    const std::string view_exe = options.view_exe.empty()
+                                     ? (build / "viewer" / "wingswarm-view").string()
+                                     : options.view_exe;
+    if (access(view_exe.c_str(), X_OK) != 0) throw std::runtime_error("cannot run " + view_exe);
+    view.argv = {view_exe, "--domain", std::to_string(options.domain), "--profile", profile,
+                 "--config", config_path, "--port", std::to_string(options.view_port)};
+    view.pid = spawn_process(view.argv, view.log);
+  }
+  // Should the flight end by an exception, the view does not outlive it.
+  struct ViewGuard {
+    Child* c;
+    ~ViewGuard() {
+      if (c->pid > 0 && !c->done) {
+        kill(c->pid, SIGKILL);
+        waitpid(c->pid, nullptr, 0);
+      }
+    }
+  } view_guard{&view};
+  if (view.pid > 0) {
+    if (options.progress) {
+      std::printf("wingswarm fly: live view on http://127.0.0.1:%d/ (log %s)\n",
+                  options.view_port, view.log.c_str());
+      std::fflush(stdout);
+    }
+  }
+
   const auto t0 = SteadyClock::now();
   bool stopping = false;
   double stop_sent = -1.0;
@@ -550,14 +596,8 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     // Reap whatever ended, with its CPU time.
     for (Child& c : children) {
       if (c.pid <= 0 || c.done) continue;
-      int status = 0;
-      rusage usage{};
-      if (wait4(c.pid, &status, WNOHANG, &usage) == c.pid) {
-        c.done = true;
+      if (reap(&c)) {
         if (stopping) c.stop_seconds = now - stop_sent;
-        c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        c.cpu = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
-                1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
         if (&c != &children.front() && !stopping && (c.exit_code != 0 || options.clock == "real")) {
           std::fprintf(stderr, "\nwingswarm fly: %s ended (exit %d) while the world flies\n",
                        c.name.c_str(), c.exit_code);
@@ -608,6 +648,19 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   if (options.progress && tty) std::printf("\n");
+  if (view.pid > 0) {
+    kill(view.pid, SIGTERM);
+    const auto stop_view = SteadyClock::now();
+    bool killed = false;
+    while (!reap(&view)) {
+      if (!killed && seconds_since(stop_view) > options.stop_timeout) {
+        kill(view.pid, SIGKILL);
+        killed = true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    view.stop_seconds = seconds_since(stop_view);
+  }
 
   FlySummary summary;
   summary.world_exit = children.front().exit_code;
@@ -617,14 +670,18 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     summary.agent_exits.push_back(children[i].exit_code);
     cpu << (i == 1 ? "; agents " : ", ") << number(children[i].cpu);
   }
+  if (view.pid > 0) cpu << "; view " << number(view.cpu);
   cpu << "\n";
   {
     std::ofstream f(out / "processes.yaml");
+    const auto entry = [&f](const std::string& name, const Child& c) {
+      f << name << ": {exit: " << c.exit_code << ", cpu: " << c.cpu
+        << ", stop_seconds: " << c.stop_seconds << "}\n";
+    };
     for (std::size_t i = 0; i < children.size(); ++i) {
-      const Child& c = children[i];
-      f << (i == 0 ? std::string("world") : "agent_" + std::to_string(i)) << ": {exit: "
-        << c.exit_code << ", cpu: " << c.cpu << ", stop_seconds: " << c.stop_seconds << "}\n";
+      entry(i == 0 ? std::string("world") : "agent_" + std::to_string(i), children[i]);
     }
+    if (view.pid > 0) entry("viewer", view);
   }
   if (lab) {
     std::ofstream f(out / "network.yaml");

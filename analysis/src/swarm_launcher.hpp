@@ -39,6 +39,10 @@ struct FlyOptions {
   std::vector<std::string> world_args;  ///< more arguments of wingswarm-world (e.g. --dropout)
   /// Fault drills: (agent id, seconds after the launch) at which that agent gets SIGKILL.
   std::vector<std::pair<int, double>> kill_agents;
+  /// The live view: wingswarm-view on this TCP port of localhost beside the flight, stopped with
+  /// it (its CPU time in processes.yaml); < 0: none.
+  int view_port = -1;
+  std::string view_exe;            ///< empty: beside this program (build tree)
 };
 
 /// What a flight left; every figure from the run folder.

@@ -174,7 +174,9 @@ void ReplaySwarm::derive_statuses(const std::string& dir) {
   }
   std::vector<std::size_t> next(planes_.size(), 0);
   std::vector<AgentStatus> current(planes_.size());
-  std::vector<double> accepted_t0(planes_.size(), -1.0);
+  // Accepted plans not yet flown (their t0 lies ahead), and the start of the one being tracked.
+  std::vector<std::vector<double>> upcoming(planes_.size());
+  std::vector<double> tracked_t0(planes_.size(), -1.0);
   for (std::size_t r = 0; r < c.rows(); ++r) {
     const auto it = index.find(static_cast<core::AgentId>(c.column("plane")[r]));
     if (it == index.end()) c.fail(r, "plane", "not a plane of truth.csv");
@@ -190,10 +192,18 @@ void ReplaySwarm::derive_statuses(const std::string& dir) {
       a.attempt = static_cast<int>(p.column("attempt")[q]);
       // Overruns stand for deadline misses: in virtual time no result is ever late.
       if (p.column("overrun")[q] != 0.0) ++a.deadline_misses;
-      if (p.column("sequence")[q] > 0.0) accepted_t0[i] = p.column("t0")[q];
+      if (p.column("sequence")[q] > 0.0) upcoming[i].push_back(p.column("t0")[q]);
+    }
+    for (auto u = upcoming[i].begin(); u != upcoming[i].end();) {
+      if (*u <= t + 1e-9) {
+        tracked_t0[i] = std::max(tracked_t0[i], *u);
+        u = upcoming[i].erase(u);
+      } else {
+        ++u;
+      }
     }
     a.mode = static_cast<int>(c.column("mode")[r]);
-    a.plan_age = accepted_t0[i] >= 0.0 && accepted_t0[i] <= t ? t - accepted_t0[i] : -1.0;
+    a.plan_age = tracked_t0[i] >= 0.0 ? t - tracked_t0[i] : -1.0;
     planes_[i].statuses.push_back({t, a});
   }
 }

@@ -1,0 +1,229 @@
+// The viewer's page in Debian's chromium, headless, as a person would see it: the replay of a
+// one-process run, and the live view of a 3-agent lockstep flight started with `fly --view`
+// (then the replay of the folder that flight left). Each takes a screenshot and checks that the
+// canvas is not blank, that the scene holds one airframe per plane, that the status table has a
+// row per agent, and that the page logged no error.
+
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/file.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <string>
+#include <thread>
+
+#include "headless_chromium.hpp"
+#include "swarm_launcher.hpp"
+#include "swarm_simulator.hpp"
+#include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/yaml_config.hpp"
+#include "wingswarm/viewer/view_server.hpp"
+
+// After Eigen: httplib.h brings <resolv.h>, whose _res macro breaks Eigen's headers.
+#include <httplib.h>
+
+namespace wingswarm::viewer {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::HeadlessChromium;
+
+constexpr int kWidth = 1600, kHeight = 900;
+constexpr std::uint8_t kBackground[3] = {0x0d, 0x11, 0x17};
+
+std::string test_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("wingswarm_view_" + name + "_" +
+                                                  std::to_string(getpid()));
+  fs::remove_all(d);
+  return d.string();
+}
+
+int test_domain(int offset) { return 20 + static_cast<int>((getpid() * 7 + offset) % 200); }
+
+// A TCP port nobody listens on now (the kernel's choice for port 0).
+int free_port() {
+  const int s = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t n = sizeof a;
+  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
+  close(s);
+  return ntohs(a.sin_port);
+}
+
+// Where screenshots are kept for a person to look at.
+std::string screenshot_path(const std::string& name) {
+  const char* dir = std::getenv("WINGSWARM_BINARY_DIR");
+  const fs::path d = fs::path(dir != nullptr ? dir : fs::temp_directory_path().string()) /
+                     "viewer_screenshots";
+  fs::create_directories(d);
+  return (d / (name + ".png")).string();
+}
+
+// What a person checks on the page once it shows the swarm.
+void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::string& name) {
+  ASSERT_TRUE(page.wait_for("document.body.dataset.ready === '1' && document.body.dataset.planes"
+                            " === '" + std::to_string(planes) + "'", 40.0))
+      << "planes shown: " << page.evaluate("document.body.dataset.planes").dump()
+      << ", frames: " << page.evaluate("document.body.dataset.frames").dump();
+  // The plane objects of the three.js scene, counted in the page, one per plane.
+  EXPECT_EQ(page.evaluate("document.body.dataset.planes").get<std::string>(),
+            std::to_string(planes));
+  const auto rows = page.evaluate(
+      "Array.from(document.querySelectorAll('#status tbody tr')).map(r => r.dataset.agent)");
+  ASSERT_EQ(rows.size(), static_cast<std::size_t>(planes)) << rows.dump();
+  for (int i = 0; i < planes; ++i) EXPECT_EQ(rows[static_cast<std::size_t>(i)], std::to_string(i + 1));
+  const std::string time = page.evaluate("document.getElementById('time').textContent");
+  EXPECT_EQ(time.rfind("t = ", 0), 0u) << time;
+  EXPECT_EQ(time.find("t = -"), std::string::npos) << "no time shown: " << time;
+  const std::string closest = page.evaluate("document.getElementById('closest').textContent");
+  EXPECT_NE(closest.find(" m"), std::string::npos) << "closest pair: " << closest;
+
+  const std::string png = page.screenshot_png();
+  std::ofstream(screenshot_path(name), std::ios::binary) << png;
+  const testing::Image image = testing::decode_png(png);
+  ASSERT_GT(image.width, 0);
+  // The canvas fills the view, left of the status table.
+  const auto rect = page.evaluate(
+      "(() => { const r = document.querySelector('#view canvas').getBoundingClientRect();"
+      " return [r.left, r.top, r.right, r.bottom].map(v => Math.round(v * devicePixelRatio)); })()");
+  const int x0 = rect[0], y0 = rect[1], x1 = rect[2], y1 = rect[3];
+  ASSERT_GT(x1 - x0, 400);
+  const double area = static_cast<double>(x1 - x0) * (y1 - y0);
+  const std::size_t drawn = testing::pixels_unlike(image, x0, y0, x1, y1, kBackground, 12);
+  const std::size_t coloured = testing::coloured_pixels(image, x0, y0, x1, y1);
+  EXPECT_GT(drawn / area, 0.01) << "the canvas is blank: " << drawn << " pixels drawn of " << area;
+  EXPECT_GT(coloured, 200u) << "no planes, tubes or highlights drawn";
+  EXPECT_TRUE(page.errors().empty()) << "console: " << nlohmann::json(page.console()).dump(1);
+}
+
+TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
+  const std::string dir = test_dir("replay");
+  sim::SimConfig c = sim::SimConfig::defaults(core::default_aircraft_file());
+  c.scenario.name = "box";
+  c.scenario.planes = 3;
+  c.scenario.duration = 4.0;
+  c.seed = 1;
+  c.out_dir = dir;
+  sim::run_simulation(c);
+
+  auto swarm = std::make_shared<const ReplaySwarm>(dir, ReplaySettings{});
+  // Paused half-way: the screenshot shows the planes in flight with their plans.
+  ReplayFrames frames(swarm, 1.0, true, steady_seconds());
+  frames.control({{"seek", "2.5"}}, steady_seconds());
+  ServerSettings settings;
+  settings.port = 0;
+  ViewServer server(frames, settings);
+  HeadlessChromium page(kWidth, kHeight, dir + "-chromium.log");
+  page.open(server.url());
+  expect_page_shows_swarm(page, 3, "replay");
+  EXPECT_FALSE(page.evaluate("document.getElementById('replay').hidden").get<bool>());
+  EXPECT_EQ(page.evaluate("document.getElementById('play').textContent"), "play");
+  // The statuses of a one-process run come from its commands and plans: planes fly active.
+  const auto modes = page.evaluate(
+      "Array.from(document.querySelectorAll('#status tbody td.mode')).map(c => c.textContent)");
+  for (const auto& m : modes) EXPECT_EQ(m, "active") << modes.dump();
+
+  // Bad controls are refused with a message, and change nothing.
+  httplib::Client client("127.0.0.1", server.port());
+  for (const char* bad : {"speed=abc", "speed=0", "seek=nan", "play=2", "jump=1",
+                          "speed=2&speed=3"}) {
+    const auto r = client.Post((std::string("/api/replay?") + bad).c_str(), "", "text/plain");
+    ASSERT_TRUE(r) << bad;
+    EXPECT_EQ(r->status, 400) << bad;
+    EXPECT_FALSE(r->body.empty()) << bad;
+  }
+  // Play at 4x: the page's time moves on, as far as the run's end.
+  page.evaluate("document.getElementById('speed').value = '4';"
+                "document.getElementById('speed').dispatchEvent(new Event('change'));"
+                "document.getElementById('play').click(); true");
+  ASSERT_TRUE(page.wait_for("document.getElementById('play').textContent === 'pause'", 5.0));
+  ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('slider').value) > 3.0", 5.0))
+      << page.evaluate("document.getElementById('slider').value").dump();
+  // The slider seeks.
+  page.evaluate("const s = document.getElementById('slider'); s.value = '1.0';"
+                "s.dispatchEvent(new Event('input')); true");
+  ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('time').textContent.slice(4)) < 2",
+                            5.0));
+  EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
+  fs::remove_all(dir);
+}
+
+TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
+  // Real processes on the loopback interface: one flight at a time on this machine.
+  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
+  if (lock >= 0) flock(lock, LOCK_EX);
+  const int port = free_port();
+  analysis::FlyOptions o;
+  o.out_dir = test_dir("live");
+  o.sets = {"scenario.name=box", "scenario.planes=3", "scenario.duration=60", "seed=1"};
+  o.clock = "lockstep";
+  o.domain = test_domain(11);
+  o.agent_exe = WINGSWARM_AGENT;
+  o.world_exe = WINGSWARM_WORLD;
+  o.view_exe = WINGSWARM_VIEW;
+  o.view_port = port;
+  o.progress = false;
+  std::atomic<bool> stop{false};
+  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
+
+  // The view comes up beside the flight.
+  httplib::Client client("127.0.0.1", port);
+  bool up = false;
+  for (int i = 0; i < 200 && !up; ++i) {
+    up = static_cast<bool>(client.Get("/api/scene"));
+    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(up) << "no view on port " << port;
+  {
+    HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium.log");
+    page.open("http://127.0.0.1:" + std::to_string(port) + "/");
+    expect_page_shows_swarm(page, 3, "live");
+    // Every agent's status arrives: each row fresh, its mode one of the controller's.
+    ASSERT_TRUE(page.wait_for("document.querySelectorAll('#status tbody tr.silent').length === 0",
+                              20.0));
+    const auto peers = page.evaluate(
+        "Array.from(document.querySelectorAll('#status tbody tr')).map(r => r.cells[6].textContent)");
+    for (const auto& p : peers) {
+      EXPECT_NE(p.get<std::string>().find(": "), std::string::npos) << "no peers: " << peers.dump();
+    }
+    // The live page has no replay controls.
+    EXPECT_TRUE(page.evaluate("document.getElementById('replay').hidden").get<bool>());
+    EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
+  }
+  stop.store(true);
+  const analysis::FlySummary summary = flight.get();
+  if (lock >= 0) close(lock);
+  // fly stopped the view with the flight and counted its CPU time.
+  const core::ConfigNode processes =
+      core::ConfigNode::load_file((fs::path(o.out_dir) / "processes.yaml").string());
+  ASSERT_TRUE(processes.has("viewer"));
+  EXPECT_EQ(processes["viewer"].number("exit"), 0.0);
+  EXPECT_GT(processes["viewer"].number("cpu"), 0.0);
+
+  // The folder the flight left replays: its status table is the world's status.csv.
+  ASSERT_TRUE(fs::is_regular_file(fs::path(o.out_dir) / "status.csv"));
+  auto swarm = std::make_shared<const ReplaySwarm>(o.out_dir, ReplaySettings{});
+  EXPECT_TRUE(swarm->has_status_table());
+  ReplayFrames frames(swarm, 1.0, true, steady_seconds());
+  frames.control({{"seek", std::to_string(swarm->t_end() - 0.5)}}, steady_seconds());
+  ServerSettings settings;
+  settings.port = 0;
+  ViewServer server(frames, settings);
+  HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium-replay.log");
+  page.open(server.url());
+  expect_page_shows_swarm(page, 3, "replay-distributed");
+  fs::remove_all(o.out_dir);
+}
+
+}  // namespace
+}  // namespace wingswarm::viewer

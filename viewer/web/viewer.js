@@ -93,7 +93,8 @@
     const g = info.geofence;
     const [cx, cy] = g.center;
     const extent = Math.max(g.size_x, g.size_y);
-    camera.position.set(cx - 0.9 * extent, cy - 1.25 * extent, g.z_max + 0.9 * extent);
+    // From the south-west, high enough to see the whole capture area and the band's depth.
+    camera.position.set(cx - 0.45 * extent, cy - 1.45 * extent, g.z_max + 1.05 * extent);
     const controls = new THREE.OrbitControls(camera, renderer.domElement);
     controls.target.set(cx, cy, 0.5 * (g.z_min + g.z_max));
     controls.update();
