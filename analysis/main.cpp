@@ -275,6 +275,7 @@ int main(int argc, char** argv) {
   CLI::App* view = app.add_subcommand(
       "view", "the swarm in the browser: live over DDS, or RUN_DIR replayed (wingswarm-view)");
   view->prefix_command();
+  view->set_help_flag();  // --help goes to wingswarm-view, which knows its options
 
   // merge: a distributed flight's folder flown by hand (world and agents started one by one).
   CLI::App* merge = app.add_subcommand(

@@ -14,6 +14,7 @@ packages=(
   iproute2 nftables docker.io docker-compose mmdebstrap
   gcc-avr avr-libc binutils-avr libsimavr-dev
   slurm-wlm munge
+  libjs-three libcpp-httplib-dev nlohmann-json3-dev libpng-dev chromium
 )
 
 missing=()

@@ -2,9 +2,9 @@
 //   wingswarm-view [--domain D] [--profile NAME] [--config FILE] [--port P]   live, over DDS
 //   wingswarm-view RUN_DIR [--speed X] [--paused] [--port P]                  replay of a run
 
-#include <CLI/CLI.hpp>
 #include <signal.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -42,8 +42,9 @@ viewer::Scene scene_of(const std::string& config_file) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"wingswarm-view: a live 3-D view of the swarm in the browser, or the replay of a "
-               "run folder"};
+  CLI::App app{
+      "wingswarm-view: a live 3-D view of the swarm in the browser, or the replay of a "
+      "run folder"};
   std::string run_dir, config_file, aircraft;
   viewer::ServerSettings server;
   viewer::LiveSourceSettings live;
@@ -51,27 +52,35 @@ int main(int argc, char** argv) {
   bool paused = false;
   app.add_option("run", run_dir, "run folder to replay (none: the live swarm on --domain)");
   app.add_option("--port", server.port, "HTTP port on localhost (0: any free one)")
-      ->check(CLI::Range(0, 65535))->capture_default_str();
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
   app.add_option("--host", server.host, "address to listen on")->capture_default_str();
   app.add_option("--rate", server.rate, "frames per second at most, (0, 30]")
-      ->check(CLI::Range(0.1, 30.0))->capture_default_str();
-  app.add_option("--trail", trail, "trail length [s]")->check(CLI::Range(0.0, 60.0))
+      ->check(CLI::Range(0.1, 30.0))
+      ->capture_default_str();
+  app.add_option("--trail", trail, "trail length [s]")
+      ->check(CLI::Range(0.0, 60.0))
       ->capture_default_str();
   app.add_option("--silent-after", silent_after,
                  "an agent without a status for this long is shown silent [s]")
-      ->check(CLI::Range(0.05, 10.0))->capture_default_str();
+      ->check(CLI::Range(0.05, 10.0))
+      ->capture_default_str();
   app.add_option("--domain", live.domain, "live: DDS domain of the swarm")
-      ->check(CLI::Range(0, 232))->capture_default_str();
-  app.add_option("--profile", live.profile,
-                 "live: DDS participant profile, as the swarm's (wingswarm fly: wingswarm.loopback)");
-  app.add_option("--qos-file", live.qos_file, "live: Fast DDS XML profiles (default: the project's)");
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  app.add_option(
+      "--profile", live.profile,
+      "live: DDS participant profile, as the swarm's (wingswarm fly: wingswarm.loopback)");
+  app.add_option("--qos-file", live.qos_file,
+                 "live: Fast DDS XML profiles (default: the project's)");
   app.add_option("--peers", live.peers, "live: initial peers' IPv4 addresses (A,B,...)")
       ->delimiter(',');
   app.add_option("--config", config_file,
                  "live: the swarm's scenario file (capture volume, planes, airframe)")
       ->check(CLI::ExistingFile);
   app.add_option("--speed", speed, "replay: seconds of the run per wall second, (0, 100]")
-      ->check(CLI::Range(0.01, 100.0))->capture_default_str();
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
   app.add_flag("--paused", paused, "replay: start paused");
   app.add_option("--aircraft", aircraft,
                  "replay: aircraft file, when config.yaml's does not exist on this machine");
@@ -92,10 +101,12 @@ int main(int argc, char** argv) {
       rs.silent_after = silent_after;
       rs.aircraft_override = aircraft;
       auto swarm = std::make_shared<const viewer::ReplaySwarm>(run_dir, rs);
-      what = "replay of " + run_dir + " (" + std::to_string(swarm->scene().planes) + " planes, " +
-             std::to_string(swarm->t_end() - swarm->t_begin()) + " s)";
-      source = std::make_unique<viewer::ReplayFrames>(swarm, speed, paused,
-                                                      viewer::steady_seconds());
+      char span[64];
+      std::snprintf(span, sizeof span, "%d planes, %.1f s", swarm->scene().planes,
+                    swarm->t_end() - swarm->t_begin());
+      what = "replay of " + run_dir + ", " + span;
+      source =
+          std::make_unique<viewer::ReplayFrames>(swarm, speed, paused, viewer::steady_seconds());
     } else {
       viewer::Scene scene = scene_of(config_file);
       scene.title = "domain " + std::to_string(live.domain);

@@ -17,8 +17,7 @@ namespace wingswarm::viewer {
 namespace fdds = eprosima::fastdds::dds;
 
 double steady_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 namespace {
@@ -68,7 +67,8 @@ LiveSource::LiveSource(const LiveSourceSettings& settings) : swarm_(settings.mod
   dds::Participant& p = readers_->participant;
   // Each callback runs on the middleware's thread: convert, store under the lock, return.
   readers_->state = std::make_unique<dds::Reader<msg::StatePubSubType>>(
-      p, dds::topics::kState, kViewReaderProfile, [this](const msg::State& m, const fdds::SampleInfo&) {
+      p, dds::topics::kState, kViewReaderProfile,
+      [this](const msg::State& m, const fdds::SampleInfo&) {
         const std::optional<core::MeasuredState> s = dds::from_msg(m);
         if (!s) return;
         std::lock_guard<std::mutex> lock(mutex_);
@@ -120,8 +120,7 @@ Frame LiveSource::frame(double now) const {
 
 std::uint64_t LiveSource::received() const {
   return readers_->state->received() + readers_->trajectory->received() +
-         readers_->status->received() + readers_->rc_link->received() +
-         readers_->clock->received();
+         readers_->status->received() + readers_->rc_link->received() + readers_->clock->received();
 }
 
 }  // namespace wingswarm::viewer

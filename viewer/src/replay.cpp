@@ -81,11 +81,21 @@ ReplaySwarm::ReplaySwarm(const std::string& dir, const ReplaySettings& settings)
 
 void ReplaySwarm::read_status_table(const std::string& dir) {
   has_status_table_ = true;
-  static const std::vector<std::string> kColumns = {
-      "t",        "plane",         "mode",   "state_quality",   "solve_time",
-      "iterations", "solver_result", "attempt", "plan_age",      "solves",
-      "deadline_misses", "samples_rejected", "failsafe_cycles", "peers_seen",
-      "min_separation"};
+  static const std::vector<std::string> kColumns = {"t",
+                                                    "plane",
+                                                    "mode",
+                                                    "state_quality",
+                                                    "solve_time",
+                                                    "iterations",
+                                                    "solver_result",
+                                                    "attempt",
+                                                    "plan_age",
+                                                    "solves",
+                                                    "deadline_misses",
+                                                    "samples_rejected",
+                                                    "failsafe_cycles",
+                                                    "peers_seen",
+                                                    "min_separation"};
   const CsvTable s =
       read_csv((fs::path(dir) / "status.csv").string(), {kColumns, {"t", "plane", "mode"}});
   std::map<core::AgentId, std::size_t> index;
@@ -144,7 +154,10 @@ void ReplaySwarm::read_peer_links(const std::string& dir) {
     auto& peers = v[static_cast<std::size_t>(k)].status.peers;
     const auto same = std::find_if(peers.begin(), peers.end(),
                                    [&](const PeerLinkView& q) { return q.peer == p.peer; });
-    if (same != peers.end()) *same = p; else peers.push_back(p);
+    if (same != peers.end())
+      *same = p;
+    else
+      peers.push_back(p);
   }
   // A status between two peer-link rows shows the links last written before it.
   for (PlaneTrack& plane : planes_) {
@@ -159,12 +172,12 @@ void ReplaySwarm::read_peer_links(const std::string& dir) {
 void ReplaySwarm::derive_statuses(const std::string& dir) {
   // A one-process run has no status topic: what an agent's status would have said comes from its
   // command of each control cycle (mode) and its planning intervals (plans.csv).
-  const CsvTable c = read_csv((fs::path(dir) / "commands.csv").string(), {{}, {"t", "plane", "mode"}});
-  const CsvTable p = read_csv(
-      (fs::path(dir) / "plans.csv").string(),
-      {{"t_request", "plane", "t0", "status", "usable", "iterations_all", "solve_wall_time",
-        "overrun", "sequence", "attempt"},
-       {"t_request", "plane", "t0"}});
+  const CsvTable c =
+      read_csv((fs::path(dir) / "commands.csv").string(), {{}, {"t", "plane", "mode"}});
+  const CsvTable p = read_csv((fs::path(dir) / "plans.csv").string(),
+                              {{"t_request", "plane", "t0", "status", "usable", "iterations_all",
+                                "solve_wall_time", "overrun", "sequence", "attempt"},
+                               {"t_request", "plane", "t0"}});
   std::map<core::AgentId, std::size_t> index;
   for (std::size_t i = 0; i < planes_.size(); ++i) index[planes_[i].id] = i;
   std::vector<std::vector<std::size_t>> plan_rows(planes_.size());
@@ -228,8 +241,9 @@ Frame ReplaySwarm::frame(double t) const {
       const auto step = static_cast<std::ptrdiff_t>(
           std::max(1.0, std::round(settings_.trail_spacing / std::max(dt, 1e-6))));
       std::vector<Eigen::Vector3d> trail;
-      for (std::ptrdiff_t j = k; j >= 0 && track.t[static_cast<std::size_t>(j)] >=
-                                               t - settings_.trail_seconds; j -= step) {
+      for (std::ptrdiff_t j = k;
+           j >= 0 && track.t[static_cast<std::size_t>(j)] >= t - settings_.trail_seconds;
+           j -= step) {
         trail.push_back(track.p_W[static_cast<std::size_t>(j)]);
       }
       std::reverse(trail.begin(), trail.end());
@@ -256,7 +270,11 @@ Frame ReplaySwarm::frame(double t) const {
 }
 
 ReplayClock::ReplayClock(double t_begin, double t_end, double speed, bool paused, double now)
-    : t_begin_(t_begin), t_end_(t_end), speed_(1.0), paused_(paused), anchor_t_(t_begin),
+    : t_begin_(t_begin),
+      t_end_(t_end),
+      speed_(1.0),
+      paused_(paused),
+      anchor_t_(t_begin),
       anchor_now_(now) {
   set_speed(speed, now);
 }

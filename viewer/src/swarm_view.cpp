@@ -1,9 +1,8 @@
 #include "wingswarm/viewer/swarm_view.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 namespace wingswarm::viewer {
 
@@ -75,8 +74,16 @@ LiveSwarm::Agent* LiveSwarm::agent(core::AgentId id) {
   }
   auto it = agents_.find(id);
   if (it == agents_.end()) {
-    it = agents_.emplace(id, Agent{{}, Trail(settings_.trail_seconds, settings_.trail_spacing),
-                                   {}, 0, {}, {}, 0.0, 0.0, {}})
+    it = agents_
+             .emplace(id, Agent{{},
+                                Trail(settings_.trail_seconds, settings_.trail_spacing),
+                                {},
+                                0,
+                                {},
+                                {},
+                                0.0,
+                                0.0,
+                                {}})
              .first;
   }
   return &it->second;
@@ -133,7 +140,9 @@ void LiveSwarm::on_clock(double t) { clock_ = std::max(clock_, t); }
 
 Frame LiveSwarm::frame(double now) const {
   Frame f;
-  f.t = clock_ >= 0.0 ? clock_ : newest_ >= 0.0 ? newest_ : std::numeric_limits<double>::quiet_NaN();
+  f.t = clock_ >= 0.0    ? clock_
+        : newest_ >= 0.0 ? newest_
+                         : std::numeric_limits<double>::quiet_NaN();
   for (const auto& [id, a] : agents_) {
     PlaneView v;
     v.id = id;
@@ -179,7 +188,9 @@ json points(const std::vector<Eigen::Vector3d>& ps) {
 json status_json(const AgentStatus& s) {
   json peers = json::array();
   for (const PeerLinkView& p : s.peers) {
-    peers.push_back({{"id", p.peer}, {"plan_age", number(p.plan_age)}, {"loss", number(p.loss)},
+    peers.push_back({{"id", p.peer},
+                     {"plan_age", number(p.plan_age)},
+                     {"loss", number(p.loss)},
                      {"plan_loss", number(p.plan_loss)}});
   }
   return {{"mode", mode_name(s.mode)},
@@ -201,19 +212,18 @@ json status_json(const AgentStatus& s) {
 }  // namespace
 
 std::string scene_json(const Scene& s) {
-  const json j = {
-      {"source", s.source},
-      {"title", s.title},
-      {"geofence",
-       {{"center", {s.geofence.center.x(), s.geofence.center.y()}},
-        {"size_x", s.geofence.size_x},
-        {"size_y", s.geofence.size_y},
-        {"z_min", s.geofence.z_min},
-        {"z_max", s.geofence.z_max}}},
-      {"planes", s.planes},
-      {"tube_radius", s.tube_radius},
-      {"airframe", {s.airframe.x(), s.airframe.y(), s.airframe.z()}},
-      {"silent_after", s.silent_after}};
+  const json j = {{"source", s.source},
+                  {"title", s.title},
+                  {"geofence",
+                   {{"center", {s.geofence.center.x(), s.geofence.center.y()}},
+                    {"size_x", s.geofence.size_x},
+                    {"size_y", s.geofence.size_y},
+                    {"z_min", s.geofence.z_min},
+                    {"z_max", s.geofence.z_max}}},
+                  {"planes", s.planes},
+                  {"tube_radius", s.tube_radius},
+                  {"airframe", {s.airframe.x(), s.airframe.y(), s.airframe.z()}},
+                  {"silent_after", s.silent_after}};
   return j.dump();
 }
 
@@ -262,43 +272,65 @@ std::string frame_json(const Frame& f) {
 
 const char* mode_name(int mode) {
   switch (mode) {
-    case 0: return "passive";
-    case 1: return "active";
-    case 2: return "fallback";
-    case 3: return "failsafe";
-    default: return "unknown";
+    case 0:
+      return "passive";
+    case 1:
+      return "active";
+    case 2:
+      return "fallback";
+    case 3:
+      return "failsafe";
+    default:
+      return "unknown";
   }
 }
 
 const char* attempt_name(int attempt) {
   switch (attempt) {
-    case 0: return "none";
-    case 1: return "warm";
-    case 2: return "relaxed";
-    case 3: return "cold";
-    case 4: return "first";
-    default: return "unknown";
+    case 0:
+      return "none";
+    case 1:
+      return "warm";
+    case 2:
+      return "relaxed";
+    case 3:
+      return "cold";
+    case 4:
+      return "first";
+    default:
+      return "unknown";
   }
 }
 
 const char* state_quality_name(int quality) {
   switch (quality) {
-    case 0: return "valid";
-    case 1: return "tracking lost";
-    case 2: return "rejected jump";
-    case 3: return "stale";
-    case 4: return "first frame";
-    default: return "unknown";
+    case 0:
+      return "valid";
+    case 1:
+      return "tracking lost";
+    case 2:
+      return "rejected jump";
+    case 3:
+      return "stale";
+    case 4:
+      return "first frame";
+    default:
+      return "unknown";
   }
 }
 
 const char* rc_link_name(int state) {
   switch (state) {
-    case 0: return "disarmed";
-    case 1: return "armed";
-    case 2: return "hold";
-    case 3: return "failsafe";
-    default: return "unknown";
+    case 0:
+      return "disarmed";
+    case 1:
+      return "armed";
+    case 2:
+      return "hold";
+    case 3:
+      return "failsafe";
+    default:
+      return "unknown";
   }
 }
 

@@ -103,8 +103,7 @@ struct ViewServer::Impl {
   std::shared_ptr<const std::string> event;
   bool stopping = false;
 
-  std::atomic<std::uint64_t> frames_built{0}, frames_sent{0}, streams_opened{0},
-      streams_refused{0};
+  std::atomic<std::uint64_t> frames_built{0}, frames_sent{0}, streams_opened{0}, streams_refused{0};
   std::atomic<int> streams_open{0};
 
   Impl(FrameSource& s, ServerSettings st) : source(s), settings(std::move(st)) {}
@@ -194,9 +193,9 @@ struct ViewServer::Impl {
         streams_open.fetch_sub(1);
         ++streams_refused;
         res.status = 503;
-        res.set_content("too many event streams open (at most " +
-                            std::to_string(settings.max_streams) + ")\n",
-                        "text/plain");
+        res.set_content(
+            "too many event streams open (at most " + std::to_string(settings.max_streams) + ")\n",
+            "text/plain");
         return;
       }
       ++streams_opened;
@@ -251,8 +250,10 @@ ViewServer::ViewServer(FrameSource& source, ServerSettings settings) {
     throw std::invalid_argument("wingswarm-view: --rate must be in (0, 30] frames per second");
   }
   if (settings.max_streams < 1) throw std::invalid_argument("wingswarm-view: max streams < 1");
-  if (settings.web_dir.empty()) settings.web_dir = env_or("WINGSWARM_VIEWER_WEB_DIR", WINGSWARM_VIEWER_WEB_DIR);
-  if (settings.three_dir.empty()) settings.three_dir = env_or("WINGSWARM_THREE_DIR", WINGSWARM_THREE_DIR);
+  if (settings.web_dir.empty())
+    settings.web_dir = env_or("WINGSWARM_VIEWER_WEB_DIR", WINGSWARM_VIEWER_WEB_DIR);
+  if (settings.three_dir.empty())
+    settings.three_dir = env_or("WINGSWARM_THREE_DIR", WINGSWARM_THREE_DIR);
   impl_ = std::make_unique<Impl>(source, settings);
   Impl& m = *impl_;
   // Everything served is read once here: no request touches the file system.
@@ -261,17 +262,20 @@ ViewServer::ViewServer(FrameSource& source, ServerSettings settings) {
                             read_whole((web / "index.html").string(), "the page")};
   m.files["/viewer.js"] = {"text/javascript",
                            read_whole((web / "viewer.js").string(), "the page's script")};
-  m.files["/viewer.css"] = {"text/css", read_whole((web / "viewer.css").string(), "the page's style")};
-  m.files["/three/three.min.js"] = {
-      "text/javascript", read_whole((three / "build" / "three.min.js").string(),
-                                    "three.js: install Debian's libjs-three")};
+  m.files["/viewer.css"] = {"text/css",
+                            read_whole((web / "viewer.css").string(), "the page's style")};
+  m.files["/three/three.min.js"] = {"text/javascript",
+                                    read_whole((three / "build" / "three.min.js").string(),
+                                               "three.js: install Debian's libjs-three")};
   m.files["/three/OrbitControls.js"] = {
       "text/javascript",
       read_whole((three / "examples" / "js" / "controls" / "OrbitControls.js").string(),
                  "three.js's OrbitControls: install Debian's libjs-three")};
 
   const int threads = settings.max_streams + 4;  // the streams, and the page's other requests
-  m.http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  m.http.new_task_queue = [threads] {
+    return new httplib::ThreadPool(static_cast<size_t>(threads));
+  };
   const auto secs = [](double s) { return static_cast<time_t>(s); };
   const auto usecs = [](double s) { return static_cast<time_t>((s - std::floor(s)) * 1e6); };
   m.http.set_read_timeout(secs(settings.read_timeout), usecs(settings.read_timeout));

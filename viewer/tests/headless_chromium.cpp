@@ -20,8 +20,7 @@ using nlohmann::json;
 namespace {
 
 double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 std::string base64_decode(const std::string& in) {
@@ -59,8 +58,8 @@ HeadlessChromium::HeadlessChromium(int width, int height, const std::string& log
       "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu-sandbox",
       "--window-size=" + std::to_string(width) + "," + std::to_string(height),
       "--user-data-dir=" + user_dir_, "--no-first-run", "--no-default-browser-check",
-      "--disable-extensions", "--hide-scrollbars", "--mute-audio", "--disable-background-networking",
-      "--disable-component-update", "about:blank"};
+      "--disable-extensions", "--hide-scrollbars", "--mute-audio",
+      "--disable-background-networking", "--disable-component-update", "about:blank"};
   pid_ = fork();
   if (pid_ < 0) throw std::runtime_error("chromium: fork failed");
   if (pid_ == 0) {
@@ -172,22 +171,31 @@ void HeadlessChromium::on_event(const json& m) {
   if (method == "Runtime.consoleAPICalled") {
     std::string text = p.value("type", std::string("log")) + ":";
     for (const json& a : p["args"]) {
-      text += " " + (a.contains("value") ? a["value"].dump() : a.value("description", std::string("?")));
+      text += ' ';
+      text += a.contains("value") ? a["value"].dump() : a.value("description", std::string("?"));
     }
     console_.push_back(text);
     const std::string type = p.value("type", std::string());
     if (type == "error" || type == "assert") errors_.push_back("console " + text);
   } else if (method == "Runtime.exceptionThrown") {
     const json& d = p["exceptionDetails"];
-    std::string text = "Uncaught " + d.value("text", std::string());
-    if (d.contains("exception")) text += " " + d["exception"].value("description", std::string());
-    text += " at " + d.value("url", std::string()) + ":" + std::to_string(d.value("lineNumber", 0));
+    // Appended piece by piece: g++ 12 warns falsely (-Wrestrict) on "literal" + string&&.
+    std::string text = "Uncaught ";
+    text += d.value("text", std::string());
+    if (d.contains("exception")) {
+      text += ' ';
+      text += d["exception"].value("description", std::string());
+    }
+    text += " at ";
+    text += d.value("url", std::string());
+    text += ':';
+    text += std::to_string(d.value("lineNumber", 0));
     errors_.push_back(text);
     console_.push_back(text);
   } else if (method == "Log.entryAdded") {
     const json& e = p["entry"];
-    const std::string text = e.value("level", std::string()) + ": " + e.value("text", std::string()) +
-                             " " + e.value("url", std::string());
+    const std::string text = e.value("level", std::string()) + ": " +
+                             e.value("text", std::string()) + " " + e.value("url", std::string());
     console_.push_back(text);
     if (e.value("level", std::string()) == "error") errors_.push_back(text);
   }
@@ -195,8 +203,8 @@ void HeadlessChromium::on_event(const json& m) {
 
 void HeadlessChromium::open(const std::string& url, double timeout) {
   const json target = call("Target.createTarget", {{"url", "about:blank"}}, false);
-  const json attached = call("Target.attachToTarget",
-                             {{"targetId", target["targetId"]}, {"flatten", true}}, false);
+  const json attached =
+      call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}}, false);
   session_ = attached["sessionId"];
   call("Runtime.enable", json::object());
   call("Log.enable", json::object());

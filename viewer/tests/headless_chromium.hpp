@@ -6,9 +6,8 @@
 
 #include <sys/types.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -43,8 +42,8 @@ class HeadlessChromium {
   const std::vector<std::string>& console() const { return console_; }
 
  private:
-  nlohmann::json call(const std::string& method, const nlohmann::json& params,
-                      bool in_page = true, double timeout = 30.0);
+  nlohmann::json call(const std::string& method, const nlohmann::json& params, bool in_page = true,
+                      double timeout = 30.0);
   // Reads one message within timeout [s]; false on timeout. Handles events.
   bool read_message(nlohmann::json* out, double timeout);
   void on_event(const nlohmann::json& m);

@@ -39,8 +39,8 @@ constexpr int kWidth = 1600, kHeight = 900;
 constexpr std::uint8_t kBackground[3] = {0x0d, 0x11, 0x17};
 
 std::string test_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("wingswarm_view_" + name + "_" +
-                                                  std::to_string(getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("wingswarm_view_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(d);
   return d.string();
 }
@@ -63,16 +63,19 @@ int free_port() {
 // Where screenshots are kept for a person to look at.
 std::string screenshot_path(const std::string& name) {
   const char* dir = std::getenv("WINGSWARM_BINARY_DIR");
-  const fs::path d = fs::path(dir != nullptr ? dir : fs::temp_directory_path().string()) /
-                     "viewer_screenshots";
+  const fs::path d =
+      fs::path(dir != nullptr ? dir : fs::temp_directory_path().string()) / "viewer_screenshots";
   fs::create_directories(d);
   return (d / (name + ".png")).string();
 }
 
 // What a person checks on the page once it shows the swarm.
 void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::string& name) {
-  ASSERT_TRUE(page.wait_for("document.body.dataset.ready === '1' && document.body.dataset.planes"
-                            " === '" + std::to_string(planes) + "'", 40.0))
+  ASSERT_TRUE(
+      page.wait_for("document.body.dataset.ready === '1' && document.body.dataset.planes"
+                    " === '" +
+                        std::to_string(planes) + "'",
+                    40.0))
       << "planes shown: " << page.evaluate("document.body.dataset.planes").dump()
       << ", frames: " << page.evaluate("document.body.dataset.frames").dump();
   // The plane objects of the three.js scene, counted in the page, one per plane.
@@ -81,7 +84,8 @@ void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::stri
   const auto rows = page.evaluate(
       "Array.from(document.querySelectorAll('#status tbody tr')).map(r => r.dataset.agent)");
   ASSERT_EQ(rows.size(), static_cast<std::size_t>(planes)) << rows.dump();
-  for (int i = 0; i < planes; ++i) EXPECT_EQ(rows[static_cast<std::size_t>(i)], std::to_string(i + 1));
+  for (int i = 0; i < planes; ++i)
+    EXPECT_EQ(rows[static_cast<std::size_t>(i)], std::to_string(i + 1));
   const std::string time = page.evaluate("document.getElementById('time').textContent");
   EXPECT_EQ(time.rfind("t = ", 0), 0u) << time;
   EXPECT_EQ(time.find("t = -"), std::string::npos) << "no time shown: " << time;
@@ -95,7 +99,8 @@ void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::stri
   // The canvas fills the view, left of the status table.
   const auto rect = page.evaluate(
       "(() => { const r = document.querySelector('#view canvas').getBoundingClientRect();"
-      " return [r.left, r.top, r.right, r.bottom].map(v => Math.round(v * devicePixelRatio)); })()");
+      " return [r.left, r.top, r.right, r.bottom].map(v => Math.round(v * devicePixelRatio)); "
+      "})()");
   const int x0 = rect[0], y0 = rect[1], x1 = rect[2], y1 = rect[3];
   ASSERT_GT(x1 - x0, 400);
   const double area = static_cast<double>(x1 - x0) * (y1 - y0);
@@ -135,25 +140,27 @@ TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
 
   // Bad controls are refused with a message, and change nothing.
   httplib::Client client("127.0.0.1", server.port());
-  for (const char* bad : {"speed=abc", "speed=0", "seek=nan", "play=2", "jump=1",
-                          "speed=2&speed=3"}) {
+  for (const char* bad :
+       {"speed=abc", "speed=0", "seek=nan", "play=2", "jump=1", "speed=2&speed=3"}) {
     const auto r = client.Post((std::string("/api/replay?") + bad).c_str(), "", "text/plain");
     ASSERT_TRUE(r) << bad;
     EXPECT_EQ(r->status, 400) << bad;
     EXPECT_FALSE(r->body.empty()) << bad;
   }
   // Play at 4x: the page's time moves on, as far as the run's end.
-  page.evaluate("document.getElementById('speed').value = '4';"
-                "document.getElementById('speed').dispatchEvent(new Event('change'));"
-                "document.getElementById('play').click(); true");
+  page.evaluate(
+      "document.getElementById('speed').value = '4';"
+      "document.getElementById('speed').dispatchEvent(new Event('change'));"
+      "document.getElementById('play').click(); true");
   ASSERT_TRUE(page.wait_for("document.getElementById('play').textContent === 'pause'", 5.0));
   ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('slider').value) > 3.0", 5.0))
       << page.evaluate("document.getElementById('slider').value").dump();
   // The slider seeks.
-  page.evaluate("const s = document.getElementById('slider'); s.value = '1.0';"
-                "s.dispatchEvent(new Event('input')); true");
-  ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('time').textContent.slice(4)) < 2",
-                            5.0));
+  page.evaluate(
+      "const s = document.getElementById('slider'); s.value = '1.0';"
+      "s.dispatchEvent(new Event('input')); true");
+  ASSERT_TRUE(
+      page.wait_for("parseFloat(document.getElementById('time').textContent.slice(4)) < 2", 5.0));
   EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
   fs::remove_all(dir);
 }
@@ -189,10 +196,11 @@ TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
     page.open("http://127.0.0.1:" + std::to_string(port) + "/");
     expect_page_shows_swarm(page, 3, "live");
     // Every agent's status arrives: each row fresh, its mode one of the controller's.
-    ASSERT_TRUE(page.wait_for("document.querySelectorAll('#status tbody tr.silent').length === 0",
-                              20.0));
+    ASSERT_TRUE(
+        page.wait_for("document.querySelectorAll('#status tbody tr.silent').length === 0", 20.0));
     const auto peers = page.evaluate(
-        "Array.from(document.querySelectorAll('#status tbody tr')).map(r => r.cells[6].textContent)");
+        "Array.from(document.querySelectorAll('#status tbody tr')).map(r => "
+        "r.cells[6].textContent)");
     for (const auto& p : peers) {
       EXPECT_NE(p.get<std::string>().find(": "), std::string::npos) << "no peers: " << peers.dump();
     }

@@ -1,13 +1,14 @@
 // The viewer's model without a network: the live swarm from samples, silence, the trail's
 // bound, plan sampling, the closest pair, the replay clock, and the JSON the page reads.
 
+#include "wingswarm/viewer/swarm_view.hpp"
+
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "wingswarm/viewer/replay.hpp"
-#include "wingswarm/viewer/swarm_view.hpp"
 
 namespace wingswarm::viewer {
 namespace {
@@ -88,7 +89,8 @@ TEST(LiveSwarm, ACopyOfThePlanShownKeepsItsIdAndANewPlanChangesIt) {
   plan.sequence = 4;
   plan.stamp = 2.0;
   plan.tube_radius = 0.35;
-  plan.knots = {{0.0, {0, 0, 2}, {5, 0, 0}, Eigen::Vector3d::Zero()}, {0.2, {1, 0, 2}, {5, 0, 0}, Eigen::Vector3d::Zero()}};
+  plan.knots = {{0.0, {0, 0, 2}, {5, 0, 0}, Eigen::Vector3d::Zero()},
+                {0.2, {1, 0, 2}, {5, 0, 0}, Eigen::Vector3d::Zero()}};
   swarm.on_plan(plan);
   const std::uint64_t first = swarm.frame(0).planes[0].plan_id;
   swarm.on_plan(plan);
@@ -112,7 +114,8 @@ TEST(Trail, StaysBoundedWhateverTheSampleRate) {
 TEST(SamplePlan, FollowsTheHermiteCubicThroughKnotsAndRates) {
   // x(t) = t^3 on [0, 1]: knots at 0 and 1 with rates 0 and 3 give it exactly.
   core::SharedPlan plan;
-  plan.knots = {{0.0, {0, 0, 0}, {0, 0, 0}, Eigen::Vector3d::Zero()}, {1.0, {1, 0, 0}, {3, 0, 0}, Eigen::Vector3d::Zero()}};
+  plan.knots = {{0.0, {0, 0, 0}, {0, 0, 0}, Eigen::Vector3d::Zero()},
+                {1.0, {1, 0, 0}, {3, 0, 0}, Eigen::Vector3d::Zero()}};
   const auto points = sample_plan(plan, 4);
   ASSERT_EQ(points.size(), 5u);
   for (int j = 0; j < 5; ++j) {

@@ -4,6 +4,8 @@
 // malformed run folder is refused naming the file; and over DDS, an agent whose status stops is
 // shown silent within 0.5 s.
 
+#include "wingswarm/viewer/view_server.hpp"
+
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -23,7 +25,6 @@
 #include "csv_table.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
-#include "wingswarm/viewer/view_server.hpp"
 
 // After Eigen: httplib.h brings <resolv.h>, whose _res macro breaks Eigen's headers.
 #include <httplib.h>
@@ -67,7 +68,8 @@ class CircleFrames : public FrameSource {
 
 int connect_to(int port, int receive_buffer = 0) {
   const int s = socket(AF_INET, SOCK_STREAM, 0);
-  if (receive_buffer > 0) setsockopt(s, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
+  if (receive_buffer > 0)
+    setsockopt(s, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port));
@@ -222,8 +224,8 @@ TEST(ViewServer, RefusesStreamsBeyondItsLimitAndAnswersBadRequestsClearly) {
 
 // A run folder whose truth.csv has a word where a number belongs.
 std::string malformed_run(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("wingswarm_view_" + name + "_" +
-                                                  std::to_string(getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("wingswarm_view_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   std::ofstream(d / "config.yaml") << "scenario: {name: box, planes: 1, duration: 1}\n";

@@ -178,8 +178,9 @@
         const curve = new THREE.CatmullRomCurve3(
             v.plan.map((q) => new THREE.Vector3(q[0], q[1], q[2])));
         const radius = v.tube || sceneInfo.tube_radius;
-        p.tube = new THREE.Mesh(new (THREE.TubeBufferGeometry || THREE.TubeGeometry)(curve, 4 * v.plan.length, radius, 10,
-                                                       false), p.tubeMaterial);
+        const Tube = THREE.TubeBufferGeometry || THREE.TubeGeometry;
+        p.tube = new THREE.Mesh(new Tube(curve, 4 * v.plan.length, radius, 10, false),
+                                p.tubeMaterial);
         p.tube.userData.tubeOf = p.id;
         three.scene.add(p.tube);
       } else {

@@ -17,9 +17,9 @@ namespace wingswarm::viewer {
 inline constexpr const char* kViewReaderProfile = "wingswarm.view";
 
 struct LiveSourceSettings {
-  int domain = 0;             ///< DDS domain of the swarm
-  std::string profile;        ///< participant profile (e.g. wingswarm.loopback); empty: default
-  std::string qos_file;       ///< Fast DDS XML profiles; empty: the project's
+  int domain = 0;        ///< DDS domain of the swarm
+  std::string profile;   ///< participant profile (e.g. wingswarm.loopback); empty: default
+  std::string qos_file;  ///< Fast DDS XML profiles; empty: the project's
   std::vector<std::string> peers;  ///< initial peers (hosts without multicast)
   LiveSettings model;
 };

@@ -47,8 +47,8 @@ class ReplaySwarm {
     core::AgentId id = 0;
     std::vector<double> t;
     std::vector<Eigen::Vector3d> p_W, euler_zyx;
-    std::vector<Plan> plans;             // by t0
-    std::vector<TimedStatus> statuses;   // by t
+    std::vector<Plan> plans;            // by t0
+    std::vector<TimedStatus> statuses;  // by t
   };
   void read_status_table(const std::string& dir);
   void derive_statuses(const std::string& dir);
@@ -59,7 +59,7 @@ class ReplaySwarm {
   double interval_ = 0.2;  // T [s]
   double t_begin_ = 0.0, t_end_ = 0.0;
   bool has_status_table_ = false;
-  std::vector<PlaneTrack> planes_;  // by id
+  std::vector<PlaneTrack> planes_;      // by id
   std::vector<std::size_t> plan_base_;  // per plane: plan_id of its first plan - 1
 };
 

@@ -5,7 +5,6 @@
 // tested without a network and replay and live share one code path from the frame on.
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -20,32 +19,32 @@ namespace wingswarm::viewer {
 
 /// What is fixed for a session: the capture volume, the planes and their airframe.
 struct Scene {
-  std::string source;        ///< "live" or "replay"
-  std::string title;         ///< run folder or domain, shown in the page's title
-  core::Geofence geofence;   ///< capture area and altitude band [m]
-  int planes = 0;            ///< planes of the scenario; 0: unknown (live without --config)
-  double tube_radius = 0.35; ///< rho of the scenario, for planes whose plan carries none [m]
+  std::string source;         ///< "live" or "replay"
+  std::string title;          ///< run folder or domain, shown in the page's title
+  core::Geofence geofence;    ///< capture area and altitude band [m]
+  int planes = 0;             ///< planes of the scenario; 0: unknown (live without --config)
+  double tube_radius = 0.35;  ///< rho of the scenario, for planes whose plan carries none [m]
   Eigen::Vector3d airframe = Eigen::Vector3d(0.60, 0.61, 0.15);  ///< length, span, height [m]
-  double silent_after = 0.3; ///< a status older than this marks the agent silent [s]
+  double silent_after = 0.3;  ///< a status older than this marks the agent silent [s]
 };
 
 /// What one peer link looks like to an agent (Status.peers).
 struct PeerLinkView {
   core::AgentId peer = 0;
-  double plan_age = -1.0;   ///< [s]
-  double loss = 0.0;        ///< share of the peer's samples lost [-]
-  double plan_loss = 0.0;   ///< share of its plans of which no copy arrived [-]; nan: unknown
+  double plan_age = -1.0;  ///< [s]
+  double loss = 0.0;       ///< share of the peer's samples lost [-]
+  double plan_loss = 0.0;  ///< share of its plans of which no copy arrived [-]; nan: unknown
 };
 
 /// An agent's health as its Status message says (or status.csv in a replay).
 struct AgentStatus {
-  int mode = 0;              ///< CommandMode: 0 passive, 1 active (tracking), 2 fallback, 3 failsafe
-  int state_quality = 0;     ///< StateQuality of its last own state
-  double solve_time = 0.0;   ///< wall time of the last interval's attempts [s]
+  int mode = 0;             ///< CommandMode: 0 passive, 1 active (tracking), 2 fallback, 3 failsafe
+  int state_quality = 0;    ///< StateQuality of its last own state
+  double solve_time = 0.0;  ///< wall time of the last interval's attempts [s]
   std::uint32_t iterations = 0;
-  int solver_result = 5;     ///< SolverResult; 5 not run
-  int attempt = 0;           ///< PlanAttempt that gave the plan
-  double plan_age = -1.0;    ///< time since the tracked plan started [s]; -1 none
+  int solver_result = 5;   ///< SolverResult; 5 not run
+  int attempt = 0;         ///< PlanAttempt that gave the plan
+  double plan_age = -1.0;  ///< time since the tracked plan started [s]; -1 none
   std::uint64_t solves = 0;
   std::uint64_t deadline_misses = 0;
   std::uint64_t samples_rejected = 0;
@@ -57,9 +56,9 @@ struct AgentStatus {
 
 /// The RC gateway's link to its PPM relay (RcLinkHealth).
 struct RcLinkView {
-  int link_state = 0;             ///< RcLinkState: 0 disarmed, 1 armed, 2 hold, 3 failsafe
-  double round_trip_time = 0.0;   ///< [s]
-  double last_ack_age = 0.0;      ///< [s]
+  int link_state = 0;            ///< RcLinkState: 0 disarmed, 1 armed, 2 hold, 3 failsafe
+  double round_trip_time = 0.0;  ///< [s]
+  double last_ack_age = 0.0;     ///< [s]
   std::uint64_t frames_sent = 0;
   std::uint64_t frames_acknowledged = 0;
 };
@@ -96,7 +95,7 @@ struct ReplayPosition {
 
 /// What the page shows at one moment.
 struct Frame {
-  double t = 0.0;  ///< simulation or swarm time [s]; nan before any sample
+  double t = 0.0;                 ///< simulation or swarm time [s]; nan before any sample
   std::vector<PlaneView> planes;  ///< by id
   ClosestPair closest;
   std::optional<ReplayPosition> replay;
@@ -125,9 +124,9 @@ class Trail {
 
 /// Settings of the live model.
 struct LiveSettings {
-  double trail_seconds = 3.0;  ///< trail length [s of swarm time]
+  double trail_seconds = 3.0;         ///< trail length [s of swarm time]
   double trail_spacing = 1.0 / 15.0;  ///< [s]
-  double silent_after = 0.3;   ///< status older than this (wall clock): silent [s]
+  double silent_after = 0.3;          ///< status older than this (wall clock): silent [s]
   /// Ids above this are dropped (and counted): a stray writer cannot grow the model without bound.
   core::AgentId max_agent_id = 64;
   int planes = 0;  ///< the scenario's planes, shown before their first sample; 0: unknown

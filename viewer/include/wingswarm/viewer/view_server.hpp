@@ -74,8 +74,8 @@ struct ServerSettings {
 
 /// Counters of the server, for tests and the status line.
 struct ServerStats {
-  std::uint64_t frames_built = 0;   ///< frames put in the mailbox
-  std::uint64_t frames_sent = 0;    ///< events written to streams
+  std::uint64_t frames_built = 0;  ///< frames put in the mailbox
+  std::uint64_t frames_sent = 0;   ///< events written to streams
   std::uint64_t streams_opened = 0;
   int streams_open = 0;
   std::uint64_t streams_refused = 0;  ///< over max_streams
