@@ -42,6 +42,8 @@ wingswarm_add_gtest(NAME viewer_page_test LABEL network TIMEOUT 600
   LIBS wingswarm::viewer PkgConfig::LIBPNG PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json)
 if(TARGET viewer_page_test)
   add_dependencies(viewer_page_test wingswarm-view wingswarm wingswarm-agent wingswarm-world)
+  # The network tests' support: a domain and a folder of the test's own, fly options.
+  target_include_directories(viewer_page_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/network)
   target_compile_definitions(viewer_page_test PRIVATE
     WINGSWARM_VIEW="$<TARGET_FILE:wingswarm-view>"
     WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"

@@ -1,5 +1,6 @@
 #include "wingswarm/viewer/swarm_view.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -270,68 +271,37 @@ std::string frame_json(const Frame& f) {
   return j.dump();
 }
 
+namespace {
+
+// The name of a code from its table (index = code); "unknown" outside it.
+template <std::size_t N>
+const char* name_in(const std::array<const char*, N>& names, int code) {
+  return code >= 0 && static_cast<std::size_t>(code) < N ? names[static_cast<std::size_t>(code)]
+                                                         : "unknown";
+}
+
+}  // namespace
+
 const char* mode_name(int mode) {
-  switch (mode) {
-    case 0:
-      return "passive";
-    case 1:
-      return "active";
-    case 2:
-      return "fallback";
-    case 3:
-      return "failsafe";
-    default:
-      return "unknown";
-  }
+  static constexpr std::array<const char*, 4> kNames = {"passive", "active", "fallback",
+                                                        "failsafe"};
+  return name_in(kNames, mode);
 }
 
 const char* attempt_name(int attempt) {
-  switch (attempt) {
-    case 0:
-      return "none";
-    case 1:
-      return "warm";
-    case 2:
-      return "relaxed";
-    case 3:
-      return "cold";
-    case 4:
-      return "first";
-    default:
-      return "unknown";
-  }
+  static constexpr std::array<const char*, 5> kNames = {"none", "warm", "relaxed", "cold", "first"};
+  return name_in(kNames, attempt);
 }
 
 const char* state_quality_name(int quality) {
-  switch (quality) {
-    case 0:
-      return "valid";
-    case 1:
-      return "tracking lost";
-    case 2:
-      return "rejected jump";
-    case 3:
-      return "stale";
-    case 4:
-      return "first frame";
-    default:
-      return "unknown";
-  }
+  static constexpr std::array<const char*, 5> kNames = {"valid", "tracking lost", "rejected jump",
+                                                        "stale", "first frame"};
+  return name_in(kNames, quality);
 }
 
 const char* rc_link_name(int state) {
-  switch (state) {
-    case 0:
-      return "disarmed";
-    case 1:
-      return "armed";
-    case 2:
-      return "hold";
-    case 3:
-      return "failsafe";
-    default:
-      return "unknown";
-  }
+  static constexpr std::array<const char*, 4> kNames = {"disarmed", "armed", "hold", "failsafe"};
+  return name_in(kNames, state);
 }
 
 }  // namespace wingswarm::viewer

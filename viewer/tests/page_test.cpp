@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "flight_test_support.hpp"
 #include "headless_chromium.hpp"
 #include "swarm_launcher.hpp"
 #include "swarm_simulator.hpp"
@@ -37,15 +38,6 @@ using testing::HeadlessChromium;
 
 constexpr int kWidth = 1600, kHeight = 900;
 constexpr std::uint8_t kBackground[3] = {0x0d, 0x11, 0x17};
-
-std::string test_dir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("wingswarm_view_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  return d.string();
-}
-
-int test_domain(int offset) { return 20 + static_cast<int>((getpid() * 7 + offset) % 200); }
 
 // A TCP port nobody listens on now (the kernel's choice for port 0).
 int free_port() {
@@ -112,7 +104,7 @@ void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::stri
 }
 
 TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
-  const std::string dir = test_dir("replay");
+  const std::string dir = fresh_dir("view_replay");
   sim::SimConfig c = sim::SimConfig::defaults(core::default_aircraft_file());
   c.scenario.name = "box";
   c.scenario.planes = 3;
@@ -170,16 +162,10 @@ TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
   const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
   if (lock >= 0) flock(lock, LOCK_EX);
   const int port = free_port();
-  analysis::FlyOptions o;
-  o.out_dir = test_dir("live");
-  o.sets = {"scenario.name=box", "scenario.planes=3", "scenario.duration=60", "seed=1"};
-  o.clock = "lockstep";
-  o.domain = test_domain(11);
-  o.agent_exe = WINGSWARM_AGENT;
-  o.world_exe = WINGSWARM_WORLD;
+  // 60 s of flight at most: the test stops it once the page has been checked.
+  analysis::FlyOptions o = fly_options("view_live", 3, 60.0, "lockstep", test_domain(11));
   o.view_exe = WINGSWARM_VIEW;
   o.view_port = port;
-  o.progress = false;
   std::atomic<bool> stop{false};
   auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
 

@@ -11,7 +11,10 @@
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <wingswarm/msg/RcLinkHealthPubSubTypes.h>
+#include <wingswarm/msg/StatePubSubTypes.h>
 #include <wingswarm/msg/StatusPubSubTypes.h>
+#include <wingswarm/msg/TrajectoryPubSubTypes.h>
 
 #include <array>
 #include <chrono>
@@ -22,7 +25,6 @@
 #include <string>
 #include <thread>
 
-#include "csv_table.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
 
@@ -66,6 +68,13 @@ class CircleFrames : public FrameSource {
   LiveSwarm swarm_{LiveSettings{}};
 };
 
+// The server's settings on a free port of the kernel's choice.
+ServerSettings on_any_port() {
+  ServerSettings s;
+  s.port = 0;
+  return s;
+}
+
 int connect_to(int port, int receive_buffer = 0) {
   const int s = socket(AF_INET, SOCK_STREAM, 0);
   if (receive_buffer > 0)
@@ -106,8 +115,7 @@ int events_in(int port, double seconds) {
 TEST(ViewServer, KeepsServingWithSilentClientsAndAHundredConnectsAndDisconnects) {
   signal(SIGPIPE, SIG_IGN);
   CircleFrames frames;
-  ServerSettings settings;
-  settings.port = 0;
+  ServerSettings settings = on_any_port();
   settings.write_timeout = 1.0;
   ViewServer server(frames, settings);
   const int port = server.port();
@@ -168,8 +176,7 @@ TEST(ViewServer, KeepsServingWithSilentClientsAndAHundredConnectsAndDisconnects)
 
 TEST(ViewServer, RefusesStreamsBeyondItsLimitAndAnswersBadRequestsClearly) {
   CircleFrames frames;
-  ServerSettings settings;
-  settings.port = 0;
+  ServerSettings settings = on_any_port();
   settings.max_streams = 2;
   ViewServer server(frames, settings);
   const int port = server.port();
@@ -272,7 +279,87 @@ TEST(WingswarmView, ExitsWithAnErrorNamingTheFileOfAMalformedRunFolder) {
   fs::remove_all(dir);
 }
 
+// A DDS domain of this test's own (as the network tests choose theirs).
 int test_domain(int offset) { return 20 + static_cast<int>((getpid() * 7 + offset) % 200); }
+
+TEST(LiveSource, ReadsStatePlanAndRcLinkOfEveryWriterWithoutWritingAnything) {
+  LiveSourceSettings settings;
+  settings.domain = test_domain(5);
+  settings.profile = "wingswarm.loopback";
+  LiveSource source(settings);
+  dds::ParticipantSettings ps;
+  ps.domain_id = settings.domain;
+  ps.profile = "wingswarm.loopback";
+  dds::Participant world(ps);
+  // The real-time profiles of the swarm's writers: the viewer's readers must match them all.
+  dds::Writer<msg::StatePubSubType> state(world, dds::topics::kState, dds::profiles::kState);
+  dds::Writer<msg::TrajectoryPubSubType> plan(world, dds::topics::kTrajectory,
+                                              dds::profiles::kTrajectory);
+  dds::Writer<msg::RcLinkHealthPubSubType> rc(world, dds::topics::kRcLinkHealth,
+                                              dds::profiles::kRcLinkHealth);
+  core::MeasuredState s;
+  s.agent_id = 2;
+  s.stamp = 5.0;
+  s.p_W = {1.0, -2.0, 2.5};
+  s.euler_zyx = {0.0, 0.1, 1.5};
+  core::SharedPlan p;
+  p.agent_id = 2;
+  p.sequence = 7;
+  p.stamp = 5.0;
+  p.start = 5.2;
+  p.tube_radius = 0.4;
+  for (int k = 0; k < 5; ++k) {
+    p.knots.push_back({0.1 * k, Eigen::Vector3d(1.0 + 0.5 * k, -2.0, 2.5),
+                       Eigen::Vector3d(5.0, 0.0, 0.0), Eigen::Vector3d::Zero()});
+  }
+  msg::RcLinkHealth link;
+  link.agent_id(2);
+  link.link_state(1);
+  link.round_trip_time(0.004);
+  // Best effort: the first samples may go before the readers have matched; write until seen.
+  const auto give_up = Clock::now() + std::chrono::seconds(20);
+  Frame f;
+  while (Clock::now() < give_up) {
+    state.write(dds::to_msg(s));
+    plan.write(dds::to_msg(p));
+    rc.write(link);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    f = source.frame(steady_seconds());
+    if (f.planes.size() == 1 && f.planes[0].has_state && f.planes[0].plan_id != 0 &&
+        f.planes[0].rc) {
+      break;
+    }
+  }
+  ASSERT_EQ(f.planes.size(), 1u);
+  const PlaneView& v = f.planes[0];
+  EXPECT_EQ(v.id, 2u);
+  ASSERT_TRUE(v.has_state);
+  EXPECT_NEAR((v.p_W - s.p_W).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(v.euler_zyx.z(), 1.5, 1e-9);
+  ASSERT_NE(v.plan_id, 0u);
+  ASSERT_EQ(v.plan.size(), 13u);  // 4 knot intervals of 3 points, and the last knot
+  EXPECT_NEAR(v.plan.back().x(), 3.0, 1e-6);
+  EXPECT_NEAR(v.tube_radius, 0.4, 1e-6);
+  ASSERT_TRUE(v.rc.has_value());
+  EXPECT_EQ(v.rc->link_state, 1);
+  EXPECT_DOUBLE_EQ(f.t, 5.0);
+  // Read-only: the view's participant matched the world's state writer as a reader, and offers
+  // no writer on any of the swarm's topics to readers created now that it is known.
+  EXPECT_EQ(state.matched_participants().size(), 1u);
+  const auto none = [](const auto&, const auto&) {};
+  dds::Reader<msg::StatePubSubType> r1(world, dds::topics::kState, dds::profiles::kState, none);
+  dds::Reader<msg::TrajectoryPubSubType> r2(world, dds::topics::kTrajectory,
+                                            dds::profiles::kTrajectory, none);
+  dds::Reader<msg::StatusPubSubType> r3(world, dds::topics::kStatus, dds::profiles::kStatus, none);
+  dds::Reader<msg::RcLinkHealthPubSubType> r4(world, dds::topics::kRcLinkHealth,
+                                              dds::profiles::kRcLinkHealth, none);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // a match would come at once
+  EXPECT_TRUE(r1.matched_participants().empty());
+  EXPECT_TRUE(r2.matched_participants().empty());
+  EXPECT_TRUE(r3.matched_participants().empty());
+  EXPECT_TRUE(r4.matched_participants().empty());
+  EXPECT_GE(r1.matched_writers(), 1) << "the world's own state writer matches its reader";
+}
 
 TEST(LiveSource, ShowsAnAgentWhoseStatusStopsAsSilentWithinHalfASecond) {
   LiveSourceSettings settings;
