@@ -4,14 +4,17 @@
 // canvas is not blank, that the scene holds one airframe per plane, that the status table has a
 // row per agent, and that the page logged no error.
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/file.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -101,6 +104,19 @@ void expect_page_shows_swarm(HeadlessChromium& page, int planes, const std::stri
   EXPECT_GT(drawn / area, 0.01) << "the canvas is blank: " << drawn << " pixels drawn of " << area;
   EXPECT_GT(coloured, 200u) << "no planes, tubes or highlights drawn";
   EXPECT_TRUE(page.errors().empty()) << "console: " << nlohmann::json(page.console()).dump(1);
+}
+
+// The pid of agent `id` of the flight on `domain` (a grandchild of this test: fly started it).
+pid_t agent_pid(int id, int domain) {
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    std::string cmdline = read_file((entry.path() / "cmdline").string());
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.find("wingswarm-agent --id " + std::to_string(id) + " ") != std::string::npos &&
+        cmdline.find("--domain " + std::to_string(domain) + " ") != std::string::npos) {
+      return static_cast<pid_t>(std::stol(entry.path().filename().string()));
+    }
+  }
+  return -1;
 }
 
 TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
@@ -216,6 +232,60 @@ TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
   HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium-replay.log");
   page.open(server.url());
   expect_page_shows_swarm(page, 3, "replay-distributed");
+  fs::remove_all(o.out_dir);
+}
+
+TEST(ViewerPage, ShowsAnAgentWhoseProcessDiesAsSilentWithinHalfASecond) {
+  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
+  if (lock >= 0) flock(lock, LOCK_EX);
+  const int port = free_port();
+  // Real time: every agent reports every 0.1 s; the world flies on without the dead one.
+  analysis::FlyOptions o = fly_options("view_silent", 3, 40.0, "real", test_domain(13));
+  o.view_exe = WINGSWARM_VIEW;
+  o.view_port = port;
+  std::atomic<bool> stop{false};
+  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
+  httplib::Client client("127.0.0.1", port);
+  bool up = false;
+  for (int i = 0; i < 200 && !up; ++i) {
+    up = static_cast<bool>(client.Get("/api/scene"));
+    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(up) << "no view on port " << port;
+  {
+    HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium.log");
+    page.open("http://127.0.0.1:" + std::to_string(port) + "/");
+    ASSERT_TRUE(
+        page.wait_for("document.querySelectorAll('#status tbody tr').length === 3 &&"
+                      " document.querySelectorAll('#status tbody tr.silent').length === 0",
+                      60.0))
+        << "every agent reporting";
+    const pid_t victim = agent_pid(2, o.domain);
+    ASSERT_GT(victim, 0) << "agent 2 not found";
+    const auto killed = std::chrono::steady_clock::now();
+    ASSERT_EQ(kill(victim, SIGKILL), 0);
+    const std::string agent2_silent =
+        "document.querySelector('#status tbody tr[data-agent=\"2\"]').classList.contains("
+        "'silent')";
+    ASSERT_TRUE(page.wait_for(agent2_silent, 5.0)) << "agent 2 never shown silent";
+    const double after =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+    ::testing::Test::RecordProperty("silent_after_ms", static_cast<int>(after * 1000));
+    // 0.5 s, and the test's own slack: its polls of the page are 0.1 s apart.
+    EXPECT_LT(after, 0.6) << "agent 2 shown silent " << after << " s after it died";
+    const std::string mode = page.evaluate(
+        "document.querySelector('#status tbody tr[data-agent=\"2\"] td.mode')"
+        ".textContent");
+    EXPECT_EQ(mode.rfind("silent", 0), 0u) << mode;
+    // The others still report.
+    EXPECT_EQ(page.evaluate("document.querySelectorAll('#status tbody tr.silent').length"), 1);
+    const std::string png = page.screenshot_png();
+    std::ofstream(screenshot_path("silent"), std::ios::binary) << png;
+    EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
+  }
+  stop.store(true);
+  flight.get();
+  if (lock >= 0) close(lock);
   fs::remove_all(o.out_dir);
 }
 
