@@ -604,6 +604,11 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
         }
       }
     }
+    // The view failing (its port taken, say) is said at once; the flight goes on without it.
+    if (view.pid > 0 && !view.done && reap(&view)) {
+      std::fprintf(stderr, "\nwingswarm fly: the live view ended (exit %d): see %s\n",
+                   view.exit_code, view.log.c_str());
+    }
     if (!stopping && (stop.load() || children.front().done)) {
       stopping = true;
       stop_sent = now;
@@ -648,7 +653,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   if (options.progress && tty) std::printf("\n");
-  if (view.pid > 0) {
+  if (view.pid > 0 && !view.done) {
     kill(view.pid, SIGTERM);
     const auto stop_view = SteadyClock::now();
     bool killed = false;

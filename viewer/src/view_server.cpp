@@ -19,7 +19,7 @@ namespace {
 
 std::string read_whole(const std::string& path, const std::string& what) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("wingswarm-view: cannot read " + path + " (" + what + ")");
+  if (!f) throw std::runtime_error("cannot read " + path + " (" + what + ")");
   std::stringstream s;
   s << f.rdbuf();
   return s.str();
@@ -247,9 +247,9 @@ struct ViewServer::Impl {
 
 ViewServer::ViewServer(FrameSource& source, ServerSettings settings) {
   if (!(settings.rate > 0.0 && settings.rate <= 30.0)) {
-    throw std::invalid_argument("wingswarm-view: --rate must be in (0, 30] frames per second");
+    throw std::invalid_argument("--rate must be in (0, 30] frames per second");
   }
-  if (settings.max_streams < 1) throw std::invalid_argument("wingswarm-view: max streams < 1");
+  if (settings.max_streams < 1) throw std::invalid_argument("max streams < 1");
   if (settings.web_dir.empty())
     settings.web_dir = env_or("WINGSWARM_VIEWER_WEB_DIR", WINGSWARM_VIEWER_WEB_DIR);
   if (settings.three_dir.empty())
@@ -293,10 +293,10 @@ ViewServer::ViewServer(FrameSource& source, ServerSettings settings) {
   m.routes();
   if (settings.port == 0) {
     port_ = m.http.bind_to_any_port(settings.host);
-    if (port_ < 0) throw std::runtime_error("wingswarm-view: cannot listen on " + settings.host);
+    if (port_ < 0) throw std::runtime_error("cannot listen on " + settings.host);
   } else {
     if (!m.http.bind_to_port(settings.host, settings.port)) {
-      throw std::runtime_error("wingswarm-view: cannot listen on " + settings.host + ":" +
+      throw std::runtime_error("cannot listen on " + settings.host + ":" +
                                std::to_string(settings.port) + " (in use? try --port)");
     }
     port_ = settings.port;
