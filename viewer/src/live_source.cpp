@@ -93,10 +93,11 @@ LiveSource::LiveSource(const LiveSourceSettings& settings) : swarm_(settings.mod
   readers_->rc_link = std::make_unique<dds::Reader<msg::RcLinkHealthPubSubType>>(
       p, dds::topics::kRcLinkHealth, kViewReaderProfile,
       [this](const msg::RcLinkHealth& m, const fdds::SampleInfo&) {
-        RcLinkView v{m.link_state(), m.round_trip_time(), m.last_ack_age(), m.frames_sent(),
-                     m.frames_acknowledged()};
+        const RcLinkView v{m.link_state(),  m.round_trip_time(),     m.last_ack_age(),
+                           m.frames_sent(), m.frames_acknowledged(), 0.0};
+        const double now = steady_seconds();
         std::lock_guard<std::mutex> lock(mutex_);
-        swarm_.on_rc_link(m.agent_id(), v);
+        swarm_.on_rc_link(m.agent_id(), v, now);
       });
   readers_->clock = std::make_unique<dds::Reader<msg::ClockPubSubType>>(
       p, dds::topics::kClock, kViewReaderProfile,

@@ -132,9 +132,11 @@ void LiveSwarm::on_status(core::AgentId id, const AgentStatus& status, double st
   a->status_received = now;
 }
 
-void LiveSwarm::on_rc_link(core::AgentId id, const RcLinkView& link) {
+void LiveSwarm::on_rc_link(core::AgentId id, const RcLinkView& link, double now) {
   Agent* a = agent(id);
-  if (a != nullptr) a->rc = link;
+  if (a == nullptr) return;
+  a->rc = link;
+  a->rc_received = now;
 }
 
 void LiveSwarm::on_clock(double t) { clock_ = std::max(clock_, t); }
@@ -163,6 +165,7 @@ Frame LiveSwarm::frame(double now) const {
     if (a.status) v.status_age = now - a.status_received;
     v.silent = !a.status || v.status_age > settings_.silent_after;
     v.rc = a.rc;
+    if (v.rc) v.rc->age = now - a.rc_received;
     f.planes.push_back(std::move(v));
   }
   f.closest = closest_pair(f.planes);
@@ -250,6 +253,7 @@ std::string frame_json(const Frame& f) {
                  {"round_trip_time", number(p.rc->round_trip_time)},
                  {"last_ack_age", number(p.rc->last_ack_age)},
                  {"frames_sent", p.rc->frames_sent},
+                 {"age", number(p.rc->age)},
                  {"frames_acknowledged", p.rc->frames_acknowledged}};
     } else {
       v["rc"] = nullptr;

@@ -342,6 +342,8 @@ TEST(LiveSource, ReadsStatePlanAndRcLinkOfEveryWriterWithoutWritingAnything) {
   EXPECT_NEAR(v.tube_radius, 0.4, 1e-6);
   ASSERT_TRUE(v.rc.has_value());
   EXPECT_EQ(v.rc->link_state, 1);
+  EXPECT_NEAR(v.rc->round_trip_time, 0.004, 1e-12);
+  EXPECT_LT(v.rc->age, 1.0);
   EXPECT_DOUBLE_EQ(f.t, 5.0);
   // Read-only: the view's participant matched the world's state writer as a reader, and offers
   // no writer on any of the swarm's topics to readers created now that it is known.

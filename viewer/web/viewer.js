@@ -209,15 +209,20 @@
       id.style.color = hex(colorOf(v.id));
       const mode = s ? s.mode : 'no status';
       cell(row, v.silent ? 'silent (' + mode + ')' : mode, 'mode mode-' + mode);
-      cell(row, s ? fixed(s.solve_time * 1000, 1) + ' (' + s.iterations + ' it)' : '-');
+      const solve = s && s.solve_time !== null ? s.solve_time * 1000 : null;
+      cell(row, s ? fixed(solve, 1) + ' (' + s.iterations + ' it)' : '-');
       cell(row, s ? s.attempt : '-');
       cell(row, s ? fixed(s.plan_age, 2) : '-');
       cell(row, s ? String(s.deadline_misses) : '-');
       cell(row, s && s.peers.length ? s.peers.map((q) => q.id + ': ' + fixed(q.plan_age, 2) +
           ' / ' + fixed(q.loss === null ? null : 100 * q.loss, 0) + '%').join(', ') : '-');
       cell(row, s ? s.state_quality : '-');
-      cell(row, v.rc ? v.rc.state + ' (rtt ' + fixed(v.rc.round_trip_time * 1000, 0) + ' ms)'
-                     : '-');
+      const rtt = v.rc && v.rc.round_trip_time !== null ? v.rc.round_trip_time * 1000 : null;
+      // A gateway reports at 10 Hz (0.5 Hz at the slowest setting): a report older than 2.5 s
+      // means it has stopped.
+      const stale = v.rc && v.rc.age !== null && v.rc.age > 2.5 ?
+          ', no report for ' + fixed(v.rc.age, 1) + ' s' : '';
+      cell(row, v.rc ? v.rc.state + ' (rtt ' + fixed(rtt, 0) + ' ms' + stale + ')' : '-');
       cell(row, fixed(v.status_age, 2));
       body.appendChild(row);
     }

@@ -61,6 +61,7 @@ struct RcLinkView {
   double last_ack_age = 0.0;     ///< [s]
   std::uint64_t frames_sent = 0;
   std::uint64_t frames_acknowledged = 0;
+  double age = 0.0;  ///< since this report arrived [s]: a gateway that stopped shows as stale
 };
 
 /// One plane in a frame.
@@ -141,7 +142,7 @@ class LiveSwarm {
   void on_state(const core::MeasuredState& state);
   void on_plan(const core::SharedPlan& plan);
   void on_status(core::AgentId id, const AgentStatus& status, double stamp, double now);
-  void on_rc_link(core::AgentId id, const RcLinkView& link);
+  void on_rc_link(core::AgentId id, const RcLinkView& link, double now);
   /// The lockstep world's clock [s].
   void on_clock(double t);
 
@@ -159,6 +160,7 @@ class LiveSwarm {
     std::optional<AgentStatus> status;
     double status_stamp = 0.0, status_received = 0.0;
     std::optional<RcLinkView> rc;
+    double rc_received = 0.0;
   };
   Agent* agent(core::AgentId id);
 
