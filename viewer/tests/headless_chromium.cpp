@@ -135,7 +135,11 @@ bool HeadlessChromium::read_message(json* out, double timeout) {
     if (poll(&p, 1, static_cast<int>(left * 1000) + 1) <= 0) continue;
     char chunk[65536];
     const ssize_t n = read(from_browser_, chunk, sizeof chunk);
-    if (n <= 0) throw std::runtime_error("chromium: the browser closed its pipe (crashed?)");
+    if (n <= 0) {
+      throw std::runtime_error(
+          "chromium: the browser closed its pipe (not installed? scripts/setup.sh installs "
+          "Debian's chromium; crashed? see its log)");
+    }
     buffer_.append(chunk, static_cast<std::size_t>(n));
   }
 }
