@@ -14,6 +14,7 @@
 
 #include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/dds/security_options.hpp"
 #include "wingswarm/viewer/view_server.hpp"
 
 namespace {
@@ -75,6 +76,7 @@ int main(int argc, char** argv) {
                  "live: Fast DDS XML profiles (default: the project's)");
   app.add_option("--peers", live.peers, "live: initial peers' IPv4 addresses (A,B,...)")
       ->delimiter(',');
+  wingswarm::dds::add_security_options(app, &live.security, "recorder");
   app.add_option("--config", config_file,
                  "live: the swarm's scenario file (capture volume, planes, airframe)")
       ->check(CLI::ExistingFile);

@@ -546,6 +546,11 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     if (access(view_exe.c_str(), X_OK) != 0) throw std::runtime_error("cannot run " + view_exe);
     view.argv = {view_exe, "--domain", std::to_string(options.domain), "--profile", profile,
                  "--config", config_path, "--port", std::to_string(options.view_port)};
+    // A secure swarm is seen with the read-only identity that swarm_pki.sh makes for tools.
+    if (!options.secure_dir.empty()) {
+      view.argv.push_back("--secure");
+      view.argv.push_back(fs::absolute(options.secure_dir).string());
+    }
     view.pid = spawn_process(view.argv, view.log);
   }
   // Should the flight end by an exception, the view does not outlive it.

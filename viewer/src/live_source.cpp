@@ -63,6 +63,8 @@ LiveSource::LiveSource(const LiveSourceSettings& settings) : swarm_(settings.mod
   ps.qos_file = settings.qos_file;
   ps.profile = settings.profile;
   ps.initial_peers = settings.peers;
+  ps.security = settings.security;
+  if (ps.security.enabled() && ps.security.identity.empty()) ps.security.identity = "recorder";
   readers_ = std::make_unique<Readers>(ps);
   dds::Participant& p = readers_->participant;
   // Each callback runs on the middleware's thread: convert, store under the lock, return.

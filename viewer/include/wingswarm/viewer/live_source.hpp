@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "wingswarm/dds/security.hpp"
 #include "wingswarm/viewer/swarm_view.hpp"
 
 namespace wingswarm::viewer {
@@ -21,6 +22,8 @@ struct LiveSourceSettings {
   std::string profile;   ///< participant profile (e.g. wingswarm.loopback); empty: default
   std::string qos_file;  ///< Fast DDS XML profiles; empty: the project's
   std::vector<std::string> peers;  ///< initial peers (hosts without multicast)
+  /// DDS Security; its identity defaults to "recorder" (swarm_pki.sh: reads all, writes none).
+  dds::SecuritySettings security;
   LiveSettings model;
 };
 
