@@ -16,6 +16,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -287,6 +288,59 @@ TEST(ViewerPage, ShowsAnAgentWhoseProcessDiesAsSilentWithinHalfASecond) {
   flight.get();
   if (lock >= 0) close(lock);
   fs::remove_all(o.out_dir);
+}
+
+TEST(LiveView, SeesASecureSwarmWithTheReadOnlyIdentityAndNothingWithout) {
+  // The swarm's DDS Security material, made as a lab would make it.
+  const std::string pki = fresh_dir("view_pki");
+  const char* source = std::getenv("WINGSWARM_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  ASSERT_EQ(std::system(("bash " + std::string(source) + "/scripts/swarm_pki.sh create --out " +
+                         pki + " --planes 3 > " + pki + ".log 2>&1")
+                            .c_str()),
+            0)
+      << "swarm_pki.sh failed: see " << pki << ".log";
+  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
+  if (lock >= 0) flock(lock, LOCK_EX);
+  const int port = free_port();
+  analysis::FlyOptions o = fly_options("view_secure", 3, 60.0, "lockstep", test_domain(17));
+  o.secure_dir = pki;
+  o.view_exe = WINGSWARM_VIEW;
+  o.view_port = port;
+  // A viewer without the swarm's credentials, on the same domain.
+  LiveSourceSettings outsider;
+  outsider.domain = o.domain;
+  outsider.profile = "wingswarm.loopback";
+  const LiveSource plain(outsider);
+  std::atomic<bool> stop{false};
+  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
+
+  // The view fly started (identity "recorder") shows every plane with its state, plan and status.
+  httplib::Client client("127.0.0.1", port);
+  nlohmann::json frame;
+  bool seen = false;
+  for (int i = 0; i < 600 && !seen; ++i) {
+    if (const auto r = client.Get("/api/frame"); r && r->status == 200) {
+      frame = nlohmann::json::parse(r->body);
+      int complete = 0;
+      for (const auto& p : frame["planes"]) {
+        complete += p["has_state"] && p["plan_id"] != 0 && !p["silent"] ? 1 : 0;
+      }
+      seen = complete == 3;
+    }
+    if (!seen) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(seen) << "the secure view: " << frame.dump();
+  // The outsider has seen nothing: it is not authenticated, and every topic is encrypted.
+  EXPECT_EQ(plain.received(), 0u);
+  EXPECT_TRUE(plain.frame(steady_seconds()).planes.empty());
+  stop.store(true);
+  flight.get();
+  if (lock >= 0) close(lock);
+  const std::string log = read_file(o.out_dir + "/view.log");
+  EXPECT_NE(log.find("live, DDS domain"), std::string::npos) << log;
+  fs::remove_all(o.out_dir);
+  fs::remove_all(pki);
 }
 
 }  // namespace
