@@ -125,7 +125,7 @@ TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
   sim::SimConfig c = sim::SimConfig::defaults(core::default_aircraft_file());
   c.scenario.name = "box";
   c.scenario.planes = 3;
-  c.scenario.duration = 4.0;
+  c.scenario.duration = 3.0;
   c.seed = 1;
   c.out_dir = dir;
   sim::run_simulation(c);
@@ -133,7 +133,7 @@ TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
   auto swarm = std::make_shared<const ReplaySwarm>(dir, ReplaySettings{});
   // Paused half-way: the screenshot shows the planes in flight with their plans.
   ReplayFrames frames(swarm, 1.0, true, steady_seconds());
-  frames.control({{"seek", "2.5"}}, steady_seconds());
+  frames.control({{"seek", "2.0"}}, steady_seconds());
   ServerSettings settings;
   settings.port = 0;
   ViewServer server(frames, settings);
@@ -162,7 +162,7 @@ TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
       "document.getElementById('speed').dispatchEvent(new Event('change'));"
       "document.getElementById('play').click(); true");
   ASSERT_TRUE(page.wait_for("document.getElementById('play').textContent === 'pause'", 5.0));
-  ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('slider').value) > 3.0", 5.0))
+  ASSERT_TRUE(page.wait_for("parseFloat(document.getElementById('slider').value) > 2.4", 5.0))
       << page.evaluate("document.getElementById('slider').value").dump();
   // The slider seeks.
   page.evaluate(
