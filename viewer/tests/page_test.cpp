@@ -120,6 +120,59 @@ pid_t agent_pid(int id, int domain) {
   return -1;
 }
 
+// A 3-plane flight of the test's own with the live view beside it (`fly --view`), flown one at a
+// time on this machine (others fly too: /tmp/wingswarm-flight.lock); stopped, and the lock
+// released, when the test ends, however it ends.
+class FlightWithView {
+ public:
+  FlightWithView(const std::string& name, const std::string& clock, int domain_offset,
+                 const std::string& secure_dir = {}) {
+    lock_ = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
+    if (lock_ >= 0) flock(lock_, LOCK_EX);
+    // 60 s of flight at most: the tests stop it once they have seen what they look for.
+    options_ = fly_options(name, 3, 60.0, clock, test_domain(domain_offset));
+    options_.secure_dir = secure_dir;
+    options_.view_exe = WINGSWARM_VIEW;
+    options_.view_port = free_port();
+    flight_ = std::async(std::launch::async,
+                         [this] { return analysis::fly_distributed(options_, stop_); });
+  }
+  ~FlightWithView() {
+    try {
+      finish();
+    } catch (const std::exception&) {
+      // The test has failed already, or reports fly's error through finish().
+    }
+    if (lock_ >= 0) close(lock_);
+    fs::remove_all(options_.out_dir);
+  }
+  FlightWithView(const FlightWithView&) = delete;
+  FlightWithView& operator=(const FlightWithView&) = delete;
+
+  /// Waits until the view answers; false after 20 s.
+  bool view_up() const {
+    httplib::Client client("127.0.0.1", options_.view_port);
+    for (int i = 0; i < 200; ++i) {
+      if (client.Get("/api/scene")) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(options_.view_port) + "/"; }
+  const analysis::FlyOptions& options() const { return options_; }
+  /// Stops the flight and waits for fly to end (its processes stopped, its folder merged).
+  void finish() {
+    stop_.store(true);
+    if (flight_.valid()) flight_.get();
+  }
+
+ private:
+  int lock_ = -1;
+  analysis::FlyOptions options_;
+  std::atomic<bool> stop_{false};
+  std::future<analysis::FlySummary> flight_;
+};
+
 TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
   const std::string dir = fresh_dir("view_replay");
   sim::SimConfig c = sim::SimConfig::defaults(core::default_aircraft_file());
@@ -175,28 +228,12 @@ TEST(ViewerPage, ReplaysAOneProcessRunWithItsControls) {
 }
 
 TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
-  // Real processes on the loopback interface: one flight at a time on this machine.
-  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
-  if (lock >= 0) flock(lock, LOCK_EX);
-  const int port = free_port();
-  // 60 s of flight at most: the test stops it once the page has been checked.
-  analysis::FlyOptions o = fly_options("view_live", 3, 60.0, "lockstep", test_domain(11));
-  o.view_exe = WINGSWARM_VIEW;
-  o.view_port = port;
-  std::atomic<bool> stop{false};
-  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
-
-  // The view comes up beside the flight.
-  httplib::Client client("127.0.0.1", port);
-  bool up = false;
-  for (int i = 0; i < 200 && !up; ++i) {
-    up = static_cast<bool>(client.Get("/api/scene"));
-    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_TRUE(up) << "no view on port " << port;
+  FlightWithView flight("view_live", "lockstep", 11);
+  const analysis::FlyOptions& o = flight.options();
+  ASSERT_TRUE(flight.view_up()) << "no view on port " << o.view_port;
   {
     HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium.log");
-    page.open("http://127.0.0.1:" + std::to_string(port) + "/");
+    page.open(flight.url());
     expect_page_shows_swarm(page, 3, "live");
     // Every agent's status arrives: each row fresh, its mode one of the controller's.
     ASSERT_TRUE(
@@ -211,9 +248,7 @@ TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
     EXPECT_TRUE(page.evaluate("document.getElementById('replay').hidden").get<bool>());
     EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
   }
-  stop.store(true);
-  const analysis::FlySummary summary = flight.get();
-  if (lock >= 0) close(lock);
+  flight.finish();
   // fly stopped the view with the flight and counted its CPU time.
   const core::ConfigNode processes =
       core::ConfigNode::load_file((fs::path(o.out_dir) / "processes.yaml").string());
@@ -233,29 +268,16 @@ TEST(ViewerPage, ShowsALiveLockstepFlightStartedWithFlyViewAndThenItsReplay) {
   HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium-replay.log");
   page.open(server.url());
   expect_page_shows_swarm(page, 3, "replay-distributed");
-  fs::remove_all(o.out_dir);
 }
 
 TEST(ViewerPage, ShowsAnAgentWhoseProcessDiesAsSilentWithinHalfASecond) {
-  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
-  if (lock >= 0) flock(lock, LOCK_EX);
-  const int port = free_port();
   // Real time: every agent reports every 0.1 s; the world flies on without the dead one.
-  analysis::FlyOptions o = fly_options("view_silent", 3, 40.0, "real", test_domain(13));
-  o.view_exe = WINGSWARM_VIEW;
-  o.view_port = port;
-  std::atomic<bool> stop{false};
-  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
-  httplib::Client client("127.0.0.1", port);
-  bool up = false;
-  for (int i = 0; i < 200 && !up; ++i) {
-    up = static_cast<bool>(client.Get("/api/scene"));
-    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_TRUE(up) << "no view on port " << port;
+  FlightWithView flight("view_silent", "real", 13);
+  const analysis::FlyOptions& o = flight.options();
+  ASSERT_TRUE(flight.view_up()) << "no view on port " << o.view_port;
   {
     HeadlessChromium page(kWidth, kHeight, o.out_dir + "-chromium.log");
-    page.open("http://127.0.0.1:" + std::to_string(port) + "/");
+    page.open(flight.url());
     ASSERT_TRUE(
         page.wait_for("document.querySelectorAll('#status tbody tr').length === 3 &&"
                       " document.querySelectorAll('#status tbody tr.silent').length === 0",
@@ -284,10 +306,7 @@ TEST(ViewerPage, ShowsAnAgentWhoseProcessDiesAsSilentWithinHalfASecond) {
     std::ofstream(screenshot_path("silent"), std::ios::binary) << png;
     EXPECT_TRUE(page.errors().empty()) << nlohmann::json(page.console()).dump(1);
   }
-  stop.store(true);
-  flight.get();
-  if (lock >= 0) close(lock);
-  fs::remove_all(o.out_dir);
+  flight.finish();
 }
 
 TEST(LiveView, SeesASecureSwarmWithTheReadOnlyIdentityAndNothingWithout) {
@@ -300,25 +319,19 @@ TEST(LiveView, SeesASecureSwarmWithTheReadOnlyIdentityAndNothingWithout) {
                             .c_str()),
             0)
       << "swarm_pki.sh failed: see " << pki << ".log";
-  const int lock = open("/tmp/wingswarm-flight.lock", O_CREAT | O_RDWR, 0666);
-  if (lock >= 0) flock(lock, LOCK_EX);
-  const int port = free_port();
-  analysis::FlyOptions o = fly_options("view_secure", 3, 60.0, "lockstep", test_domain(17));
-  o.secure_dir = pki;
-  o.view_exe = WINGSWARM_VIEW;
-  o.view_port = port;
   // A viewer without the swarm's credentials, on the same domain.
   LiveSourceSettings outsider;
-  outsider.domain = o.domain;
+  outsider.domain = test_domain(17);
   outsider.profile = "wingswarm.loopback";
   const LiveSource plain(outsider);
-  std::atomic<bool> stop{false};
-  auto flight = std::async(std::launch::async, [&] { return analysis::fly_distributed(o, stop); });
+  FlightWithView flight("view_secure", "lockstep", 17, pki);
+  const analysis::FlyOptions& o = flight.options();
+  ASSERT_EQ(o.domain, outsider.domain);
 
   // The view fly started (identity "recorder") shows every agent's status: it reads the planes'
   // partitions through the swarm's encryption. (States and plans follow once the swarm flies;
   // on a loaded machine the secure discovery may take longer than this test waits.)
-  httplib::Client client("127.0.0.1", port);
+  httplib::Client client("127.0.0.1", o.view_port);
   nlohmann::json frame;
   bool seen = false;
   for (int i = 0; i < 600 && !seen; ++i) {
@@ -335,12 +348,9 @@ TEST(LiveView, SeesASecureSwarmWithTheReadOnlyIdentityAndNothingWithout) {
   // The outsider has seen nothing: it is not authenticated, and every topic is encrypted.
   EXPECT_EQ(plain.received(), 0u);
   EXPECT_TRUE(plain.frame(steady_seconds()).planes.empty());
-  stop.store(true);
-  flight.get();
-  if (lock >= 0) close(lock);
+  flight.finish();
   const std::string log = read_file(o.out_dir + "/view.log");
   EXPECT_NE(log.find("live, DDS domain"), std::string::npos) << log;
-  fs::remove_all(o.out_dir);
   fs::remove_all(pki);
 }
 
