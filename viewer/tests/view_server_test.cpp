@@ -282,15 +282,33 @@ TEST(WingswarmView, ExitsWithAnErrorNamingTheFileOfAMalformedRunFolder) {
 // A DDS domain of this test's own (as the network tests choose theirs).
 int test_domain(int offset) { return 20 + static_cast<int>((getpid() * 7 + offset) % 200); }
 
+// The view's source and a participant of the swarm, on one domain of the test's own, over
+// loopback UDP as `wingswarm fly` flies.
+struct ViewAndSwarm {
+  explicit ViewAndSwarm(int domain_offset, double silent_after = 0.3)
+      : source(source_settings(domain_offset, silent_after)),
+        swarm(swarm_settings(domain_offset)) {}
+  static LiveSourceSettings source_settings(int domain_offset, double silent_after) {
+    LiveSourceSettings s;
+    s.domain = test_domain(domain_offset);
+    s.profile = "wingswarm.loopback";
+    s.model.silent_after = silent_after;
+    return s;
+  }
+  static dds::ParticipantSettings swarm_settings(int domain_offset) {
+    dds::ParticipantSettings s;
+    s.domain_id = test_domain(domain_offset);
+    s.profile = "wingswarm.loopback";
+    return s;
+  }
+  LiveSource source;
+  dds::Participant swarm;
+};
+
 TEST(LiveSource, ReadsStatePlanAndRcLinkOfEveryWriterWithoutWritingAnything) {
-  LiveSourceSettings settings;
-  settings.domain = test_domain(5);
-  settings.profile = "wingswarm.loopback";
-  LiveSource source(settings);
-  dds::ParticipantSettings ps;
-  ps.domain_id = settings.domain;
-  ps.profile = "wingswarm.loopback";
-  dds::Participant world(ps);
+  ViewAndSwarm both(5);
+  LiveSource& source = both.source;
+  dds::Participant& world = both.swarm;
   // The real-time profiles of the swarm's writers: the viewer's readers must match them all.
   dds::Writer<msg::StatePubSubType> state(world, dds::topics::kState, dds::profiles::kState);
   dds::Writer<msg::TrajectoryPubSubType> plan(world, dds::topics::kTrajectory,
@@ -364,15 +382,9 @@ TEST(LiveSource, ReadsStatePlanAndRcLinkOfEveryWriterWithoutWritingAnything) {
 }
 
 TEST(LiveSource, ShowsAnAgentWhoseStatusStopsAsSilentWithinHalfASecond) {
-  LiveSourceSettings settings;
-  settings.domain = test_domain(3);
-  settings.profile = "wingswarm.loopback";
-  settings.model.silent_after = 0.3;
-  LiveSource source(settings);
-  dds::ParticipantSettings ps;
-  ps.domain_id = settings.domain;
-  ps.profile = "wingswarm.loopback";
-  dds::Participant agent(ps);
+  ViewAndSwarm both(3, 0.3);
+  LiveSource& source = both.source;
+  dds::Participant& agent = both.swarm;
   dds::Writer<msg::StatusPubSubType> writer(agent, dds::topics::kStatus, dds::profiles::kStatus);
   const auto give_up = Clock::now() + std::chrono::seconds(20);
   while (writer.matched_readers() < 1 && Clock::now() < give_up) {
