@@ -35,8 +35,11 @@ if(TARGET viewer_server_test)
   target_compile_definitions(viewer_server_test PRIVATE
     WINGSWARM_VIEW="$<TARGET_FILE:wingswarm-view>")
 endif()
-# Headless Chromium (Debian's chromium) on the page: a replay and a live 3-agent lockstep flight.
-pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+# Headless Chromium (Debian's chromium) on the page: a replay, a live 3-agent lockstep flight and
+# its replay, an agent killed in a real-time flight, and a secure swarm (DDS Security).
+if(WINGSWARM_BUILD_TESTS)
+  pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)  # the screenshots' decoder
+endif()
 wingswarm_add_gtest(NAME viewer_page_test LABEL network TIMEOUT 600
   SOURCES tests/page_test.cpp tests/headless_chromium.cpp
   LIBS wingswarm::viewer PkgConfig::LIBPNG PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json)
