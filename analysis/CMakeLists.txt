@@ -12,12 +12,13 @@ add_library(wingswarm_analysis STATIC
   src/swarm_launcher.cpp
   src/slurm_study.cpp
   src/netlab.cpp
-  src/network_sweep.cpp)
+  src/network_sweep.cpp
+  src/topic_tool.cpp)
 add_library(wingswarm::analysis ALIAS wingswarm_analysis)
 target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wingswarm_analysis
   PUBLIC wingswarm::core wingswarm::sim_world
-  PRIVATE wingswarm::warnings)
+  PRIVATE wingswarm::dds wingswarm::warnings)
 # The renderer is found in the source tree (env WINGSWARM_REPORT_SCRIPT overrides).
 target_compile_definitions(wingswarm_analysis PRIVATE
   WINGSWARM_ANALYSIS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
@@ -41,7 +42,20 @@ wingswarm_add_gtest(NAME analysis_paper_study_test LABEL integration TIMEOUT 600
 # Starts a one-node Slurm cluster of its own (munge, slurmctld, slurmd from Debian's packages).
 wingswarm_add_gtest(NAME analysis_slurm_study_test LABEL integration TIMEOUT 900
   SOURCES tests/slurm_study_test.cpp LIBS wingswarm::analysis)
-foreach(test IN ITEMS analysis_report_test analysis_paper_study_test analysis_slurm_study_test)
+# `wingswarm topic` against the real mocap gateway (fed by a test NatNet server) and a real
+# distributed flight, each process its own DDS participant.
+wingswarm_add_gtest(NAME analysis_topic_tool_test LABEL integration TIMEOUT 180
+  SOURCES tests/topic_tool_test.cpp ${PROJECT_SOURCE_DIR}/mocap_gateway/tests/gateway_test_support.cpp
+  LIBS wingswarm::analysis wingswarm::mocap_gateway Threads::Threads)
+if(TARGET analysis_topic_tool_test)
+  target_include_directories(analysis_topic_tool_test PRIVATE
+    ${PROJECT_SOURCE_DIR}/mocap_gateway/tests)
+  add_dependencies(analysis_topic_tool_test wingswarm-mocap)
+  target_compile_definitions(analysis_topic_tool_test PRIVATE
+    WINGSWARM_MOCAP_EXECUTABLE="$<TARGET_FILE:wingswarm-mocap>")
+endif()
+foreach(test IN ITEMS analysis_report_test analysis_paper_study_test analysis_slurm_study_test
+                      analysis_topic_tool_test)
   if(TARGET ${test})
     add_dependencies(${test} wingswarm)
     target_compile_definitions(${test} PRIVATE WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>")

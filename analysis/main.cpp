@@ -10,6 +10,9 @@
 //                                             the network lab over a grid of injected loss
 //   wingswarm merge RUN                       merges a flight flown by hand (agents in RUN/agents/N)
 //   wingswarm config [--scenario ...] [--set KEY=VALUE] [--out FILE]   a scenario file
+//   wingswarm topic list | echo TOPIC [--id N] [--csv] | hz [TOPIC...] | record --out DIR
+//                    [--domain D] [--profile P] [--duration S]
+//                                             what is on the swarm's DDS bus
 //   wingswarm netloss --config FILE --agent N --world-address IP --agent-addresses IP,...
 //                                             one host's nftables rules for network.loss_*
 
@@ -33,6 +36,7 @@
 #include "paper_study.hpp"
 #include "slurm_study.hpp"
 #include "swarm_launcher.hpp"
+#include "topic_tool.hpp"
 #include "report_writer.hpp"
 
 namespace {
@@ -313,9 +317,60 @@ int main(int argc, char** argv) {
   netsweep->add_option("--out", sw.out_dir, "sweep folder (a flight already in it is kept)")
       ->required();
 
+  // topic: what is on the bus (list, echo, hz, record), for any domain and profile.
+  CLI::App* topic = app.add_subcommand("topic", "what is on the swarm's DDS bus");
+  topic->require_subcommand(1);
+  analysis::TopicOptions to;
+  std::string echo_topic;
+  std::vector<std::string> hz_topics;
+  const auto bus_options = [&](CLI::App* c) {
+    c->add_option("--domain", to.domain, "DDS domain")->check(CLI::Range(0, 232))
+        ->capture_default_str();
+    c->add_option("--profile", to.profile,
+                  "DDS participant profile of the swarm (e.g. wingswarm.loopback, wingswarm.udp)");
+    c->add_option("--duration", to.duration, "stop after this many seconds (0: at Ctrl-C)")
+        ->check(CLI::Range(0.0, 1e7));
+  };
+  CLI::App* topic_list = topic->add_subcommand("list", "the topics on the bus, writers, readers");
+  bus_options(topic_list);
+  topic_list->add_flag("--csv", to.csv, "CSV");
+  CLI::App* topic_echo = topic->add_subcommand("echo", "every sample of a topic");
+  bus_options(topic_echo);
+  topic_echo->add_option("topic", echo_topic, "state, trajectory, command, status, clock, "
+                         "rc_link_health (or rt/wingswarm/...)")->required();
+  topic_echo->add_option("--id", to.id, "only this agent id")->check(CLI::NonNegativeNumber);
+  topic_echo->add_flag("--csv", to.csv, "CSV: a header, then one row per sample");
+  topic_echo->add_option("--count", to.count, "stop after this many samples");
+  CLI::App* topic_hz = topic->add_subcommand("hz", "rate and gaps per topic and agent");
+  bus_options(topic_hz);
+  topic_hz->add_option("topics", hz_topics, "topics (default: all)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  topic_hz->add_option("--id", to.id, "only this agent id")->check(CLI::NonNegativeNumber);
+  topic_hz->add_option("--window", to.window, "seconds between lines")->check(CLI::Range(0.05, 3600.0))
+      ->capture_default_str();
+  topic_hz->add_flag("--csv", to.csv, "CSV");
+  CLI::App* topic_record = topic->add_subcommand(
+      "record", "every topic into a run folder that wingswarm report reads");
+  bus_options(topic_record);
+  topic_record->add_option("--out", to.out_dir, "run folder (must not exist, or be empty)")
+      ->required();
+  topic_record->add_option("--config", to.config_file,
+                           "the swarm's scenario file, kept as config.yaml")
+      ->check(CLI::ExistingFile);
+
   CLI11_PARSE(app, argc, argv);
 
   try {
+    if (topic->parsed()) {
+      struct sigaction sa {};
+      sa.sa_handler = on_signal;
+      sigaction(SIGINT, &sa, nullptr);
+      sigaction(SIGTERM, &sa, nullptr);
+      if (topic_list->parsed()) return analysis::topic_list(to, stdout, g_stop);
+      if (topic_echo->parsed()) return analysis::topic_echo(echo_topic, to, stdout, g_stop);
+      if (topic_hz->parsed()) return analysis::topic_hz(hz_topics, to, stdout, g_stop);
+      return analysis::topic_record(to, stdout, g_stop);
+    }
     if (report->parsed()) {
       const std::vector<std::string> runs = analysis::expand_run_dirs(run_dirs);
       if (ro.out_dir.empty()) {

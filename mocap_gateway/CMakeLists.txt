@@ -5,6 +5,8 @@
 add_library(wingswarm_mocap STATIC
   src/axis_conversion.cpp
   src/clock_mapping.cpp
+  src/echo_clock.cpp
+  src/frame_timeline.cpp
   src/gateway_config.cpp
   src/natnet_protocol.cpp
   src/plane_state_estimator.cpp

@@ -40,6 +40,8 @@ int main(int argc, char** argv) {
   std::string port;
   int agent_id = -1;
   std::uint32_t baud = 0;
+  int domain = -1;
+  double stats_interval = 10.0;
   app.add_option("-c,--config", config, "gateway YAML file (see rc_gateway/config)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -47,11 +49,16 @@ int main(int argc, char** argv) {
   app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--baud", baud, "serial rate [baud], overrides serial.baud");
+  app.add_option("--domain", domain, "DDS domain id, overrides dds.domain")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--stats-interval", stats_interval, "seconds between summary lines")
+      ->check(CLI::Range(0.1, 3600.0));
   CLI11_PARSE(app, argc, argv);
 
   try {
     auto settings = rc::load_gateway_settings(config);
     if (!port.empty()) settings.serial_port = port;
+    if (domain >= 0) settings.domain_id = domain;
     if (agent_id >= 0) settings.agent_id = static_cast<wingswarm::core::AgentId>(agent_id);
     if (baud != 0) {
       if (!rc::baud_reachable(rc::kRelayCpuHz, baud)) {
@@ -96,17 +103,23 @@ int main(int argc, char** argv) {
         g_stop.store(true);
       }
     });
-    auto next_report = std::chrono::steady_clock::now();
+    const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(stats_interval));
+    auto next_report = std::chrono::steady_clock::now() + period;
     while (!g_stop.load()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));  // signal polling, not sync
       if (std::chrono::steady_clock::now() >= next_report) {
-        next_report += std::chrono::seconds(10);
+        next_report += period;
         const auto h = runner.health();
         const auto c = runner.counters();
+        // No acknowledgement yet: there is no round trip to show (not 0, not -1).
+        const std::string rtt = h.round_trip_time_s < 0.0
+                                    ? std::string("none")
+                                    : fmt::format("{:.1f} ms", h.round_trip_time_s * 1e3);
         spdlog::info(
-            "{}: sent {} acked {} rtt {:.1f} ms; commands {} (other agents {}, malformed {}, "
+            "{}: sent {} acked {} rtt {}; commands {} (other agents {}, malformed {}, "
             "dropped {}); serial garbage {} B, overruns {}",
-            state_name(h.state), h.frames_sent, h.frames_acknowledged, h.round_trip_time_s * 1e3,
+            state_name(h.state), h.frames_sent, h.frames_acknowledged, rtt,
             link->commands_received(), link->commands_other_agents(), link->commands_malformed(),
             c.commands_duplicate + c.commands_invalid + c.commands_too_old,
             runner.decoder_stats().garbage_bytes, runner.overruns());

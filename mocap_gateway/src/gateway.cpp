@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdio>
 #include <sstream>
 
 #include "wingswarm/dds/conversions.hpp"
@@ -111,12 +112,33 @@ std::string Gateway::summary() const {
           << c.dropped_by_error[e];
       }
     }
-    o << "), foreign " << c.foreign;
+    o << "), foreign " << c.foreign << ", unsolicited server infos " << c.unsolicited;
+    const auto& t = natnet_->timeline();
+    o << "; frames on the time base " << t.accepted << " (new bases " << t.new_bases
+      << "), dropped as old " << t.old << ", implausible number or time " << t.implausible
+      << ", while acquiring " << t.acquiring;
+    const auto& echo = natnet_->echo();
+    char clock[160];
+    if (echo.ready()) {
+      std::snprintf(clock, sizeof clock,
+                    "; clock by echo: offset %.6f s, server clock drift %+.1f ppm, round trip "
+                    "%.2f ms (answers %llu, unknown %llu)",
+                    natnet_->clock_offset(), -echo.drift() * 1e6, echo.best_round_trip() * 1e3,
+                    static_cast<unsigned long long>(echo.counters().used),
+                    static_cast<unsigned long long>(c.echo_unknown));
+    } else {
+      std::snprintf(clock, sizeof clock,
+                    "; clock by receipt times: offset %.6f s (no echo answers yet)",
+                    natnet_->clock_offset());
+    }
+    o << clock;
   } else {
     const auto c = vrpn_->counters();
-    o << "; vrpn connections " << c.connections << ", poses " << c.stream.poses
-      << ", bad pose lengths " << c.stream.bad_pose_lengths << ", bad descriptions "
-      << c.stream.bad_descriptions << ", bad framing " << c.bad_lengths;
+    o << "; vrpn connections " << c.connections << ", failed connects " << c.connect_failures
+      << ", bad cookies " << c.bad_cookies << ", bad framing " << c.bad_lengths
+      << ", remote closes " << c.remote_closes << ", idle timeouts " << c.idle_timeouts
+      << ", poses " << c.stream.poses << ", bad pose lengths " << c.stream.bad_pose_lengths
+      << ", bad descriptions " << c.stream.bad_descriptions;
   }
   for (std::size_t i = 0; i < planes_.size(); ++i) {
     const auto& e = planes_.estimator(i).counters();

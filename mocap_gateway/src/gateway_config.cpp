@@ -2,6 +2,8 @@
 
 #include <arpa/inet.h>
 
+#include <cstdio>
+
 namespace wingswarm::mocap {
 
 namespace {
@@ -19,11 +21,35 @@ std::string ipv4_or(const core::ConfigNode& n, const std::string& key, const std
   return s;
 }
 
+// "auto", or a version "3.0", "4.1" or "4.1.0.0" (3.0 and later).
+natnet::Version natnet_version_or(const core::ConfigNode& n, const std::string& key) {
+  const std::string text = n.string_or(key, "auto");
+  if (text == "auto") return {};
+  int part[4] = {0, 0, 0, 0};
+  char tail = 0;
+  const int read = std::sscanf(text.c_str(), "%d.%d.%d.%d%c", &part[0], &part[1], &part[2],
+                               &part[3], &tail);
+  bool ok = (read == 2 || read == 4) && part[0] >= 3 && part[0] <= 255;
+  for (int p : part) ok = ok && p >= 0 && p <= 255;
+  if (!ok) n[key].fail("expected auto or a NatNet version 3.0 or later (e.g. 3.0, 4.1, 4.1.0.0)");
+  return {static_cast<std::uint8_t>(part[0]), static_cast<std::uint8_t>(part[1]),
+          static_cast<std::uint8_t>(part[2]), static_cast<std::uint8_t>(part[3])};
+}
+
 NatNetSettings load_natnet(const core::ConfigNode& n) {
   n.expect_only({"server_address", "command_port", "local_address", "multicast",
-                 "multicast_group", "data_port", "keepalive_interval", "reconnect_timeout"});
+                 "multicast_group", "data_port", "keepalive_interval", "reconnect_timeout",
+                 "discovery_address", "version", "echo_interval"});
   NatNetSettings s;
-  s.server_address = ipv4_or(n, "server_address", s.server_address);
+  s.server_address = n.string_or("server_address", s.server_address) == "auto"
+                         ? std::string("auto")
+                         : ipv4_or(n, "server_address", s.server_address);
+  s.discovery_address = ipv4_or(n, "discovery_address", s.discovery_address);
+  s.version = natnet_version_or(n, "version");
+  s.echo_interval = n.number_in_or("echo_interval", 0.0, 60.0, s.echo_interval);
+  if (s.echo_interval > 0.0 && s.echo_interval < 0.01) {
+    n["echo_interval"].fail("expected 0 (no echo) or at least 0.01 s");
+  }
   s.command_port = port_or(n, "command_port", 1, s.command_port);
   s.local_address = ipv4_or(n, "local_address", s.local_address);
   s.multicast = n.boolean_or("multicast", s.multicast);

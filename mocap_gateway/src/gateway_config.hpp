@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "axis_conversion.hpp"
+#include "natnet_protocol.hpp"
 #include "plane_state_estimator.hpp"
 #include "plane_trackers.hpp"
 #include "wingswarm/core/yaml_config.hpp"
@@ -19,7 +20,7 @@ enum class SourceKind { kNatNet, kVrpn };
 
 /// NatNet client settings.
 struct NatNetSettings {
-  std::string server_address = "127.0.0.1";  ///< Motive's IPv4 address
+  std::string server_address = "127.0.0.1";  ///< Motive's IPv4 address; "auto": discover it
   std::uint16_t command_port = 1510;         ///< server command port (UDP)
   std::string local_address = "0.0.0.0";     ///< local interface to bind and join on (0.0.0.0: any)
   bool multicast = true;                     ///< multicast data; false: unicast with keepalive
@@ -27,6 +28,14 @@ struct NatNetSettings {
   std::uint16_t data_port = 0;               ///< multicast data port; 0: the one in SERVERINFO
   double keepalive_interval = 0.25;          ///< unicast KEEPALIVE period [s]
   double reconnect_timeout = 0.5;            ///< silence after which CONNECT is sent again [s]
+  /// Where `server_address: auto` broadcasts DISCOVERY (to command_port).
+  std::string discovery_address = "255.255.255.255";
+  /// NatNet version announced in CONNECT; {0,0,0,0} ("auto"): the server's, once a SERVERINFO
+  /// gave it, else 3.0.0.0 as the SDK's NatNetLib 3.0 sends.
+  natnet::Version version{};
+  double echo_interval = 0.5;                ///< ECHOREQUEST period for the clock [s]; 0: none
+  /// Whether the server is found by discovery.
+  bool discover() const { return server_address == "auto"; }
 };
 
 /// How VRPN header times become swarm-clock stamps.

@@ -2,7 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <system_error>
 #include <utility>
 
 namespace wingswarm::mocap {
@@ -14,13 +17,42 @@ std::string dotted(const std::array<std::uint8_t, 4>& a) {
          std::to_string(a[3]);
 }
 
+std::string version_text(const natnet::Version& v) {
+  return dotted({v.major, v.minor, v.build, v.revision});
+}
+
+// The command socket, bound where the config says: a failure names the key to change.
+UdpSocket bind_command_socket(const NatNetSettings& s) {
+  try {
+    UdpSocket socket(Endpoint{s.local_address, 0});
+    if (s.discover()) socket.enable_broadcast();
+    return socket;
+  } catch (const std::system_error& e) {
+    throw std::system_error(e.code(), "natnet.local_address: cannot bind the command socket to " +
+                                          s.local_address +
+                                          " (is it an address of this machine? 0.0.0.0: any)");
+  }
+}
+
+bool same_server(const natnet::ServerInfo& a, const natnet::ServerInfo& b) {
+  return a.application_name == b.application_name && a.natnet_version == b.natnet_version &&
+         a.clock_frequency == b.clock_frequency && a.data_port == b.data_port &&
+         a.multicast == b.multicast && a.multicast_group == b.multicast_group;
+}
+
+// Largest plausible server latency, mid-exposure to transmit [s].
+constexpr double kMaxServerLatency = 0.5;
+// A frame's latency this far from the recent median is not used for the clock mapping [s].
+constexpr double kLatencyTolerance = 0.001;
+
 }  // namespace
 
 NatNetClient::NatNetClient(const NatNetSettings& settings, std::function<double()> clock)
     : settings_(settings),
       clock_(std::move(clock)),
-      server_{settings.server_address, settings.command_port},
-      command_socket_(Endpoint{settings.local_address, 0}),
+      server_{settings.discover() ? std::string("0.0.0.0") : settings.server_address,
+              settings.command_port},
+      command_socket_(bind_command_socket(settings)),
       buffer_(natnet::kMaxPacketBytes + 1) {}
 
 bool NatNetClient::streaming() const noexcept {
@@ -36,17 +68,45 @@ void NatNetClient::poll(double timeout, MocapSink& sink) {
   if (readable[1] && data_socket_) receive_all(*data_socket_, sink);
 }
 
+void NatNetClient::send_hello(natnet::MessageId id, const Endpoint& to) {
+  natnet::ClientHello hello;
+  // The version configured, else the server's (a SERVERINFO told it), else the SDK's 3.0.
+  if (settings_.version.major != 0) {
+    hello.natnet_version = settings_.version;
+  } else if (detected_version_) {
+    hello.natnet_version = *detected_version_;
+  }
+  hello.application_version = hello.natnet_version;
+  command_socket_.send_to(natnet::encode_client_hello(id, hello), to);
+  awaiting_server_info_ = true;
+}
+
 void NatNetClient::send_due(double now) {
+  if (!found()) {
+    if (now - last_connect_sent_ >= settings_.reconnect_timeout) {
+      if (counters_.discoveries_sent == 0) {
+        spdlog::info("natnet: looking for a server: DISCOVERY to {}:{}",
+                     settings_.discovery_address, settings_.command_port);
+      }
+      send_hello(natnet::MessageId::kDiscovery,
+                 Endpoint{settings_.discovery_address, settings_.command_port});
+      ++counters_.discoveries_sent;
+      last_connect_sent_ = now;
+    }
+    return;
+  }
   const bool connected = server_info_.has_value() &&
                          (now - std::max(last_frame_receipt_, connected_at_) <=
                           settings_.reconnect_timeout);
   if (!connected) {
     if (now - last_connect_sent_ >= settings_.reconnect_timeout) {
-      if (server_info_ && !reconnecting_) {
-        spdlog::warn("natnet: no frames from {}: reconnecting", server_.to_string());
+      if (server_info_ && frames_since_connect_ > 0) {
+        spdlog::warn("natnet: no frames from {} for {:.1f} s: reconnecting", server_.to_string(),
+                     settings_.reconnect_timeout);
+        frames_since_connect_ = 0;
+        silence_reported_ = false;
       }
-      reconnecting_ = true;
-      command_socket_.send_to(natnet::encode_request(natnet::MessageId::kConnect), server_);
+      send_hello(natnet::MessageId::kConnect, server_);
       ++counters_.connects_sent;
       last_connect_sent_ = now;
     }
@@ -61,6 +121,10 @@ void NatNetClient::send_due(double now) {
     ++counters_.keepalives_sent;
     last_keepalive_sent_ = now;
   }
+  if (settings_.echo_interval > 0.0 && now - last_echo_sent_ >= settings_.echo_interval) {
+    command_socket_.send_to(natnet::encode_echo_request(echo_.request(now)), server_);
+    last_echo_sent_ = now;
+  }
 }
 
 void NatNetClient::receive_all(UdpSocket& socket, MocapSink& sink) {
@@ -71,7 +135,8 @@ void NatNetClient::receive_all(UdpSocket& socket, MocapSink& sink) {
     const auto n = socket.receive(buffer_, from, truncated);
     if (!n) return;
     ++counters_.packets;
-    if (from.address != server_.address) {
+    // Before discovery anyone may answer; after it, only the server.
+    if (found() && from.address != server_.address) {
       ++counters_.foreign;
       continue;
     }
@@ -80,7 +145,7 @@ void NatNetClient::receive_all(UdpSocket& socket, MocapSink& sink) {
       ++counters_.dropped;
       continue;
     }
-    handle(std::span<const std::uint8_t>(buffer_.data(), *n), sink);
+    handle(std::span<const std::uint8_t>(buffer_.data(), *n), from, sink);
   }
 }
 
@@ -89,14 +154,20 @@ void NatNetClient::drop(natnet::ParseError e) {
   ++counters_.dropped_by_error.at(static_cast<std::size_t>(e));
 }
 
-void NatNetClient::handle(std::span<const std::uint8_t> datagram, MocapSink& sink) {
+void NatNetClient::handle(std::span<const std::uint8_t> datagram, const Endpoint& from,
+                          MocapSink& sink) {
   const double receipt = clock_();
   natnet::Packet packet;
   if (const auto e = natnet::split_packet(datagram, packet); e != natnet::ParseError::kNone) {
     drop(e);
     return;
   }
-  switch (static_cast<natnet::MessageId>(packet.id)) {
+  const auto id = static_cast<natnet::MessageId>(packet.id);
+  if (!found() && id != natnet::MessageId::kServerInfo) {
+    ++counters_.foreign;  // nothing but an answer to DISCOVERY is expected yet
+    return;
+  }
+  switch (id) {
     case natnet::MessageId::kServerInfo: {
       natnet::ServerInfo info;
       if (const auto e = natnet::parse_server_info(packet.payload, info);
@@ -104,7 +175,11 @@ void NatNetClient::handle(std::span<const std::uint8_t> datagram, MocapSink& sin
         drop(e);
         return;
       }
-      handle_server_info(info, sink);
+      if (!awaiting_server_info_) {
+        ++counters_.unsolicited;  // a stray or corrupted copy must not restart the stream
+        return;
+      }
+      handle_server_info(info, from, sink);
       return;
     }
     case natnet::MessageId::kModelDef: {
@@ -119,8 +194,8 @@ void NatNetClient::handle(std::span<const std::uint8_t> datagram, MocapSink& sin
       std::map<std::int32_t, std::string> names;
       for (const auto& d : defs.rigid_bodies) names[d.id] = d.name;
       ++counters_.model_definitions;
+      if (!have_model_definitions_) spdlog::info("natnet: {} rigid-body definitions", names.size());
       have_model_definitions_ = true;
-      spdlog::info("natnet: {} rigid-body definitions", names.size());
       sink.on_rigid_body_names(names);
       return;
     }
@@ -136,63 +211,150 @@ void NatNetClient::handle(std::span<const std::uint8_t> datagram, MocapSink& sin
       handle_frame(frame_, receipt, sink);
       return;
     }
+    case natnet::MessageId::kEchoResponse: {
+      natnet::EchoResponse echo;
+      if (const auto e = natnet::parse_echo_response(packet.payload, echo);
+          e != natnet::ParseError::kNone) {
+        drop(e);
+        return;
+      }
+      const double frequency =
+          server_info_ ? static_cast<double>(server_info_->clock_frequency) : 0.0;
+      if (frequency <= 0.0 ||
+          echo_.answer(echo.request, static_cast<double>(echo.server_ticks) / frequency,
+                       receipt) == EchoVerdict::kUnknown) {
+        ++counters_.echo_unknown;
+      }
+      return;
+    }
     default:
       ++counters_.other_messages;
       return;
   }
 }
 
-void NatNetClient::handle_server_info(const natnet::ServerInfo& info, MocapSink& sink) {
-  ++counters_.server_infos;
+void NatNetClient::handle_server_info(const natnet::ServerInfo& info, const Endpoint& from,
+                                      MocapSink& sink) {
+  awaiting_server_info_ = false;
+  detected_version_ = info.natnet_version;
   const auto& v = info.natnet_version;
-  spdlog::info("natnet: server '{}' NatNet {}.{}.{}.{}, clock {} Hz, data port {}, {}",
-               info.application_name, v.major, v.minor, v.build, v.revision,
-               info.clock_frequency, info.data_port,
-               info.multicast ? "multicast " + dotted(info.multicast_group) : "unicast");
-  if (!v.at_least(3, 0)) spdlog::error("natnet: NatNet {}.{} is older than 3.0: frames will be dropped", v.major, v.minor);
-  server_info_ = info;
-  reconnecting_ = false;
+  if (!found()) {
+    // The answer to DISCOVERY: this is the server; now CONNECT to it as the SDK does.
+    server_ = from;
+    discovered_ = true;
+    spdlog::info("natnet: found '{}' (NatNet {}) at {} by discovery", info.application_name,
+                 version_text(v), from.to_string());
+    last_connect_sent_ = -1e300;
+    send_due(clock_());
+    return;
+  }
+  ++counters_.server_infos;
   connected_at_ = clock_();
+  if (server_info_ && same_server(*server_info_, info) && frames_since_connect_ == 0) {
+    // The same server again, and no frame since it last answered: it answers but does not
+    // stream. Not a restart; said once.
+    if (!silence_reported_) {
+      spdlog::warn("natnet: '{}' at {} answers but sends no frames (streaming off in Motive, or "
+                   "frames lost on the way: multicast group, interface, firewall); waiting",
+                   info.application_name, server_.to_string());
+      silence_reported_ = true;
+    }
+    return;
+  }
+  spdlog::info("natnet: server '{}' NatNet {}, clock {} Hz, data port {}, {}",
+               info.application_name, version_text(v), info.clock_frequency, info.data_port,
+               info.multicast ? "multicast " + dotted(info.multicast_group) : "unicast");
+  if (!v.at_least(3, 0)) {
+    spdlog::error("natnet: NatNet {}.{} is older than 3.0: frames will be dropped", v.major,
+                  v.minor);
+  }
+  server_info_ = info;
+  frames_since_connect_ = 0;
+  silence_reported_ = false;
   have_model_definitions_ = false;
   last_modeldef_request_ = -1e300;
   clock_mapping_.reset();
-  if (settings_.multicast) {
-    const std::string group =
-        settings_.multicast_group.empty() ? dotted(info.multicast_group) : settings_.multicast_group;
-    const std::uint16_t port = settings_.data_port != 0 ? settings_.data_port : info.data_port;
-    if (!data_socket_ || group != data_group_ || port != data_port_) {
-      try {
-        auto socket = std::make_unique<UdpSocket>(Endpoint{"0.0.0.0", port}, true);
-        socket->join_multicast(group, settings_.local_address);
-        data_socket_ = std::move(socket);
-        data_group_ = group;
-        data_port_ = port;
-      } catch (const std::exception& e) {
-        spdlog::error("natnet: cannot receive multicast {}:{}: {}", group, port, e.what());
-      }
-    }
-  }
+  echo_.reset();
+  timeline_.reset();
+  latency_count_ = 0;
+  if (settings_.multicast) join_data_stream(info);
   sink.on_source_restart();
   send_due(connected_at_);
+}
+
+void NatNetClient::join_data_stream(const natnet::ServerInfo& info) {
+  const std::string group =
+      settings_.multicast_group.empty() ? dotted(info.multicast_group) : settings_.multicast_group;
+  const std::uint16_t port = settings_.data_port != 0 ? settings_.data_port : info.data_port;
+  if (data_socket_ && group == data_group_ && port == data_port_) return;
+  std::unique_ptr<UdpSocket> socket;
+  try {
+    socket = std::make_unique<UdpSocket>(Endpoint{"0.0.0.0", port}, true);
+  } catch (const std::exception& e) {
+    spdlog::error("natnet.data_port: cannot bind the data port {} ({}): {}", port,
+                  settings_.data_port != 0 ? "configured" : "announced by the server", e.what());
+    return;
+  }
+  try {
+    socket->join_multicast(group, settings_.local_address);
+  } catch (const std::exception& e) {
+    spdlog::error("natnet.local_address / natnet.multicast_group: cannot join {} on {}: {}",
+                  group, settings_.local_address, e.what());
+    return;
+  }
+  data_socket_ = std::move(socket);
+  data_group_ = group;
+  data_port_ = port;
 }
 
 void NatNetClient::handle_frame(const natnet::FrameOfData& frame, double receipt,
                                 MocapSink& sink) {
   const double frequency = static_cast<double>(server_info_->clock_frequency);
-  double source_time = frame.timestamp;
-  double transmit = frame.timestamp;
-  if (frequency > 0.0 && frame.camera_mid_exposure != 0 &&
-      frame.transmit >= frame.camera_mid_exposure) {
-    // Mid-exposure is when the pose was true; transmit minus it is the server's own latency.
-    source_time = static_cast<double>(frame.camera_mid_exposure) / frequency;
-    transmit = static_cast<double>(frame.transmit) / frequency;
+  const bool ticks = frequency > 0.0 && frame.camera_mid_exposure != 0;
+  // Mid-exposure is when the pose was true; transmit minus it is the server's own latency.
+  const double source_time =
+      ticks ? static_cast<double>(frame.camera_mid_exposure) / frequency : frame.timestamp;
+  const bool had_base = timeline_.has_base();
+  const FrameVerdict verdict = timeline_.check(frame.frame_number, source_time, receipt);
+  if (verdict != FrameVerdict::kAccepted && verdict != FrameVerdict::kNewBase) return;
+  if (verdict == FrameVerdict::kNewBase && had_base) {
+    // The server's clock started over: a new time base for everything downstream.
+    clock_mapping_.reset();
+    echo_.reset();
+    latency_count_ = 0;
+    sink.on_source_restart();
   }
-  clock_mapping_.update(transmit, receipt);
+  if (frames_since_connect_ == 0 && silence_reported_) spdlog::info("natnet: frames arriving");
+  ++frames_since_connect_;
   last_frame_receipt_ = receipt;
+  const double line = timeline_.line_time(frame.frame_number);
+  if (echo_.ready()) {
+    clock_offset_ = echo_.offset(receipt);
+  } else {
+    // Receipt bound on the offset, with the server's latency taken out. The latency is that of
+    // the recent frames (median), not this frame's alone: its transmit tick is not checked by
+    // the time base and must not move every later stamp.
+    double latency = 0.0;
+    if (ticks && frame.transmit >= frame.camera_mid_exposure) {
+      const double own =
+          static_cast<double>(frame.transmit - frame.camera_mid_exposure) / frequency;
+      if (own <= kMaxServerLatency) latencies_[latency_count_++ % latencies_.size()] = own;
+      const std::size_t n = std::min(latency_count_, latencies_.size());
+      if (n > 0) {
+        std::array<double, 15> sorted = latencies_;
+        const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(n / 2);
+        std::nth_element(sorted.begin(), mid, sorted.begin() + static_cast<std::ptrdiff_t>(n));
+        latency = *mid;
+      }
+      if (std::abs(own - latency) > kLatencyTolerance) ++counters_.latency_outliers;
+    }
+    clock_mapping_.update(line + latency, receipt);
+    clock_offset_ = clock_mapping_.offset();
+  }
   RigidBodyObservation body;
   body.frame_number = static_cast<std::uint32_t>(frame.frame_number);
-  body.source_time = source_time;
-  body.stamp = clock_mapping_.to_swarm(source_time);
+  body.source_time = line;
+  body.stamp = line + clock_offset_;
   body.receipt = receipt;
   for (const auto& rb : frame.rigid_bodies) {
     body.id = rb.id;

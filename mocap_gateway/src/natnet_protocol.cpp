@@ -1,5 +1,7 @@
 #include "natnet_protocol.hpp"
 
+#include <algorithm>
+
 #include "byte_reader.hpp"
 
 namespace wingswarm::mocap::natnet {
@@ -64,6 +66,15 @@ void skip_channel_items(LittleEndianReader& r, std::size_t count) {
   }
 }
 
+Version read_version(LittleEndianReader& r) {
+  Version v;
+  v.major = r.read<std::uint8_t>();
+  v.minor = r.read<std::uint8_t>();
+  v.build = r.read<std::uint8_t>();
+  v.revision = r.read<std::uint8_t>();
+  return v;
+}
+
 // Maps a reader failure to the most specific error we know of.
 ParseError reader_error(const LittleEndianReader& r, ParseError fallback) {
   return r.ok() ? ParseError::kNone : fallback;
@@ -108,16 +119,8 @@ ParseError parse_server_info(std::span<const std::uint8_t> payload, ServerInfo& 
   if (name_length == 256) return ParseError::kBadString;
   out.application_name.assign(name, name_length);
   r.skip(256);
-  auto read_version = [&r] {
-    Version v;
-    v.major = r.read<std::uint8_t>();
-    v.minor = r.read<std::uint8_t>();
-    v.build = r.read<std::uint8_t>();
-    v.revision = r.read<std::uint8_t>();
-    return v;
-  };
-  out.application_version = read_version();
-  out.natnet_version = read_version();
+  out.application_version = read_version(r);
+  out.natnet_version = read_version(r);
   out.clock_frequency = r.read<std::uint64_t>();
   out.data_port = r.read<std::uint16_t>();
   out.multicast = r.read<std::uint8_t>() != 0;
@@ -318,6 +321,68 @@ ParseError parse_model_definitions(std::span<const std::uint8_t> payload, const 
 std::array<std::uint8_t, kHeaderBytes> encode_request(MessageId id) noexcept {
   const auto v = static_cast<std::uint16_t>(id);
   return {static_cast<std::uint8_t>(v & 0xFFU), static_cast<std::uint8_t>(v >> 8U), 0, 0};
+}
+
+namespace {
+
+void put_u16(std::vector<std::uint8_t>& b, std::uint16_t v) {
+  b.push_back(static_cast<std::uint8_t>(v & 0xFFU));
+  b.push_back(static_cast<std::uint8_t>(v >> 8U));
+}
+
+void put_version(std::vector<std::uint8_t>& b, const Version& v) {
+  b.insert(b.end(), {v.major, v.minor, v.build, v.revision});
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encode_client_hello(MessageId id, const ClientHello& hello) {
+  std::vector<std::uint8_t> b;
+  b.reserve(kHeaderBytes + kClientHelloBytes);
+  put_u16(b, static_cast<std::uint16_t>(id));
+  put_u16(b, static_cast<std::uint16_t>(kClientHelloBytes));
+  const std::size_t name_length = std::min<std::size_t>(hello.application_name.size(), 255);
+  b.insert(b.end(), hello.application_name.begin(),
+           hello.application_name.begin() + static_cast<std::ptrdiff_t>(name_length));
+  b.resize(kHeaderBytes + 256, 0);
+  put_version(b, hello.application_version);
+  put_version(b, hello.natnet_version);
+  return b;
+}
+
+ParseError parse_client_hello(std::span<const std::uint8_t> payload, ClientHello& out) {
+  if (payload.size() < kClientHelloBytes) return ParseError::kTruncated;
+  if (payload.size() > kClientHelloBytes) return ParseError::kTrailingBytes;
+  LittleEndianReader r(payload);
+  const std::string_view name = r.read_c_string(255);
+  if (!r.ok()) return ParseError::kBadString;
+  out.application_name = std::string(name);
+  r = LittleEndianReader(payload);
+  r.skip(256);
+  out.application_version = read_version(r);
+  out.natnet_version = read_version(r);
+  return r.ok() ? ParseError::kNone : ParseError::kTruncated;
+}
+
+std::array<std::uint8_t, kHeaderBytes + kEchoRequestBytes> encode_echo_request(
+    std::uint64_t value) noexcept {
+  std::array<std::uint8_t, kHeaderBytes + kEchoRequestBytes> b{};
+  const auto id = static_cast<std::uint16_t>(MessageId::kEchoRequest);
+  b[0] = static_cast<std::uint8_t>(id & 0xFFU);
+  b[1] = static_cast<std::uint8_t>(id >> 8U);
+  b[2] = static_cast<std::uint8_t>(kEchoRequestBytes);
+  for (std::size_t i = 0; i < 8; ++i) b[kHeaderBytes + i] = static_cast<std::uint8_t>(value >> (8 * i));
+  return b;
+}
+
+ParseError parse_echo_response(std::span<const std::uint8_t> payload,
+                               EchoResponse& out) noexcept {
+  if (payload.size() < kEchoResponseBytes) return ParseError::kTruncated;
+  if (payload.size() > kEchoResponseBytes) return ParseError::kTrailingBytes;
+  LittleEndianReader r(payload);
+  out.request = r.read<std::uint64_t>();
+  out.server_ticks = r.read<std::uint64_t>();
+  return ParseError::kNone;
 }
 
 }  // namespace wingswarm::mocap::natnet

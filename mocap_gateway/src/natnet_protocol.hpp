@@ -152,7 +152,34 @@ struct ModelDefinitions {
 ParseError parse_model_definitions(std::span<const std::uint8_t> payload, const Version& version,
                                    ModelDefinitions& out);
 
-/// A bare request packet (CONNECT, KEEPALIVE, REQUEST_MODELDEF...): header with no payload.
+/// A bare request packet (KEEPALIVE, REQUEST_MODELDEF...): header with no payload.
 std::array<std::uint8_t, kHeaderBytes> encode_request(MessageId id) noexcept;
+
+/// What a client says about itself in CONNECT and DISCOVERY, as the SDK's NatNetLib does: a
+/// server may pick the frame layout it streams to this client by `natnet_version`.
+struct ClientHello {
+  std::string application_name = "NatNetLib";  ///< at most 255 characters
+  Version application_version{3, 0, 0, 0};
+  Version natnet_version{3, 0, 0, 0};
+};
+/// CONNECT / DISCOVERY payload: name zero-padded to 256 bytes, then the two versions.
+inline constexpr std::size_t kClientHelloBytes = 264;
+/// A CONNECT (or, with MessageId::kDiscovery, a DISCOVERY broadcast) packet, header included.
+/// A name longer than 255 characters is cut.
+std::vector<std::uint8_t> encode_client_hello(MessageId id, const ClientHello& hello);
+/// Reads a CONNECT / DISCOVERY payload (what a server checks).
+ParseError parse_client_hello(std::span<const std::uint8_t> payload, ClientHello& out);
+
+/// ECHOREQUEST payload: a u64 the server sends back (the SDK sends its own clock).
+inline constexpr std::size_t kEchoRequestBytes = 8;
+/// ECHORESPONSE payload: the request's u64, then the server clock [ticks] when it received it.
+inline constexpr std::size_t kEchoResponseBytes = 16;
+struct EchoResponse {
+  std::uint64_t request = 0;       ///< the value of the ECHOREQUEST answered
+  std::uint64_t server_ticks = 0;  ///< server clock at its receipt [ticks, clock_frequency]
+};
+std::array<std::uint8_t, kHeaderBytes + kEchoRequestBytes> encode_echo_request(
+    std::uint64_t value) noexcept;
+ParseError parse_echo_response(std::span<const std::uint8_t> payload, EchoResponse& out) noexcept;
 
 }  // namespace wingswarm::mocap::natnet

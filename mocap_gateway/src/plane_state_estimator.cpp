@@ -1,5 +1,6 @@
 #include "plane_state_estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -88,12 +89,21 @@ std::optional<core::MeasuredState> PlaneStateEstimator::update(const PoseSample&
   const bool differentiable = has_previous_ && dt <= settings_.max_frame_gap;
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d w_B = Eigen::Vector3d::Zero();
-  if (differentiable) {
+  // Against the previous frame with the server's dt; without one (a first frame after a
+  // restart, a clock reset or a silence) against the last accepted pose, with the receipt time
+  // since it plus one frame gap: a restart must not lift the check.
+  const Eigen::Matrix3d& R_ref = differentiable ? previous_R_ : anchor_R_;
+  const Eigen::Vector3d& p_ref = differentiable ? previous_p_ : anchor_p_;
+  const double allowed_dt =
+      differentiable ? dt
+                     : std::max(0.0, in.receipt - anchor_receipt_) + settings_.max_frame_gap;
+  if (differentiable || has_anchor_) {
     // R_prev^T R = exp([w_B] dt) for a constant body rate over the frame.
-    const Eigen::AngleAxisd delta(previous_R_.transpose() * in.R_WB);
-    const double distance = (in.p_WB - previous_p_).norm();
-    const bool jump = distance > settings_.max_speed * dt + settings_.jump_margin ||
-                      std::abs(delta.angle()) > settings_.max_rate * dt + settings_.angle_margin;
+    const Eigen::AngleAxisd delta(R_ref.transpose() * in.R_WB);
+    const double distance = (in.p_WB - p_ref).norm();
+    const bool jump =
+        distance > settings_.max_speed * allowed_dt + settings_.jump_margin ||
+        std::abs(delta.angle()) > settings_.max_rate * allowed_dt + settings_.angle_margin;
     if (jump && rejections_ < settings_.max_rejections) {
       ++rejections_;
       ++counters_.rejected_jumps;
@@ -103,7 +113,7 @@ std::optional<core::MeasuredState> PlaneStateEstimator::update(const PoseSample&
       s.quality = core::StateQuality::kRejectedJump;
       return s;  // keep the previous pose as the reference for the next frame
     }
-    if (!jump) {
+    if (!jump && differentiable) {
       v_W = (in.p_WB - previous_p_) / dt;
       w_B = delta.axis() * delta.angle() / dt;
     }
@@ -142,6 +152,10 @@ std::optional<core::MeasuredState> PlaneStateEstimator::update(const PoseSample&
   s.quality = first ? core::StateQuality::kFirstFrame : core::StateQuality::kValid;
 
   has_previous_ = true;
+  has_anchor_ = true;
+  anchor_receipt_ = in.receipt;
+  anchor_p_ = in.p_WB;
+  anchor_R_ = in.R_WB;
   previous_time_ = in.source_time;
   previous_p_ = in.p_WB;
   previous_R_ = in.R_WB;

@@ -43,7 +43,7 @@ struct PoseSample {
 /// Counts of what the estimator rejected.
 struct EstimatorCounters {
   std::uint64_t frames = 0;            ///< samples given to update()
-  std::uint64_t rejected_jumps = 0;    ///< implausible jumps (identity swaps)
+  std::uint64_t rejected_jumps = 0;    ///< implausible jumps (identity swaps, corruption)
   std::uint64_t out_of_order = 0;      ///< samples not newer than the last one (dropped)
   std::uint64_t untracked = 0;         ///< samples the source marked untracked
   std::uint64_t malformed = 0;         ///< non-finite or non-rotation poses
@@ -67,6 +67,8 @@ class PlaneStateEstimator {
                                                    core::StateQuality quality) noexcept;
 
   /// Forgets the previous frame (e.g. after a server restart): the next sample is a first frame.
+  /// The last accepted pose stays the reference of the plausibility check, whose bound grows
+  /// with the receipt time since it (max_speed, max_rate): no restart lets any pose through.
   void restart() noexcept {
     has_previous_ = false;
     has_time_ = false;
@@ -98,6 +100,10 @@ class PlaneStateEstimator {
   bool has_filtered_ = false;
   Eigen::Vector3d filtered_v_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d filtered_w_ = Eigen::Vector3d::Zero();
+  bool has_anchor_ = false;         // a pose has been accepted (never forgotten)
+  double anchor_receipt_ = 0.0;     // receipt time of the last accepted pose [s]
+  Eigen::Vector3d anchor_p_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d anchor_R_ = Eigen::Matrix3d::Identity();
   bool has_yaw_ = false;
   double yaw_ = 0.0;                // continuous yaw of the last output [rad]
 };

@@ -92,6 +92,13 @@ void UdpSocket::join_multicast(const std::string& group, const std::string& inte
   setsockopt(fd_.get(), IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof(loop));
 }
 
+void UdpSocket::enable_broadcast() {
+  const int one = 1;
+  if (setsockopt(fd_.get(), SOL_SOCKET, SO_BROADCAST, &one, sizeof(one)) != 0) {
+    throw_errno("SO_BROADCAST");
+  }
+}
+
 void UdpSocket::set_multicast_interface(const std::string& interface_address) {
   in_addr a{};
   if (inet_pton(AF_INET, interface_address.c_str(), &a) != 1) {

@@ -58,6 +58,8 @@ class UdpSocket {
   explicit UdpSocket(const Endpoint& local, bool reuse_address = false);
   /// Joins `group` on the interface `interface_address`, with loopback of own sends enabled.
   void join_multicast(const std::string& group, const std::string& interface_address);
+  /// Allows sending to broadcast addresses (SO_BROADCAST).
+  void enable_broadcast();
   /// Sends multicast through the interface `interface_address`.
   void set_multicast_interface(const std::string& interface_address);
   /// Sends one datagram; false on error (e.g. nobody listening).

@@ -10,6 +10,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <utility>
 
 namespace wingswarm::mocap {
@@ -66,8 +67,7 @@ void VrpnClient::poll(double timeout, MocapSink& sink) {
     if (n == 1) {
       finish_connect(now, sink);
     } else if (now - state_since_ > settings_.connect_timeout) {
-      ++counters_.connect_failures;
-      close(now);
+      connect_failed(now, ETIMEDOUT);
     }
     return;
   }
@@ -85,7 +85,7 @@ void VrpnClient::start_connect(double now) {
   FileDescriptor fd(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
   state_since_ = now;
   if (!fd.valid() || fcntl(fd.get(), F_SETFL, fcntl(fd.get(), F_GETFL, 0) | O_NONBLOCK) != 0) {
-    ++counters_.connect_failures;
+    connect_failed(now, errno);
     return;
   }
   const int one = 1;
@@ -93,7 +93,7 @@ void VrpnClient::start_connect(double now) {
   const int rc = ::connect(fd.get(), reinterpret_cast<const sockaddr*>(&a),  // NOLINT: POSIX
                            sizeof(a));
   if (rc != 0 && errno != EINPROGRESS) {
-    ++counters_.connect_failures;
+    connect_failed(now, errno);
     return;
   }
   fd_ = std::move(fd);
@@ -104,14 +104,12 @@ void VrpnClient::finish_connect(double now, MocapSink& sink) {
   int error = 0;
   socklen_t length = sizeof(error);
   if (getsockopt(fd_.get(), SOL_SOCKET, SO_ERROR, &error, &length) != 0 || error != 0) {
-    ++counters_.connect_failures;
-    close(now);
+    connect_failed(now, error != 0 ? error : errno);
     return;
   }
   const auto cookie = vrpn::make_cookie();
   if (!write_all(fd_.get(), cookie, settings_.connect_timeout)) {
-    ++counters_.connect_failures;
-    close(now);
+    connect_failed(now, errno != 0 ? errno : EPIPE);
     return;
   }
   add(counters_.stream, parser_.counters());
@@ -160,18 +158,36 @@ void VrpnClient::read(double now, MocapSink& sink) {
       }
       body.receipt = now;
       last_pose_receipt_ = now;
+      last_failure_ = 0;
       sink.on_rigid_body(body);
     }
     if (status != vrpn::StreamStatus::kOk) {
       if (status == vrpn::StreamStatus::kBadCookie) ++counters_.bad_cookies;
       if (status == vrpn::StreamStatus::kBadLength) ++counters_.bad_lengths;
       if (status == vrpn::StreamStatus::kDisconnected) ++counters_.remote_closes;
-      spdlog::warn("vrpn: closing the connection to {} (status {})", server_.to_string(),
-                   static_cast<int>(status));
+      // Once per reason, as connect failures: a wrong server keeps answering the same way.
+      if (-static_cast<int>(status) != last_failure_) {
+        spdlog::warn("vrpn: closing the connection to {}: {}", server_.to_string(),
+                     vrpn::to_string(status));
+        last_failure_ = -static_cast<int>(status);
+      }
       close(now);
       return;
     }
   }
+}
+
+void VrpnClient::connect_failed(double now, int error) {
+  ++counters_.connect_failures;
+  if (error != last_failure_) {
+    // Once per reason, not every reconnect_interval: a server that is down stays down a while.
+    spdlog::warn("vrpn: cannot connect to {}: {}{}", server_.to_string(), std::strerror(error),
+                 error == ECONNREFUSED ? " (nothing listens there: is Motive's VRPN streaming on, "
+                                         "and the port vrpn.port?)"
+                                       : "");
+    last_failure_ = error;
+  }
+  close(now);
 }
 
 void VrpnClient::close(double now) {

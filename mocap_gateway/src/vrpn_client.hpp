@@ -49,6 +49,8 @@ class VrpnClient {
   void finish_connect(double now, MocapSink& sink);
   void read(double now, MocapSink& sink);
   void close(double now);
+  /// A failed connection attempt: counted; logged when its reason differs from the last one's.
+  void connect_failed(double now, int error);
 
   VrpnSettings settings_;
   std::function<double()> clock_;
@@ -61,6 +63,9 @@ class VrpnClient {
   vrpn::StreamParser parser_;
   ServerClockMapping clock_mapping_;
   VrpnCounters counters_;
+  // errno of the last failed attempt, or minus the StreamStatus that closed the last
+  // connection; 0 once poses arrive.
+  int last_failure_ = 0;
   std::vector<std::uint8_t> buffer_;
   std::vector<vrpn::TrackerPose> poses_;
 };

@@ -193,4 +193,15 @@ std::array<std::uint8_t, kPosQuatPayloadBytes> encode_pos_quat(
   return out;
 }
 
+std::string_view to_string(StreamStatus s) noexcept {
+  switch (s) {
+    case StreamStatus::kOk: return "ok";
+    case StreamStatus::kBadCookie:
+      return "bad cookie (the peer is no VRPN server, or speaks another major version)";
+    case StreamStatus::kBadLength: return "bad framing (a message length no stream can carry)";
+    case StreamStatus::kDisconnected: return "the server sent DISCONNECT";
+  }
+  return "unknown";
+}
+
 }  // namespace wingswarm::mocap::vrpn

@@ -75,6 +75,9 @@ enum class StreamStatus : std::uint8_t {
   kDisconnected,   ///< the server sent DISCONNECT
 };
 
+/// What a status means, in words for the log.
+std::string_view to_string(StreamStatus s) noexcept;
+
 /// Reassembles one TCP connection's byte stream into messages.
 class StreamParser {
  public:

@@ -8,7 +8,8 @@ set(mocap_test_defs
   WINGSWARM_MOCAP_FUZZ_SEEDS="${CMAKE_CURRENT_SOURCE_DIR}/../fuzz/seeds")
 
 foreach(unit IN ITEMS natnet_protocol vrpn_protocol plane_state_estimator clock_mapping
-                      axis_conversion plane_trackers gateway_config parser_corruption)
+                      axis_conversion plane_trackers gateway_config parser_corruption
+                      frame_timeline echo_clock)
   wingswarm_add_gtest(NAME mocap_${unit}_test LABEL unit
     SOURCES ${unit}_test.cpp LIBS wingswarm::mocap)
   if(TARGET mocap_${unit}_test)
@@ -17,7 +18,7 @@ foreach(unit IN ITEMS natnet_protocol vrpn_protocol plane_state_estimator clock_
   endif()
 endforeach()
 
-foreach(source IN ITEMS natnet vrpn)
+foreach(source IN ITEMS natnet vrpn natnet_flood)
   wingswarm_add_gtest(NAME mocap_${source}_gateway_test LABEL integration TIMEOUT 120
     SOURCES ${source}_gateway_test.cpp gateway_test_support.cpp
     LIBS wingswarm::mocap_gateway Threads::Threads)

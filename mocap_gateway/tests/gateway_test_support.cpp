@@ -11,7 +11,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fcntl.h>
+
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <numbers>
 #include <stdexcept>
 
@@ -124,7 +128,8 @@ void TestServerBase::record(const SentFrame& f) {
 // ---------------------------------------------------------------------------------------------
 NatNetTestServer::NatNetTestServer(const NatNetServerOptions& options, std::vector<TestBody> bodies)
     : TestServerBase(std::move(bodies), options.rate, options.latency), options_(options) {
-  command_ = std::make_unique<UdpSocket>(Endpoint{"127.0.0.1", options.command_port}, true);
+  command_ = std::make_unique<UdpSocket>(
+      Endpoint{options.bind_any ? "0.0.0.0" : "127.0.0.1", options.command_port}, true);
   command_port_ = command_->local_endpoint().port;
   if (options.multicast) {
     data_ = std::make_unique<UdpSocket>(Endpoint{"127.0.0.1", 0});
@@ -145,6 +150,29 @@ void NatNetTestServer::stop() {
 std::size_t NatNetTestServer::clients() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return clients_.size();
+}
+
+std::vector<Endpoint> NatNetTestServer::client_endpoints() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return clients_;
+}
+
+std::optional<natnet::ClientHello> NatNetTestServer::last_hello() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_hello_;
+}
+
+std::vector<std::uint8_t> NatNetTestServer::last_frame_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_frame_;
+}
+
+std::uint64_t NatNetTestServer::server_ticks(double seconds) const {
+  // Ticks since the server's "Motive start", 1000 s before tau = 0, on a clock running
+  // clock_drift fast.
+  return static_cast<std::uint64_t>(std::llround(
+      (1000.0 + seconds * (1.0 + options_.clock_drift)) *
+      static_cast<double>(options_.clock_frequency)));
 }
 
 void NatNetTestServer::run() {
@@ -174,12 +202,34 @@ void NatNetTestServer::handle_commands() {
     natnet::Packet packet;
     if (natnet::split_packet(std::span(buffer.data(), *n), packet) != natnet::ParseError::kNone) continue;
     const auto id = static_cast<natnet::MessageId>(packet.id);
+    natnet::ClientHello hello;
+    const bool hello_ok =
+        natnet::parse_client_hello(packet.payload, hello) == natnet::ParseError::kNone;
+    if ((id == natnet::MessageId::kConnect || id == natnet::MessageId::kDiscovery) &&
+        options_.require_hello && !hello_ok) {
+      continue;  // as a server that checks the payload: a bare CONNECT gets no answer
+    }
     if (id == natnet::MessageId::kConnect || id == natnet::MessageId::kKeepAlive) {
       if (id == natnet::MessageId::kKeepAlive) ++keepalives_;
       std::lock_guard<std::mutex> lock(mutex_);
+      if (id == natnet::MessageId::kConnect && hello_ok) last_hello_ = hello;
       if (std::find(clients_.begin(), clients_.end(), from) == clients_.end()) clients_.push_back(from);
     }
-    if (id == natnet::MessageId::kConnect) {
+    if (id == natnet::MessageId::kEchoRequest && options_.answer_echo &&
+        packet.payload.size() == natnet::kEchoRequestBytes) {
+      ++echoes_;
+      LittleEndianWriter w;
+      w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::MessageId::kEchoResponse));
+      w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::kEchoResponseBytes));
+      std::uint64_t request = 0;
+      std::memcpy(&request, packet.payload.data(), 8);
+      w.put(request);
+      w.put(server_ticks(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_steady_).count()));
+      command_->send_to(w.bytes, from);
+    }
+    if (id == natnet::MessageId::kDiscovery) ++discoveries_;
+    if (id == natnet::MessageId::kConnect || id == natnet::MessageId::kDiscovery) {
       natnet::ServerInfo info;
       info.application_name = "wingswarm NatNet test server";
       info.application_version = {3, 1, 0, 0};
@@ -203,6 +253,7 @@ void NatNetTestServer::handle_commands() {
 }
 
 void NatNetTestServer::send_frame(std::uint64_t k) {
+  if (!options_.stream) return;
   const double tau = static_cast<double>(k) / rate_;
   const auto tracked = tracked_now();
   FrameContent c;
@@ -226,11 +277,8 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
   }
   c.unlabeled_markers = 2;
   c.labeled_markers = 3;
-  // Server clock: ticks since the server's "Motive start", 1000 s before tau = 0.
-  const auto ticks = [this](double seconds) {
-    return static_cast<std::uint64_t>(std::llround((seconds + 1000.0) * static_cast<double>(options_.clock_frequency)));
-  };
-  c.timestamp = tau + 1000.0;
+  const auto ticks = [this](double seconds) { return server_ticks(seconds); };
+  c.timestamp = 1000.0 + tau * (1.0 + options_.clock_drift);
   c.mid_exposure = ticks(tau);
   c.data_received = ticks(tau + 0.001);
   const auto now = std::chrono::steady_clock::now();
@@ -243,6 +291,10 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
   }
   // Recorded before it is sent, so that a test never sees a sample of an unrecorded frame.
   record({k, tau, start_system_ + tau, now, tracked});
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_frame_ = bytes;
+  }
   if (options_.multicast) {
     data_->send_to(bytes, Endpoint{options_.multicast_group, options_.data_port});
   } else {
@@ -410,7 +462,8 @@ bool VrpnTestServer::serve(int fd) {
 }
 
 // ---------------------------------------------------------------------------------------------
-GatewayProcess::GatewayProcess(const std::string& config_yaml) {
+GatewayProcess::GatewayProcess(const std::string& config_yaml, const std::string& log_file,
+                               double stats_interval) {
   char path[] = "/tmp/wingswarm_mocap_test_XXXXXX.yaml";
   const int fd = mkstemps(path, 5);
   if (fd < 0) throw std::runtime_error("cannot create a temporary config file");
@@ -420,11 +473,17 @@ GatewayProcess::GatewayProcess(const std::string& config_yaml) {
   std::string exe = WINGSWARM_MOCAP_EXECUTABLE;
   std::string config_flag = "--config";
   std::string stats_flag = "--stats-interval";
-  std::string stats = "0";
+  std::string stats = std::to_string(stats_interval);
   char* argv[] = {exe.data(), config_flag.data(), config_path_.data(), stats_flag.data(), stats.data(), nullptr};
-  if (posix_spawn(&pid_, exe.c_str(), nullptr, nullptr, argv, environ) != 0) {
-    throw std::runtime_error("cannot start " + exe);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (!log_file.empty()) {
+    posix_spawn_file_actions_addopen(&actions, 1, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
   }
+  const int rc = posix_spawn(&pid_, exe.c_str(), &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) throw std::runtime_error("cannot start " + exe);
 }
 
 GatewayProcess::~GatewayProcess() {
@@ -471,6 +530,24 @@ bool StateRecorder::wait_for(const std::function<bool(const std::vector<Received
 std::vector<Received> StateRecorder::samples() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return samples_;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  std::ostringstream o;
+  o << f.rdbuf();
+  return o.str();
+}
+
+std::size_t count_lines(const std::string& text, const std::string& needle) {
+  std::size_t n = 0;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    const std::size_t end = std::min(text.find('\n', begin), text.size());
+    if (text.substr(begin, end - begin).find(needle) != std::string::npos) ++n;
+    begin = end + 1;
+  }
+  return n;
 }
 
 std::size_t count(const std::vector<Received>& s, core::AgentId agent,

@@ -119,6 +119,13 @@ struct NatNetServerOptions {
   double latency = 0.004;             ///< mid-exposure to transmit [s]
   std::uint64_t clock_frequency = 10000000;  ///< [ticks/s]
   bool send_junk = true;              ///< also send broken packets between frames
+  bool stream = true;                 ///< false: answers CONNECT but sends no frames
+  bool answer_echo = true;            ///< answers ECHOREQUEST with its clock
+  /// Server clock rate minus 1: its clock (frames' ticks and echo answers) runs this much fast.
+  double clock_drift = 0.0;
+  /// Answers only a CONNECT with the SDK's 264-byte payload, as a server that checks it.
+  bool require_hello = true;
+  bool bind_any = false;              ///< command socket on 0.0.0.0 (receives broadcasts)
 };
 
 /// A NatNet server on 127.0.0.1 streaming TestBody trajectories in Motive's Y-up axes.
@@ -130,6 +137,14 @@ class NatNetTestServer : public TestServerBase {
   /// Clients registered by CONNECT or KEEPALIVE.
   std::size_t clients() const;
   std::uint64_t keepalives() const { return keepalives_.load(); }
+  /// Endpoints of the clients registered.
+  std::vector<Endpoint> client_endpoints() const;
+  /// The last CONNECT payload received, and how many DISCOVERY broadcasts were answered.
+  std::optional<natnet::ClientHello> last_hello() const;
+  std::uint64_t discoveries() const { return discoveries_.load(); }
+  std::uint64_t echoes() const { return echoes_.load(); }
+  /// The bytes of the last frame sent (empty before the first).
+  std::vector<std::uint8_t> last_frame_bytes() const;
   void stop();
 
  private:
@@ -141,8 +156,13 @@ class NatNetTestServer : public TestServerBase {
   std::unique_ptr<UdpSocket> command_;
   std::unique_ptr<UdpSocket> data_;  // multicast sender
   std::uint16_t command_port_ = 0;
+  std::uint64_t server_ticks(double seconds_since_start) const;
   std::vector<Endpoint> clients_;
+  std::optional<natnet::ClientHello> last_hello_;
+  std::vector<std::uint8_t> last_frame_;
   std::atomic<std::uint64_t> keepalives_{0};
+  std::atomic<std::uint64_t> discoveries_{0};
+  std::atomic<std::uint64_t> echoes_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -180,7 +200,9 @@ class VrpnTestServer : public TestServerBase {
 /// The real wingswarm-mocap executable, started with a config file; SIGTERM on destruction.
 class GatewayProcess {
  public:
-  explicit GatewayProcess(const std::string& config_yaml);
+  /// @param log_file where its stdout and stderr go ("": inherited).
+  explicit GatewayProcess(const std::string& config_yaml, const std::string& log_file = "",
+                          double stats_interval = 0.0);
   ~GatewayProcess();
   /// Sends SIGTERM and waits (at most `timeout` [s]); the exit status, or -1 if it was killed.
   int stop(double timeout = 5.0);
@@ -215,6 +237,11 @@ class StateRecorder {
 /// Samples of one agent with one quality.
 std::size_t count(const std::vector<Received>& s, core::AgentId agent,
                   std::optional<core::StateQuality> quality = std::nullopt);
+
+/// The whole of a text file ("" if it cannot be read).
+std::string read_text(const std::string& path);
+/// Lines of `text` containing `needle`.
+std::size_t count_lines(const std::string& text, const std::string& needle);
 
 /// Wraps an angle to (-pi, pi].
 double wrap(double a);

@@ -1,6 +1,8 @@
 #include "wingswarm/rc/dds_link.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <vector>
 
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/qos.hpp"
@@ -21,10 +23,10 @@ msg::RcLinkHealth to_msg(const LinkHealth& h, double stamp_s) {
   m.round_trip_time(h.round_trip_time_s);
   m.last_ack_age(h.last_ack_age_s);
   m.link_state(static_cast<std::uint8_t>(h.state));
-  std::array<std::uint16_t, 8> channels{};
-  for (std::size_t i = 0; i < channels.size() && i < h.channels.size(); ++i)
-    channels[i] = h.channels[i];
-  m.channels(channels);
+  // The configured channels only: a reader sees how many the relay gets.
+  const std::size_t n = std::min<std::size_t>({h.channel_count, h.channels.size(), 8});
+  m.channels(std::vector<std::uint16_t>(h.channels.begin(),
+                                        h.channels.begin() + static_cast<std::ptrdiff_t>(n)));
   return m;
 }
 

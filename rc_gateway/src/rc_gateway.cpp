@@ -126,6 +126,7 @@ LinkHealth RcGateway::health(std::uint64_t now_us) const {
   }
   h.state = failsafe_.state();
   h.channels = last_sent_;
+  h.channel_count = map_.count();
   return h;
 }
 

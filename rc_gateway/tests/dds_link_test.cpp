@@ -45,7 +45,8 @@ int test_domain() { return 150 + static_cast<int>(getpid() % 80); }
         participant, dds::topics::kRcLinkHealth, dds::profiles::kRcLinkHealth,
         [&](const msg::RcLinkHealth& h, const eprosima::fastdds::dds::SampleInfo&) {
           if (h.agent_id() == 7 && h.frames_sent() == kMarker &&
-              h.link_state() == msg::RcLinkState::kHold && h.channels()[1] == 1750) {
+              h.link_state() == msg::RcLinkState::kHold && h.channels().size() > 1 &&
+              h.channels()[1] == 1750) {
             seen.store(true);
           }
         });
@@ -133,6 +134,7 @@ TEST(RcDdsLink, HealthMessageCarriesEveryField) {
   h.last_ack_age_s = 0.012;
   h.state = LinkState::kFailsafe;
   h.channels = {1000, 1500, 1520, 1500, 1000, 0, 0, 0};
+  h.channel_count = 5;
   const auto m = to_msg(h, 12.5);
   EXPECT_EQ(m.agent_id(), 2U);
   EXPECT_EQ(m.stamp().sec(), 12);
@@ -142,6 +144,7 @@ TEST(RcDdsLink, HealthMessageCarriesEveryField) {
   EXPECT_DOUBLE_EQ(m.round_trip_time(), 0.004);
   EXPECT_DOUBLE_EQ(m.last_ack_age(), 0.012);
   EXPECT_EQ(m.link_state(), msg::RcLinkState::kFailsafe);
+  ASSERT_EQ(m.channels().size(), 5U) << "the configured channels only";
   EXPECT_EQ(m.channels()[2], 1520);
 }
 

@@ -41,6 +41,7 @@ struct LinkHealth {
   double last_ack_age_s = -1.0;     ///< since the last acknowledgement [s]; -1 before the first
   LinkState state = LinkState::kDisarmed;
   Pulses channels{};  ///< pulses last sent [us]
+  std::size_t channel_count = 0;  ///< channels configured: those of `channels` that are sent
 };
 
 /// Counters of what the gateway dropped.
