@@ -24,7 +24,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include "run_folder_reader.hpp"
 #include "wingswarm/agent/run_folder.hpp"
+#include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/core/frames.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
@@ -619,6 +621,23 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
   for (auto& [id, list] : commands) {
     std::stable_sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
   }
+  const bool have_grid = std::isfinite(from) && std::isfinite(to) && to > from;
+  const double duration = have_grid ? to - from : 0.0;
+  // config.yaml: the swarm's scenario file if given; the bus itself carries none.
+  if (config_text.empty()) {
+    std::ostringstream c;
+    c << "# written by wingswarm topic record: the bus carries no scenario file\n"
+      << "scenario:\n  name: recorded\n  planes: " << std::max<std::size_t>(1, poses.size())
+      << "\n  duration: " << number(duration) << "\n";
+    config_text = c.str();
+  }
+  run.write_file("config.yaml", config_text);
+  // The aircraft the scenario file names (else the project's), for the thrust of a throttle.
+  const RunConfig recorded_config = read_run_config(o.out_dir);
+  const core::AircraftParameters aircraft = core::load_aircraft(
+      !recorded_config.aircraft_file.empty() && fs::is_regular_file(recorded_config.aircraft_file)
+          ? recorded_config.aircraft_file
+          : core::default_aircraft_file());
   std::vector<std::string> truth_columns = {"t", "plane"};
   std::vector<std::string> state_names = {"x", "y", "z", "roll", "pitch", "yaw", "aileron",
                                           "elevator", "rudder", "thrust", "vx_B", "vy_B",
@@ -630,7 +649,6 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
                             "throttle", "u_aileron_rate", "u_elevator_rate", "u_rudder_rate",
                             "tracking", "x_d", "y_d", "z_d", "tracking_error"});
   std::size_t grid_rows = 0;
-  const bool have_grid = std::isfinite(from) && std::isfinite(to) && to > from;
   if (have_grid) {
     const long k0 = std::lround(std::ceil(from / kGrid - 1e-9));
     const long k1 = std::lround(std::floor(to / kGrid + 1e-9));
@@ -653,8 +671,10 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
           s.w_B(i) = lerp(a.w_B(i), b.w_B(i), u);
           s.euler_zyx(i) = lerp_angle(a.euler_zyx(i), b.euler_zyx(i), u);
         }
-        // Deflections are the plane's latest command (not measured); thrust is not on the bus.
-        core::StateVector actuators = core::StateVector::Constant(NAN);
+        // Deflections are the plane's latest command and thrust the steady thrust of its
+        // throttle (neither is measured); 0 before its first command (the analysis needs
+        // finite states).
+        core::StateVector actuators = core::StateVector::Zero();
         const core::ActuatorCommand* c = nullptr;
         if (const auto it = commands.find(id); it != commands.end()) {
           const auto& list = it->second;
@@ -666,6 +686,7 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
           actuators(6) = c->aileron;
           actuators(7) = c->elevator;
           actuators(8) = c->rudder;
+          actuators(9) = aircraft.max_thrust() * c->throttle;
         }
         const core::StateVector x = core::to_state_vector(s, actuators);
         std::vector<double> row = {t, static_cast<double>(id)};
@@ -731,16 +752,6 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
   }
   run.open_csv("events", {"t", "plane", "other", "event", "value"});
 
-  // config.yaml: the swarm's scenario file if given; the bus itself carries none.
-  const double duration = have_grid ? to - from : 0.0;
-  if (config_text.empty()) {
-    std::ostringstream c;
-    c << "# written by wingswarm topic record: the bus carries no scenario file\n"
-      << "scenario:\n  name: recorded\n  planes: " << std::max<std::size_t>(1, poses.size())
-      << "\n  duration: " << number(duration) << "\n";
-    config_text = c.str();
-  }
-  run.write_file("config.yaml", config_text);
   std::ostringstream summary;
   summary << "recorded_by: wingswarm topic record\ndomain: " << o.domain << "\nprofile: '"
           << o.profile << "'\nwall_time: " << number(wall) << "\nduration: " << number(duration)

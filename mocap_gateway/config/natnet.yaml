@@ -4,7 +4,8 @@
 source: natnet
 
 natnet:
-  server_address: 192.168.1.10   # the Motive PC
+  server_address: 192.168.1.10   # the Motive PC; auto: find it by DISCOVERY broadcast (below)
+  discovery_address: 255.255.255.255   # where auto broadcasts (or the subnet's, 192.168.1.255)
   command_port: 1510             # Motive's command port (UDP)
   local_address: 192.168.1.20    # this machine's address on the mocap network
   multicast: true                # false: unicast (frames come to the command socket),
@@ -13,6 +14,10 @@ natnet:
   data_port: 0                   # 0: the data port Motive announces (1511)
   keepalive_interval: 0.25       # unicast keepalive period [s]
   reconnect_timeout: 0.5         # no frames for this long: send CONNECT again [s]
+  version: auto                  # NatNet version announced in CONNECT: auto (the server's, once
+                                 # known, else 3.0 as the SDK's NatNetLib 3.0) or e.g. 3.0, 4.1
+  echo_interval: 0.5             # ECHOREQUEST period: the server's clock offset and drift [s];
+                                 # 0: none (stamps from receipt times alone)
 
 axes:
   up: y                # the stream's up axis: y (Motive's default) or z

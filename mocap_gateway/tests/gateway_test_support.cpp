@@ -491,6 +491,19 @@ GatewayProcess::~GatewayProcess() {
   std::remove(config_path_.c_str());
 }
 
+int GatewayProcess::wait_exit(double timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  int status = 0;
+  while (pid_ > 0 && std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));  // polling a child's exit
+  }
+  return -2;
+}
+
 int GatewayProcess::stop(double timeout) {
   if (pid_ <= 0) return 0;
   kill(pid_, SIGTERM);

@@ -206,6 +206,8 @@ class GatewayProcess {
   ~GatewayProcess();
   /// Sends SIGTERM and waits (at most `timeout` [s]); the exit status, or -1 if it was killed.
   int stop(double timeout = 5.0);
+  /// Waits for it to end by itself (at most `timeout` [s]); the exit status, or -2 if it runs on.
+  int wait_exit(double timeout);
 
  private:
   std::string config_path_;

@@ -7,6 +7,8 @@
 
 #include <cmath>
 #include <sstream>
+#include <thread>
+#include <unistd.h>
 
 #include "gateway_test_support.hpp"
 
@@ -267,5 +269,176 @@ TEST(NatNetGateway, ServerRestartIsInvalidWithin20msAndRecoversAfterReconnect) {
   EXPECT_GE(check_against_trajectory(after, kAlpha, bodies()[0].trajectory, *server), 20u);
 }
 
+
+// A config with the natnet keys given (a YAML flow map's body), agents bound as above.
+std::string config_with(const std::string& natnet) {
+  std::ostringstream o;
+  o << "source: natnet\nnatnet: {" << natnet << "}\n"
+    << "axes: {up: y}\nframe_rate: 100\nsilence_periods: 1.2\n"
+    << "dds: {domain_id: " << test_domain() << ", participant_name: mocap_test_gateway}\n"
+    << "planes:\n  - {agent_id: " << kAlpha << ", rigid_body: Alpha}\n"
+    << "  - {agent_id: " << kBravo << ", rigid_body_id: 2}\n";
+  return o.str();
+}
+
+std::string log_path(const std::string& name) {
+  return "/tmp/wingswarm_mocap_" + name + "_" + std::to_string(getpid()) + ".log";
+}
+
+TEST(NatNetGateway, ConnectCarriesTheSdkPayloadForTheConfiguredVersion) {
+  // GIVEN a server that answers only a CONNECT with the SDK's 264-byte payload
+  NatNetServerOptions options;
+  options.require_hello = true;
+  NatNetTestServer server(options, bodies());
+  StateRecorder recorder(test_domain());
+  // WHEN the gateway is configured for NatNet 4.1
+  GatewayProcess gateway(config_with("server_address: 127.0.0.1, command_port: " +
+                                     std::to_string(server.command_port()) +
+                                     ", local_address: 127.0.0.1, multicast: false, version: '4.1'"));
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 30); }, 20.0));
+  gateway.stop();
+  server.stop();
+  // THEN the server got the layout the SDK sends, with that version, and streamed to it
+  const auto hello = server.last_hello();
+  ASSERT_TRUE(hello);
+  EXPECT_EQ(hello->application_name, "NatNetLib");
+  EXPECT_EQ(hello->natnet_version, (natnet::Version{4, 1, 0, 0}));
+  EXPECT_EQ(hello->application_version, (natnet::Version{4, 1, 0, 0}));
+}
+
+TEST(NatNetGateway, AutoFindsTheServerByDiscoveryAndConnectsWithItsVersion) {
+  // GIVEN a NatNet 4.0 server listening on every address (so that it hears broadcasts)
+  NatNetServerOptions options;
+  options.version = {4, 0, 0, 0};
+  options.bind_any = true;
+  NatNetTestServer server(options, bodies());
+  {
+    // Loopback broadcast must reach the server here, else there is nothing to test.
+    UdpSocket probe(Endpoint{"127.0.0.1", 0});
+    probe.enable_broadcast();
+    if (!probe.send_to(natnet::encode_request(natnet::MessageId::kKeepAlive),
+                       Endpoint{"127.255.255.255", server.command_port()})) {
+      GTEST_SKIP() << "no broadcast on the loopback interface here";
+    }
+  }
+  StateRecorder recorder(test_domain());
+  // WHEN the gateway is told server_address: auto, broadcasting on the loopback network
+  GatewayProcess gateway(config_with("server_address: auto, discovery_address: 127.255.255.255, "
+                                     "command_port: " + std::to_string(server.command_port()) +
+                                     ", local_address: 127.0.0.1, multicast: false"));
+  // THEN it finds the server, connects with the version the server announced, and streams
+  ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 30); }, 20.0));
+  gateway.stop();
+  server.stop();
+  EXPECT_GE(server.discoveries(), 1u);
+  const auto hello = server.last_hello();
+  ASSERT_TRUE(hello);
+  EXPECT_EQ(hello->natnet_version, (natnet::Version{4, 0, 0, 0}));
+  EXPECT_GE(check_against_trajectory(recorder.samples(), kAlpha, bodies()[0].trajectory, server),
+            20u);
+}
+
+// Largest |stamp - frame time| over the valid samples of both planes after `after` [s].
+double worst_stamp_error(const std::vector<Received>& samples, const TestServerBase& server,
+                         double after) {
+  double worst = 0.0;
+  for (const auto& r : samples) {
+    if (r.state.quality != StateQuality::kValid) continue;
+    const auto sent = server.frame(r.state.frame_number);
+    if (!sent || sent->tau < after) continue;
+    worst = std::max(worst, std::abs(r.state.stamp - sent->frame_time));
+  }
+  return worst;
+}
+
+// Streams for `seconds` from a server whose clock runs 1000 ppm slow; returns the samples and
+// the gateway's log.
+std::pair<std::vector<Received>, std::string> drifting_stream(double echo_interval,
+                                                             const std::string& name,
+                                                             std::unique_ptr<NatNetTestServer>& server) {
+  NatNetServerOptions options;
+  options.clock_drift = -1e-3;
+  options.send_junk = false;
+  server = std::make_unique<NatNetTestServer>(options, bodies());
+  StateRecorder recorder(test_domain());
+  const std::string log = log_path(name);
+  GatewayProcess gateway(
+      config_with("server_address: 127.0.0.1, command_port: " +
+                  std::to_string(server->command_port()) +
+                  ", local_address: 127.0.0.1, multicast: false, echo_interval: " +
+                  std::to_string(echo_interval)),
+      log);
+  recorder.wait_for([](const auto& s) { return enough_valid(s, 600); }, 20.0);
+  gateway.stop();
+  server->stop();
+  const std::string text = read_text(log);
+  std::remove(log.c_str());
+  return {recorder.samples(), text};
+}
+
+TEST(NatNetGateway, EchoKeepsStampsRightOnASlowServerClockAndReportsItsDrift) {
+  // GIVEN a server whose clock runs 1 ms per second slow, for 6 s
+  // WHEN the gateway measures it by echo (every 0.25 s)
+  std::unique_ptr<NatNetTestServer> server;
+  const auto [samples, log] = drifting_stream(0.25, "echo", server);
+  // THEN every stamp from the third second on is within 2 ms of the frame's true time
+  const double worst = worst_stamp_error(samples, *server, 2.0);
+  EXPECT_LT(worst, 0.002) << "worst stamp error " << worst;
+  // ... and the summary reports the server clock's drift, about -1000 ppm
+  const auto at = log.rfind("server clock drift ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const double ppm = std::stod(log.substr(at + std::string("server clock drift ").size()));
+  EXPECT_NEAR(ppm, -1000.0, 100.0) << log.substr(at, 80);
+  std::printf("echo: worst stamp error %.3f ms, server clock drift reported %+.1f ppm\n",
+              worst * 1e3, ppm);
+}
+
+TEST(NatNetGateway, WithoutEchoASlowServerClockMovesTheStamps) {
+  // The same stream with the echo off: receipt times alone cannot follow a slow server clock
+  // faster than the mapping's creep, so the stamps fall behind (this is what the echo fixes).
+  std::unique_ptr<NatNetTestServer> server;
+  const auto [samples, log] = drifting_stream(0.0, "noecho", server);
+  const double worst = worst_stamp_error(samples, *server, 2.0);
+  EXPECT_GT(worst, 0.002) << log;
+  std::printf("no echo: worst stamp error %.3f ms\n", worst * 1e3);
+}
+
+TEST(NatNetGateway, AServerThatAnswersButDoesNotStreamIsOneLineAndNoRestarts) {
+  // GIVEN a server that answers CONNECT but sends no frame (streaming off in Motive)
+  NatNetServerOptions options;
+  options.stream = false;
+  NatNetTestServer server(options, bodies());
+  const std::string log = log_path("silent");
+  GatewayProcess gateway(config_with("server_address: 127.0.0.1, command_port: " +
+                                     std::to_string(server.command_port()) +
+                                     ", local_address: 127.0.0.1, multicast: false, "
+                                     "reconnect_timeout: 0.2"),
+                         log);
+  // WHEN it runs for 2 s (ten reconnect timeouts: a CONNECT each)
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the test's duration
+  }
+  EXPECT_EQ(gateway.stop(), 0);
+  server.stop();
+  const std::string text = read_text(log);
+  std::remove(log.c_str());
+  // THEN one line says so, the server line is printed once, and restarts stay at 1
+  EXPECT_EQ(count_lines(text, "answers but sends no frames"), 1u) << text;
+  EXPECT_EQ(count_lines(text, "natnet: server '"), 1u) << text;
+  EXPECT_EQ(count_lines(text, "reconnecting"), 0u) << text;
+  EXPECT_NE(text.find("restarts 1 "), std::string::npos) << text;
+}
+
+TEST(NatNetGateway, ABindFailureNamesTheConfigKey) {
+  // 192.0.2.1 (TEST-NET-1) is an address of no machine here.
+  const std::string log = log_path("bind");
+  GatewayProcess gateway(config_with("server_address: 127.0.0.1, local_address: 192.0.2.1"), log);
+  EXPECT_EQ(gateway.wait_exit(10.0), 1) << read_text(log);
+  const std::string text = read_text(log);
+  std::remove(log.c_str());
+  EXPECT_NE(text.find("natnet.local_address"), std::string::npos) << text;
+  EXPECT_NE(text.find("192.0.2.1"), std::string::npos) << text;
+}
 }  // namespace
 }  // namespace wingswarm::mocap::testing

@@ -7,7 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <sstream>
+#include <thread>
 
 #include "gateway_test_support.hpp"
 
@@ -183,5 +189,68 @@ TEST(VrpnGateway, ServerRestartIsInvalidWithin20msAndRecoversAfterReconnect) {
   EXPECT_GE(check_against_trajectory(after, kAlpha, *server), 20u);
 }
 
+
+// Runs the gateway against `port` for `seconds` with a 0.5 s stats line; returns its log.
+std::string run_against(std::uint16_t port, double seconds, const std::string& name) {
+  const std::string log =
+      "/tmp/wingswarm_vrpn_" + name + "_" + std::to_string(getpid()) + ".log";
+  GatewayProcess gateway(config(port), log, 0.5);
+  const auto until = std::chrono::steady_clock::now() + duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the test's duration
+  }
+  EXPECT_EQ(gateway.stop(), 0);
+  const std::string text = read_text(log);
+  std::remove(log.c_str());
+  return text;
+}
+
+// The last number after `key` in `text` (-1 if none).
+long last_count(const std::string& text, const std::string& key) {
+  const auto at = text.rfind(key);
+  return at == std::string::npos ? -1 : std::stol(text.substr(at + key.size()));
+}
+
+TEST(VrpnGateway, ARefusedConnectionIsLoggedOnceWithItsReasonAndCounted) {
+  // GIVEN a port nothing listens on (bound, never listening, so that no one else takes it)
+  const FileDescriptor holder(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  sockaddr_in a = Endpoint{"127.0.0.1", 0}.to_sockaddr();
+  ASSERT_EQ(::bind(holder.get(), reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);  // NOLINT
+  const std::uint16_t port = bound_port(holder.get());
+  // WHEN the gateway tries it for 1.5 s (an attempt every 0.05 s)
+  const std::string text = run_against(port, 1.5, "refused");
+  // THEN one line says why, and the stats line counts every attempt
+  EXPECT_EQ(count_lines(text, "cannot connect"), 1u) << text;
+  EXPECT_NE(text.find("Connection refused"), std::string::npos) << text;
+  EXPECT_GE(last_count(text, "failed connects "), 10) << text;
+  EXPECT_EQ(last_count(text, "bad cookies "), 0) << text;
+}
+
+TEST(VrpnGateway, APeerWithTheWrongCookieIsNamedAndCounted) {
+  // GIVEN a TCP server that answers with something else than a VRPN cookie
+  FileDescriptor listener = listen_tcp(Endpoint{"127.0.0.1", 0});
+  const std::uint16_t port = bound_port(listener.get());
+  std::atomic<bool> stop{false};
+  std::atomic<int> served{0};
+  std::thread server([&] {
+    while (!stop.load()) {
+      pollfd p{listener.get(), POLLIN, 0};
+      if (::poll(&p, 1, 20) != 1) continue;
+      FileDescriptor c(::accept4(listener.get(), nullptr, nullptr, SOCK_CLOEXEC));
+      const std::string wrong = "SSH-2.0-OpenSSH_9.2p1 Debian-2\r\n";
+      write_all(c.get(), std::span(reinterpret_cast<const std::uint8_t*>(wrong.data()),  // NOLINT
+                                   wrong.size()), 1.0);
+      ++served;
+    }
+  });
+  const std::string text = run_against(port, 1.5, "cookie");
+  stop.store(true);
+  server.join();
+  // THEN the log names the reason in words, once, and the stats line counts each
+  EXPECT_EQ(count_lines(text, "closing the connection"), 1u) << text;
+  EXPECT_NE(text.find(": bad cookie (the peer is no VRPN server"), std::string::npos) << text;
+  EXPECT_GE(last_count(text, "bad cookies "), 3) << text;
+  EXPECT_GE(served.load(), 3);
+}
 }  // namespace
 }  // namespace wingswarm::mocap::testing
