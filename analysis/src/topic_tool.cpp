@@ -173,7 +173,8 @@ Fields fields(const msg::RcLinkHealth& m) {
   // The configured channels only (one CSV column each would change with the calibration).
   std::string pulses;
   for (std::size_t i = 0; i < m.channels().size(); ++i) {
-    pulses += (i ? " " : "") + std::to_string(m.channels()[i]);
+    if (i > 0) pulses += ' ';
+    pulses += std::to_string(m.channels()[i]);
   }
   f.push_back({"channels", '"' + pulses + '"', "[" + pulses + "]"});
   return f;
@@ -279,12 +280,18 @@ void wait(const TopicOptions& o, const std::atomic<bool>& stop, double default_d
 
 std::string csv_header(const Fields& f) {
   std::string s;
-  for (std::size_t i = 0; i < f.size(); ++i) s += (i ? "," : "") + f[i].name;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    if (i > 0) s += ',';
+    s += f[i].name;
+  }
   return s;
 }
 std::string csv_row(const Fields& f) {
   std::string s;
-  for (std::size_t i = 0; i < f.size(); ++i) s += (i ? "," : "") + f[i].csv;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    if (i > 0) s += ',';
+    s += f[i].csv;
+  }
   return s;
 }
 std::string text_line(const std::string& topic, const Fields& f) {
@@ -340,7 +347,8 @@ std::string participants(const std::map<std::string, int>& by_prefix,
   std::string s;
   for (const auto& [prefix, n] : by_prefix) {
     const auto it = names.find(prefix);
-    s += (s.empty() ? "" : ", ") + (it == names.end() ? prefix : it->second);
+    if (!s.empty()) s += ", ";
+    s += it == names.end() ? prefix : it->second;
     if (n > 1) s += " x" + std::to_string(n);
   }
   return s.empty() ? "-" : s;
@@ -416,7 +424,10 @@ std::string topic_short_name(const std::string& name) {
     if (name == t.name || name == t.dds_name) return t.name;
   }
   std::string known;
-  for (const TopicEntry& t : topics()) known += std::string(known.empty() ? "" : ", ") + t.name;
+  for (const TopicEntry& t : topics()) {
+    if (!known.empty()) known += ", ";
+    known += t.name;
+  }
   throw std::invalid_argument("no topic '" + name + "' in the swarm (topics: " + known + ")");
 }
 
@@ -444,7 +455,10 @@ int topic_list(const TopicOptions& o, std::FILE* out, const std::atomic<bool>& s
     const auto it = listener.topics.find(name);
     std::string type, writers = "-", readers = "-";
     if (it != listener.topics.end()) {
-      for (const auto& t : it->second.types) type += (type.empty() ? "" : "|") + t;
+      for (const auto& t : it->second.types) {
+        if (!type.empty()) type += '|';
+        type += t;
+      }
       writers = participants(it->second.writers, listener.names);
       readers = participants(it->second.readers, listener.names);
     }
@@ -537,7 +551,9 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
   if (!o.config_file.empty()) {
     std::ifstream f(o.config_file);
     if (!f) throw std::invalid_argument("--config " + o.config_file + ": cannot be read");
-    config_text.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    std::ostringstream text;
+    text << f.rdbuf();
+    config_text = text.str();
   }
   agent::RunFolder run(o.out_dir);
   dds::Participant participant(participant_settings(o, "record"));

@@ -50,6 +50,23 @@ TEST(GatewayConfig, DefaultsNeedOnlySourceAndPlanes) {
   EXPECT_EQ(c.estimator.velocity_cutoff, 0.0);
 }
 
+TEST(GatewayConfig, NatNetDiscoveryVersionAndEchoKeys) {
+  const auto c = parse(
+      "source: natnet\nnatnet: {server_address: auto, discovery_address: 192.168.1.255, "
+      "version: '4.1', echo_interval: 0.25}\nplanes:\n  - {agent_id: 3, rigid_body_id: 1}\n");
+  EXPECT_TRUE(c.natnet.discover());
+  EXPECT_EQ(c.natnet.discovery_address, "192.168.1.255");
+  EXPECT_EQ(c.natnet.version, (natnet::Version{4, 1, 0, 0}));
+  EXPECT_EQ(c.natnet.echo_interval, 0.25);
+  const auto d = parse("source: natnet\nplanes:\n  - {agent_id: 3, rigid_body_id: 1}\n");
+  EXPECT_FALSE(d.natnet.discover());
+  EXPECT_EQ(d.natnet.version.major, 0) << "auto";
+  const std::string e = error_of(
+      "source: natnet\nnatnet: {version: '2.9'}\nplanes: [{agent_id: 1, rigid_body: A}]\n");
+  EXPECT_NE(e.find("version"), std::string::npos) << e;
+  EXPECT_NE(e.find("3.0 or later"), std::string::npos) << e;
+}
+
 TEST(GatewayConfig, ErrorsNameTheFileTheKeyAndTheValue) {
   const std::string e = error_of(
       "source: natnet\nnatnet: {server_address: 10.0.0.300}\nplanes: [{agent_id: 1, rigid_body: A}]\n");

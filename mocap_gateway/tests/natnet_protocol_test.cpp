@@ -275,6 +275,50 @@ TEST(NatNetServerInfo, RoundTripsAndRejectsWrongSizes) {
   EXPECT_EQ(parse_server_info(unterminated, parsed), ParseError::kBadString);
 }
 
+TEST(NatNetClientHello, ConnectIsTheSdksPayloadByteForByte) {
+  // The SDK's NatNetLib 3.0 with Motive 2.1: message 0, 264 bytes, "NatNetLib" zero-padded to
+  // 256 bytes, then 3.0.0.0 twice.
+  const auto bytes = encode_client_hello(MessageId::kConnect, ClientHello{});
+  ASSERT_EQ(bytes.size(), 4u + 264u);
+  EXPECT_EQ(bytes[0], 0);
+  EXPECT_EQ(bytes[1], 0);
+  EXPECT_EQ(bytes[2], 264 & 0xFF);
+  EXPECT_EQ(bytes[3], 264 >> 8);
+  const std::string name(bytes.begin() + 4, bytes.begin() + 4 + 9);
+  EXPECT_EQ(name, "NatNetLib");
+  for (std::size_t i = 4 + 9; i < 4 + 256; ++i) ASSERT_EQ(bytes[i], 0) << i;
+  const std::vector<std::uint8_t> versions(bytes.begin() + 260, bytes.end());
+  EXPECT_EQ(versions, (std::vector<std::uint8_t>{3, 0, 0, 0, 3, 0, 0, 0}));
+  // DISCOVERY is the same payload under message 14; it parses back.
+  ClientHello hello;
+  hello.natnet_version = {4, 1, 0, 0};
+  const auto discovery = encode_client_hello(MessageId::kDiscovery, hello);
+  Packet packet;
+  ASSERT_EQ(split_packet(discovery, packet), ParseError::kNone);
+  EXPECT_EQ(packet.id, 14);
+  ClientHello back;
+  ASSERT_EQ(parse_client_hello(packet.payload, back), ParseError::kNone);
+  EXPECT_EQ(back.application_name, "NatNetLib");
+  EXPECT_EQ(back.natnet_version, (Version{4, 1, 0, 0}));
+  EXPECT_EQ(parse_client_hello(packet.payload.first(263), back), ParseError::kTruncated);
+}
+
+TEST(NatNetEcho, RequestCarriesItsValueAndTheResponseIsReadExactly) {
+  const auto request = encode_echo_request(0x0102030405060708ULL);
+  EXPECT_EQ(request, (std::array<std::uint8_t, 12>{12, 0, 8, 0, 8, 7, 6, 5, 4, 3, 2, 1}));
+  std::vector<std::uint8_t> payload(16);
+  for (std::size_t i = 0; i < 8; ++i) payload[i] = request[4 + i];
+  payload[8] = 0x10;  // server ticks 16
+  EchoResponse r;
+  ASSERT_EQ(parse_echo_response(payload, r), ParseError::kNone);
+  EXPECT_EQ(r.request, 0x0102030405060708ULL);
+  EXPECT_EQ(r.server_ticks, 16u);
+  payload.push_back(0);
+  EXPECT_EQ(parse_echo_response(payload, r), ParseError::kTrailingBytes);
+  payload.resize(15);
+  EXPECT_EQ(parse_echo_response(payload, r), ParseError::kTruncated);
+}
+
 TEST(NatNetPacket, HeaderLengthMustMatchTheDatagram) {
   const std::vector<std::uint8_t> lying = {7, 0, 10, 0, 1, 2, 3};  // claims 10, carries 3
   Packet packet;

@@ -175,6 +175,39 @@ TEST(PlaneStateEstimator, AServerClockRestartStartsANewTrack) {
   EXPECT_EQ(s->quality, StateQuality::kFirstFrame);
 }
 
+TEST(PlaneStateEstimator, ARestartOrClockResetDoesNotLiftThePlausibilityCheck) {
+  // GIVEN a plane tracked at the origin
+  PlaneStateEstimator e(1, {});
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  for (std::uint64_t k = 0; k < 5; ++k) ASSERT_TRUE(e.update(sample_at(k, {0, 0, 0}, I)));
+  // WHEN the estimator restarts (a new connection) and the next frame, 10 ms later, is 6 m away
+  e.restart();
+  auto far = sample_at(5, {6, 0, 0}, I);
+  // THEN it is rejected: 30 m/s for 10 ms plus one frame gap (0.1 s) allows 3.35 m, not 6
+  const auto s = e.update(far);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->quality, StateQuality::kRejectedJump);
+  EXPECT_EQ(s->p_W, Eigen::Vector3d::Zero()) << "the last accepted pose is kept";
+  // The same after a server clock that starts over (a much older time).
+  auto reset = sample_at(6, {6, 0, 0}, I);
+  reset.source_time = 1.0;
+  EXPECT_EQ(e.update(reset)->quality, StateQuality::kRejectedJump);
+  // A pose within the bound is a first frame on the new time base.
+  auto near = sample_at(7, {0.2, 0, 0}, I);
+  near.source_time = 1.01;
+  EXPECT_EQ(e.update(near)->quality, StateQuality::kFirstFrame);
+}
+
+TEST(PlaneStateEstimator, TheBoundGrowsWithTheTimeSinceTheLastAcceptedPose) {
+  PlaneStateEstimator e(1, {});
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  ASSERT_TRUE(e.update(sample_at(0, {0, 0, 0}, I)));
+  e.restart();
+  // 1 s later (receipt time) 6 m is plausible at 30 m/s: accepted as a first frame.
+  auto later = sample_at(100, {6, 0, 0}, I);
+  EXPECT_EQ(e.update(later)->quality, StateQuality::kFirstFrame);
+}
+
 TEST(PlaneStateEstimator, SilenceIsReportedOnceThenTheNextFrameRestarts) {
   PlaneStateEstimator e(1, {});
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
