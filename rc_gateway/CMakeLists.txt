@@ -64,13 +64,15 @@ wingswarm_add_gtest(NAME rc_pty_link_test LABEL integration TIMEOUT 120
   SOURCES tests/pty_link_test.cpp LIBS wingswarm::rc util)
 wingswarm_add_gtest(NAME rc_dds_link_test LABEL integration TIMEOUT 120
   SOURCES tests/dds_link_test.cpp LIBS wingswarm::rc util)
-# The rc_gateway executable on a pty and a DDS domain of the test's own.
+# The rc_gateway executable on a pty and a DDS domain of the test's own (read back also by
+# `wingswarm topic echo`).
 wingswarm_add_gtest(NAME rc_gateway_process_test LABEL integration TIMEOUT 120
   SOURCES tests/gateway_process_test.cpp LIBS wingswarm::rc util)
 if(TARGET rc_gateway_process_test)
-  add_dependencies(rc_gateway_process_test rc_gateway)
+  add_dependencies(rc_gateway_process_test rc_gateway wingswarm)
   target_compile_definitions(rc_gateway_process_test PRIVATE
     WINGSWARM_RC_GATEWAY="$<TARGET_FILE:rc_gateway>"
+    WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
     WINGSWARM_RC_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 endif()
 

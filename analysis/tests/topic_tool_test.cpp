@@ -48,11 +48,6 @@ std::string gateway_config(std::uint16_t port) {
   return o.str();
 }
 
-Eigen::Vector3d wire_position(const mt::Trajectory& t, double tau) {
-  const Eigen::Vector3f f = mt::to_motive(t.p_W(tau)).cast<float>();
-  return {static_cast<double>(f.x()), -static_cast<double>(f.z()), static_cast<double>(f.y())};
-}
-
 TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
   // GIVEN the mocap gateway publishing a known trajectory
   mt::NatNetServerOptions options;
@@ -95,7 +90,7 @@ TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
     ASSERT_TRUE(sent) << "row " << r;
     const Eigen::Vector3d p(rows.column("x")[r], rows.column("y")[r], rows.column("z")[r]);
     // 9 significant digits, as the run folder writes numbers.
-    EXPECT_LT((p - wire_position(trajectory, sent->tau)).norm(), 1e-7) << "row " << r;
+    EXPECT_LT((p - mt::natnet_wire_position(trajectory, sent->tau)).norm(), 1e-7) << "row " << r;
     EXPECT_NEAR(rows.column("stamp")[r], sent->frame_time, 0.002) << "row " << r;
     ++checked;
   }

@@ -38,5 +38,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       payload.size() != natnet::kServerInfoBytes) {
     std::abort();
   }
+  natnet::ClientHello hello;
+  if (natnet::parse_client_hello(payload, hello) == natnet::ParseError::kNone &&
+      (payload.size() != natnet::kClientHelloBytes || hello.application_name.size() > 255)) {
+    std::abort();
+  }
+  natnet::EchoResponse echo;
+  if (natnet::parse_echo_response(payload, echo) == natnet::ParseError::kNone &&
+      payload.size() != natnet::kEchoResponseBytes) {
+    std::abort();
+  }
   return 0;
 }

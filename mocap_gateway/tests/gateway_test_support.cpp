@@ -62,6 +62,11 @@ Eigen::Vector3d Trajectory::w_B(double t) const {
 
 Eigen::Vector3d to_motive(const Eigen::Vector3d& v) { return {v.x(), v.z(), -v.y()}; }
 
+Eigen::Vector3d natnet_wire_position(const Trajectory& t, double tau) {
+  const Eigen::Vector3f f = to_motive(t.p_W(tau)).cast<float>();
+  return {static_cast<double>(f.x()), -static_cast<double>(f.z()), static_cast<double>(f.y())};
+}
+
 Eigen::Quaterniond motive_attitude(const Eigen::Vector3d& euler_zyx) {
   // R_MR = R_MW R_WB R_WM for a rigid body whose frame was defined along Motive's axes.
   Eigen::Matrix3d R_MW;

@@ -53,6 +53,9 @@ struct Trajectory {
 
 /// Motive's Y-up axes M from W (z up): x_M = x_W, y_M = z_W, z_M = -y_W.
 Eigen::Vector3d to_motive(const Eigen::Vector3d& v_W);
+/// The position NatNet puts on the wire for trajectory time tau (floats in Motive's axes),
+/// converted back to W exactly as the gateway must.
+Eigen::Vector3d natnet_wire_position(const Trajectory& t, double tau);
 /// The stream quaternion (x, y, z, w) of a rigid body defined level, nose along Motive's x.
 Eigen::Quaterniond motive_attitude(const Eigen::Vector3d& euler_zyx);
 

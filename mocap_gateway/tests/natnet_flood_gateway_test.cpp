@@ -41,11 +41,6 @@ Bytes recorded_frame() {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-Eigen::Vector3d wire_position(const Trajectory& t, double tau) {
-  const Eigen::Vector3f f = to_motive(t.p_W(tau)).cast<float>();
-  return {static_cast<double>(f.x()), -static_cast<double>(f.z()), static_cast<double>(f.y())};
-}
-
 enum Kind { kRandom, kTruncated, kWrongLength, kOtherId, kFlippedStream, kFlippedRecorded, kKinds };
 const char* const kKindNames[kKinds] = {"random", "truncated", "wrong length", "other id",
                                         "byte flips of stream frames",
@@ -125,7 +120,7 @@ std::string wrong(const Received& r, const Trajectory& trajectory, const TestSer
   const auto sent = server.frame(s.frame_number);
   if (!sent) return "frame number the server never sent";
   const double tau = sent->tau;
-  if ((s.p_W - wire_position(trajectory, tau)).norm() > 1e-6) return "position";
+  if ((s.p_W - natnet_wire_position(trajectory, tau)).norm() > 1e-6) return "position";
   const Eigen::Vector3d e = trajectory.euler(tau);
   if (std::abs(s.euler_zyx.x() - e.x()) > 1e-5 || std::abs(s.euler_zyx.y() - e.y()) > 1e-5 ||
       std::abs(wrap(s.euler_zyx.z() - e.z())) > 1e-5) {
@@ -138,7 +133,7 @@ std::string wrong(const Received& r, const Trajectory& trajectory, const TestSer
   // A secant to one of the frames before (a frame dropped on the way spans two periods).
   for (int j = 1; j <= 5; ++j) {
     const Eigen::Vector3d secant =
-        (wire_position(trajectory, tau) - wire_position(trajectory, tau - j * kDt)) / (j * kDt);
+        (natnet_wire_position(trajectory, tau) - natnet_wire_position(trajectory, tau - j * kDt)) / (j * kDt);
     if ((s.v_W - secant).norm() < 1e-4 &&
         (s.w_B - trajectory.w_B(tau - j * kDt / 2)).norm() < 3e-3) {
       return "";

@@ -45,13 +45,6 @@ std::string config(std::uint16_t port, bool multicast) {
   return o.str();
 }
 
-// The float values the server put on the wire, converted back to W as the gateway must.
-Eigen::Vector3d wire_position(const Trajectory& t, double tau) {
-  const Eigen::Vector3d m = to_motive(t.p_W(tau));
-  const Eigen::Vector3f f = m.cast<float>();
-  return {static_cast<double>(f.x()), -static_cast<double>(f.z()), static_cast<double>(f.y())};
-}
-
 // Checks every valid sample of `agent` from `server` against the trajectory; returns how many.
 std::size_t check_against_trajectory(const std::vector<Received>& samples, core::AgentId agent,
                                      const Trajectory& trajectory, const TestServerBase& server) {
@@ -69,10 +62,10 @@ std::size_t check_against_trajectory(const std::vector<Received>& samples, core:
     if (!sent) continue;
     const double tau = sent->tau;
     // Position: the wire's floats, exactly, in W.
-    EXPECT_LT((s.p_W - wire_position(trajectory, tau)).norm(), 1e-9) << "frame " << s.frame_number;
+    EXPECT_LT((s.p_W - natnet_wire_position(trajectory, tau)).norm(), 1e-9) << "frame " << s.frame_number;
     // Velocity: the secant of consecutive frames; it equals v at the midpoint to O(dt^2).
     const Eigen::Vector3d secant =
-        (wire_position(trajectory, tau) - wire_position(trajectory, tau - kDt)) / kDt;
+        (natnet_wire_position(trajectory, tau) - natnet_wire_position(trajectory, tau - kDt)) / kDt;
     EXPECT_LT((s.v_W - secant).norm(), 1e-6) << "frame " << s.frame_number;
     EXPECT_LT((s.v_W - trajectory.v_W(tau - kDt / 2)).norm(), 5e-4) << "frame " << s.frame_number;
     EXPECT_LT((s.w_B - trajectory.w_B(tau - kDt / 2)).norm(), 2e-3) << "frame " << s.frame_number;

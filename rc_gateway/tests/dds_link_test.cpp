@@ -104,6 +104,7 @@ TEST(RcDdsLink, ForwardsOnlyItsPlanesCommandsAndPublishesLinkHealth) {
     h.frames_sent = kMarker;
     h.state = LinkState::kHold;
     h.channels = {1500, 1750, 1500, 1500, 2000, 0, 0, 0};
+    h.channel_count = 5;
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(12);
     while (std::chrono::steady_clock::now() < deadline) {
       link.publish(h);

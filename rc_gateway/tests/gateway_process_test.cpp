@@ -1,7 +1,8 @@
 // The rc_gateway executable as a lab runs it, on a pseudo-terminal whose far end this test plays:
 // --domain puts it on that DDS domain (its config says 0); health lists the calibration's
 // channels only; before the first acknowledgement its summary line reads "rtt none" and health
-// carries no round trip (-1); once the far end acknowledges each frame, both show one.
+// carries no round trip (-1), which `wingswarm topic echo` shows as none; once the far end
+// acknowledges each frame, both show one.
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -13,6 +14,7 @@
 #include <unistd.h>
 #include <wingswarm/msg/RcLinkHealthPubSubTypes.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <fstream>
@@ -129,6 +131,33 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
   }
   ASSERT_TRUE(wait_until([&] { return read_text(base + ".log").find("rtt none") != std::string::npos; }, 5.0))
       << read_text(base + ".log");
+  // ... and `wingswarm topic echo` shows the same to a person
+  {
+    std::string tool = WINGSWARM_TOOL;
+    std::vector<std::string> echo = {tool, "topic", "echo", "rc_link_health", "--domain",
+                                     std::to_string(domain), "--count", "3", "--duration", "10"};
+    std::vector<char*> echo_argv;
+    for (auto& a : echo) echo_argv.push_back(a.data());
+    echo_argv.push_back(nullptr);
+    posix_spawn_file_actions_t out;
+    posix_spawn_file_actions_init(&out);
+    posix_spawn_file_actions_addopen(&out, 1, (base + ".echo").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_t echo_pid = -1;
+    ASSERT_EQ(posix_spawn(&echo_pid, tool.c_str(), &out, nullptr, echo_argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&out);
+    int echo_status = 0;
+    ASSERT_EQ(waitpid(echo_pid, &echo_status, 0), echo_pid);
+    const std::string lines = read_text(base + ".echo");
+    std::remove((base + ".echo").c_str());
+    EXPECT_TRUE(WIFEXITED(echo_status) && WEXITSTATUS(echo_status) == 0) << lines;
+    EXPECT_NE(lines.find("round_trip_time=none"), std::string::npos) << lines;
+    EXPECT_NE(lines.find("link_state="), std::string::npos) << lines;
+    // Five pulses between the brackets.
+    const auto open = lines.find("channels=[");
+    ASSERT_NE(open, std::string::npos) << lines;
+    const std::string pulses = lines.substr(open + 10, lines.find(']', open) - open - 10);
+    EXPECT_EQ(std::count(pulses.begin(), pulses.end(), ' '), 4) << pulses;
+  }
   // WHEN the far end acknowledges every frame THEN a round trip is shown
   far_end.ack.store(true);
   ASSERT_TRUE(wait_until([&] {
