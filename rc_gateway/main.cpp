@@ -45,14 +45,14 @@ int main(int argc, char** argv) {
   app.add_option("-c,--config", config, "gateway YAML file (see rc_gateway/config)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--port", port, "serial port, overrides serial.port");
-  app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--baud", baud, "serial rate [baud], overrides serial.baud");
   app.add_option("--domain", domain, "DDS domain id, overrides dds.domain")
       ->check(CLI::Range(0, 232));
   app.add_option("--stats-interval", stats_interval, "seconds between summary lines")
       ->check(CLI::Range(0.1, 3600.0));
+  app.add_option("--port", port, "serial port, overrides serial.port");
+  app.add_option("--agent-id", agent_id, "plane to forward, overrides agent_id")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--baud", baud, "serial rate [baud], overrides serial.baud");
   CLI11_PARSE(app, argc, argv);
 
   try {

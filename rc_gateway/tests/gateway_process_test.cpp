@@ -85,7 +85,10 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
                                 << "/calibration_example.yaml\n";
   // GIVEN a reader of link health on a domain of this test's own
   const int domain = test_domain();
-  dds::Participant participant({domain, "rc_process_test", "", dds::Transport::kDefault, "", {}});
+  dds::ParticipantSettings settings;
+  settings.domain_id = domain;
+  settings.name = "rc_process_test";
+  dds::Participant participant(settings);
   std::mutex mutex;
   std::vector<msg::RcLinkHealth> health;
   dds::Reader<msg::RcLinkHealthPubSubType> reader(
