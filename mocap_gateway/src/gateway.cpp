@@ -116,7 +116,8 @@ std::string Gateway::summary() const {
     const auto& t = natnet_->timeline();
     o << "; frames on the time base " << t.accepted << " (new bases " << t.new_bases
       << "), dropped as old " << t.old << ", implausible number or time " << t.implausible
-      << ", while acquiring " << t.acquiring;
+      << ", while acquiring " << t.acquiring << "; transmit ticks off the server's latency "
+      << c.latency_outliers;
     const auto& echo = natnet_->echo();
     char clock[160];
     if (echo.ready()) {
