@@ -4,7 +4,8 @@
 // profile:
 //   list    the topics present, with their types and the participants writing and reading them
 //   echo    every sample as a readable line, or as CSV (one header, one row per sample)
-//   hz      per topic and agent: rate, shortest and longest gap between samples, late samples
+//   hz      per topic and agent: rate, shortest and longest gap between arrivals, longest gap
+//           between stamps, per window and in total
 //   record  every sample into a run folder (docs/run-folder.md) that `wingswarm report` reads
 // Each reads with the topic's own QoS profile, so it matches what the swarm's processes write.
 

@@ -221,6 +221,15 @@ TEST(NatNetFlood, NoCorruptedDatagramBecomesAPublishedPose) {
   const std::string text = read_text(log);
   const auto last = text.rfind("stopping;");
   report << "gateway: " << (last == std::string::npos ? text : text.substr(last));
+  // Best-effort DDS may lose a sample on a loaded machine: the check covers what arrived, and
+  // says how much of what the gateway published that was.
+  std::size_t received = 0;
+  for (const auto& [q, n] : published_by_quality) received += static_cast<std::size_t>(n);
+  const auto published_at = text.rfind("published ");
+  if (published_at != std::string::npos) {
+    report << "checked " << received << " samples of the "
+           << std::stoul(text.substr(published_at + 10)) << " the gateway published\n";
+  }
   std::printf("%s\n", report.str().c_str());
   RecordProperty("flood", report.str());
   EXPECT_EQ(wrong_total, 0u);
