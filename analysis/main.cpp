@@ -346,7 +346,8 @@ int main(int argc, char** argv) {
   topic_hz->add_option("topics", hz_topics, "topics (default: all)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   topic_hz->add_option("--id", to.id, "only this agent id")->check(CLI::NonNegativeNumber);
-  topic_hz->add_option("--window", to.window, "seconds between lines")->check(CLI::Range(0.05, 3600.0))
+  topic_hz->add_option("--window", to.window, "seconds between lines")
+      ->check(CLI::Range(0.05, 3600.0))
       ->capture_default_str();
   topic_hz->add_flag("--csv", to.csv, "CSV");
   CLI::App* topic_record = topic->add_subcommand(

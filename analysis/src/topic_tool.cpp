@@ -54,7 +54,9 @@ std::string number(double v) {
   return buffer;
 }
 
-void add(Fields& f, const std::string& name, double v) { f.push_back({name, number(v), number(v)}); }
+void add(Fields& f, const std::string& name, double v) {
+  f.push_back({name, number(v), number(v)});
+}
 void add_code(Fields& f, const std::string& name, int code, const char* const* names, int n) {
   const std::string word = code >= 0 && code < n ? names[code] : "unknown";
   f.push_back({name, std::to_string(code), word + "(" + std::to_string(code) + ")"});
@@ -70,8 +72,8 @@ void add3(Fields& f, const char* const names[3], const double* v) {
 constexpr const char* kQualities[] = {"valid", "tracking_lost", "rejected_jump", "stale",
                                       "first_frame"};
 constexpr const char* kModes[] = {"passive", "tracking", "fallback", "failsafe"};
-constexpr const char* kResults[] = {"solved", "acceptable", "infeasible", "budget_exceeded",
-                                    "failed", "not_run"};
+constexpr const char* kResults[] = {"solved",          "acceptable", "infeasible",
+                                    "budget_exceeded", "failed",     "not_run"};
 constexpr const char* kAttempts[] = {"none", "warm", "relaxed", "cold", "first"};
 constexpr const char* kLinkStates[] = {"disarmed", "armed", "hold", "failsafe"};
 
@@ -190,16 +192,15 @@ std::uint32_t key_of(const M& m) {
 // Subscriptions of any topic, typed inside.
 
 struct Sample {
-  std::string topic;   // short name
-  std::uint32_t key;   // agent id (clock: 0)
+  std::string topic;  // short name
+  std::uint32_t key;  // agent id (clock: 0)
   Fields fields;
-  double receipt;      // steady time [s]
+  double receipt;  // steady time [s]
 };
 using SampleCallback = std::function<void(const Sample&)>;
 
 double steady_now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 struct Subscription {
@@ -267,8 +268,7 @@ dds::ParticipantSettings participant_settings(const TopicOptions& o, const std::
 
 // Runs until stop, the duration, or `done()`; polls at 50 ms (a person's Ctrl-C, not a sync).
 void wait(const TopicOptions& o, const std::atomic<bool>& stop, double default_duration,
-          const std::function<bool()>& done = {},
-          const std::function<void(double)>& tick = {}) {
+          const std::function<bool()>& done = {}, const std::function<void(double)>& tick = {}) {
   const double start = steady_now();
   const double duration = o.duration > 0.0 ? o.duration : default_duration;
   while (!stop.load() && (duration <= 0.0 || steady_now() - start < duration)) {
@@ -359,8 +359,8 @@ std::string participants(const std::map<std::string, int>& by_prefix,
 
 struct RateStats {
   std::uint64_t samples = 0;
-  double first = 0.0, last = 0.0;       // receipt [s]
-  double min_gap = 0.0, max_gap = 0.0;  // between receipts [s]
+  double first = 0.0, last = 0.0;                // receipt [s]
+  double min_gap = 0.0, max_gap = 0.0;           // between receipts [s]
   double last_stamp = NAN, max_stamp_gap = 0.0;  // between stamps [s]
   void add(double receipt, double stamp) {
     if (samples > 0) {
@@ -377,7 +377,9 @@ struct RateStats {
     last = receipt;
     ++samples;
   }
-  double rate() const { return samples > 1 ? static_cast<double>(samples - 1) / (last - first) : 0.0; }
+  double rate() const {
+    return samples > 1 ? static_cast<double>(samples - 1) / (last - first) : 0.0;
+  }
 };
 
 void print_rate(std::FILE* out, bool csv, const char* label, const std::string& topic,
@@ -598,8 +600,10 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
       [&](const msg::Command& m) {
         const auto c = dds::from_msg(m);
         std::lock_guard<std::mutex> lock(mutex);
-        if (c) commands[c->agent_id].push_back(*c);
-        else ++malformed;
+        if (c)
+          commands[c->agent_id].push_back(*c);
+        else
+          ++malformed;
       }));
   subscriptions.emplace_back(new TypedSubscription<msg::TrajectoryPubSubType>(
       participant, dds::topics::kTrajectory, "trajectory", dds::profiles::kTrajectory, {},
@@ -628,14 +632,18 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
   double from = -INFINITY, to = INFINITY;
   for (auto& [id, track] : poses) {
     auto& v = track.states;
-    std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
-    v.erase(std::unique(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.stamp == b.stamp; }), v.end());
+    std::stable_sort(v.begin(), v.end(),
+                     [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
+    v.erase(std::unique(v.begin(), v.end(),
+                        [](const auto& a, const auto& b) { return a.stamp == b.stamp; }),
+            v.end());
     if (v.size() < 2) continue;
     from = std::max(from, v.front().stamp);
     to = std::min(to, v.back().stamp);
   }
   for (auto& [id, list] : commands) {
-    std::stable_sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
+    std::stable_sort(list.begin(), list.end(),
+                     [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
   }
   const bool have_grid = std::isfinite(from) && std::isfinite(to) && to > from;
   const double duration = have_grid ? to - from : 0.0;
@@ -655,9 +663,9 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
           ? recorded_config.aircraft_file
           : core::default_aircraft_file());
   std::vector<std::string> truth_columns = {"t", "plane"};
-  std::vector<std::string> state_names = {"x", "y", "z", "roll", "pitch", "yaw", "aileron",
-                                          "elevator", "rudder", "thrust", "vx_B", "vy_B",
-                                          "vz_B", "wx_B", "wy_B", "wz_B"};
+  std::vector<std::string> state_names = {
+      "x",      "y",      "z",    "roll", "pitch", "yaw",  "aileron", "elevator",
+      "rudder", "thrust", "vx_B", "vy_B", "vz_B",  "wx_B", "wy_B",    "wz_B"};
   truth_columns.insert(truth_columns.end(), state_names.begin(), state_names.end());
   for (const char* c : {"vx_W", "vy_W", "vz_W"}) truth_columns.emplace_back(c);
   run.open_csv("truth", truth_columns);
@@ -673,8 +681,9 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
       for (const auto& [id, track] : poses) {
         const auto& v = track.states;
         if (v.size() < 2) continue;
-        auto hi = std::lower_bound(v.begin(), v.end(), t,
-                                   [](const core::MeasuredState& s, double x) { return s.stamp < x; });
+        auto hi =
+            std::lower_bound(v.begin(), v.end(), t,
+                             [](const core::MeasuredState& s, double x) { return s.stamp < x; });
         if (hi == v.begin()) ++hi;
         if (hi == v.end()) --hi;
         const auto& b = *hi;
@@ -694,8 +703,9 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
         const core::ActuatorCommand* c = nullptr;
         if (const auto it = commands.find(id); it != commands.end()) {
           const auto& list = it->second;
-          auto after = std::upper_bound(list.begin(), list.end(), t,
-                                        [](double x, const core::ActuatorCommand& y) { return x < y.stamp; });
+          auto after = std::upper_bound(
+              list.begin(), list.end(), t,
+              [](double x, const core::ActuatorCommand& y) { return x < y.stamp; });
           if (after != list.begin()) c = &*(after - 1);
         }
         if (c != nullptr) {
@@ -712,18 +722,18 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
         ++grid_rows;
         if (c != nullptr) {
           const double mode = static_cast<double>(c->mode);
-          run.row("commands", {t, static_cast<double>(id), mode, c->armed ? 1.0 : 0.0, c->aileron,
-                               c->elevator, c->rudder, c->throttle, NAN, NAN, NAN,
-                               c->mode == core::CommandMode::kTracking ? 1.0 : 0.0, NAN, NAN, NAN,
-                               NAN});
+          run.row("commands",
+                  {t, static_cast<double>(id), mode, c->armed ? 1.0 : 0.0, c->aileron, c->elevator,
+                   c->rudder, c->throttle, NAN, NAN, NAN,
+                   c->mode == core::CommandMode::kTracking ? 1.0 : 0.0, NAN, NAN, NAN, NAN});
         }
       }
     }
   }
 
   // plans.csv and plan_knots.csv: every distinct plan heard, as its wire form carries it.
-  run.open_csv("plans", {"t_request", "plane", "t0", "usable", "overrun", "sequence",
-                         "tube_radius", "knots"});
+  run.open_csv("plans", {"t_request", "plane", "t0", "usable", "overrun", "sequence", "tube_radius",
+                         "knots"});
   std::vector<std::string> knot_columns = {"plane", "sequence", "t0", "k", "t"};
   knot_columns.insert(knot_columns.end(), state_names.begin(), state_names.end());
   for (const char* c : {"u_aileron_rate", "u_elevator_rate", "u_rudder_rate", "u_throttle"}) {
@@ -774,7 +784,8 @@ int topic_record(const TopicOptions& o, std::FILE* out, const std::atomic<bool>&
           << "\nplanes: " << poses.size() << "\ntruth_rows: " << grid_rows
           << "\nplans: " << plans_written << "\nplans_not_evenly_spaced: " << plans_uneven
           << "\nmalformed: " << malformed << "\nsamples:\n";
-  for (const TopicEntry& t : topics()) summary << "  " << t.name << ": " << received[t.name] << "\n";
+  for (const TopicEntry& t : topics())
+    summary << "  " << t.name << ": " << received[t.name] << "\n";
   run.write_file("recording.yaml", summary.str());
   run.flush();
   std::fprintf(out, "recorded %.1f s: ", wall);

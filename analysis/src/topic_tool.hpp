@@ -19,15 +19,15 @@ namespace wingswarm::analysis {
 
 /// Settings of one `wingswarm topic` command.
 struct TopicOptions {
-  int domain = 0;               ///< DDS domain
-  std::string profile;          ///< participant profile (e.g. wingswarm.loopback); "": builtins
-  double duration = 0.0;        ///< stop after this long [s]; 0: until stopped (list: 2 s)
-  std::int64_t id = -1;         ///< echo, hz: only this agent id; -1: all
-  bool csv = false;             ///< echo, hz: CSV instead of readable lines
-  std::uint64_t count = 0;      ///< echo: stop after this many samples; 0: no limit
-  double window = 1.0;          ///< hz: seconds between report lines
-  std::string out_dir;          ///< record: the run folder (must not exist, or be empty)
-  std::string config_file;      ///< record: the swarm's scenario file, copied as config.yaml
+  int domain = 0;           ///< DDS domain
+  std::string profile;      ///< participant profile (e.g. wingswarm.loopback); "": builtins
+  double duration = 0.0;    ///< stop after this long [s]; 0: until stopped (list: 2 s)
+  std::int64_t id = -1;     ///< echo, hz: only this agent id; -1: all
+  bool csv = false;         ///< echo, hz: CSV instead of readable lines
+  std::uint64_t count = 0;  ///< echo: stop after this many samples; 0: no limit
+  double window = 1.0;      ///< hz: seconds between report lines
+  std::string out_dir;      ///< record: the run folder (must not exist, or be empty)
+  std::string config_file;  ///< record: the swarm's scenario file, copied as config.yaml
 };
 
 /// The swarm's topics by short name: state, trajectory, command, status, clock, rc_link_health.

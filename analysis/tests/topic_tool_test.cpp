@@ -31,8 +31,8 @@ std::string tool() { return WINGSWARM_TOOL; }
 std::string domain_text(int offset) { return std::to_string(mt::test_domain() + offset); }
 
 std::string fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() /
-                     ("wingswarm_topic_" + name + "_" + std::to_string(getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("wingswarm_topic_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(d);
   return d.string();
 }
@@ -60,18 +60,18 @@ TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
   const std::string d = domain_text(0);
 
   // WHEN echo (CSV, then text), hz and list run as processes of their own, side by side
-  const pid_t echo_csv = spawn_process({tool(), "topic", "echo", "state", "--domain", d, "--id",
-                                        std::to_string(kAgent), "--csv", "--count", "200",
-                                        "--duration", "30"},
-                                       dir + "/echo.csv");
-  const pid_t echo_text = spawn_process({tool(), "topic", "echo", "rt/wingswarm/state",
-                                         "--domain", d, "--count", "20", "--duration", "30"},
+  const pid_t echo_csv =
+      spawn_process({tool(), "topic", "echo", "state", "--domain", d, "--id",
+                     std::to_string(kAgent), "--csv", "--count", "200", "--duration", "30"},
+                    dir + "/echo.csv");
+  const pid_t echo_text = spawn_process({tool(), "topic", "echo", "rt/wingswarm/state", "--domain",
+                                         d, "--count", "20", "--duration", "30"},
                                         dir + "/echo.txt");
-  const pid_t hz = spawn_process({tool(), "topic", "hz", "state", "--domain", d, "--duration",
-                                  "4", "--window", "2"},
-                                 dir + "/hz.txt");
-  const pid_t list = spawn_process({tool(), "topic", "list", "--domain", d, "--duration", "3"},
-                                   dir + "/list.txt");
+  const pid_t hz = spawn_process(
+      {tool(), "topic", "hz", "state", "--domain", d, "--duration", "4", "--window", "2"},
+      dir + "/hz.txt");
+  const pid_t list =
+      spawn_process({tool(), "topic", "list", "--domain", d, "--duration", "3"}, dir + "/list.txt");
   EXPECT_EQ(wait_child(echo_csv), 0);
   EXPECT_EQ(wait_child(echo_text), 0);
   EXPECT_EQ(wait_child(hz), 0);
@@ -80,8 +80,9 @@ TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
   server.stop();
 
   // THEN every CSV row is a sample of a frame the server sent, with that frame's values
-  const CsvTable rows = read_csv(dir + "/echo.csv", {{"stamp", "agent_id", "frame_number", "x",
-                                                      "y", "z", "yaw", "quality"}, {}});
+  const CsvTable rows =
+      read_csv(dir + "/echo.csv",
+               {{"stamp", "agent_id", "frame_number", "x", "y", "z", "yaw", "quality"}, {}});
   ASSERT_EQ(rows.rows(), 200u);
   std::size_t checked = 0;
   for (std::size_t r = 0; r < rows.rows(); ++r) {
@@ -152,13 +153,12 @@ TEST(TopicTool, RecordOfADistributedFlightIsARunFolderTheAnalysisReads) {
   const std::string d = domain_text(1);
   // WHEN record listens from before the flight starts to after it ends
   const pid_t record = spawn_process({tool(), "topic", "record", "--domain", d, "--profile",
-                                      "wingswarm.loopback", "--duration", "22", "--out",
-                                      recording},
+                                      "wingswarm.loopback", "--duration", "22", "--out", recording},
                                      flight + ".record.log");
-  const int fly = wait_child(spawn_process(
-      {tool(), "fly", "--planes", "2", "--duration", "8", "--clock", "real", "--domain", d,
-       "--no-report", "--no-progress", "--out", flight},
-      flight + ".fly.log"));
+  const int fly = wait_child(
+      spawn_process({tool(), "fly", "--planes", "2", "--duration", "8", "--clock", "real",
+                     "--domain", d, "--no-report", "--no-progress", "--out", flight},
+                    flight + ".fly.log"));
   ASSERT_EQ(fly, 0) << mt::read_text(flight + ".fly.log");
   ASSERT_EQ(wait_child(record), 0) << mt::read_text(flight + ".record.log");
 

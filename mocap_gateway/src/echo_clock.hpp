@@ -15,20 +15,20 @@ namespace wingswarm::mocap {
 
 /// Settings of an EchoClock.
 struct EchoClockSettings {
-  double max_round_trip = 0.05;   ///< slower answers are not used [s]
-  std::size_t window = 64;        ///< answers kept for the line
-  double outlier = 0.02;          ///< an answer this far off the line is not used [s]
-  int restart_answers = 3;        ///< consecutive outliers that agree: the server's clock restarted
-  std::size_t outstanding = 16;   ///< requests awaiting an answer, at most
+  double max_round_trip = 0.05;  ///< slower answers are not used [s]
+  std::size_t window = 64;       ///< answers kept for the line
+  double outlier = 0.02;         ///< an answer this far off the line is not used [s]
+  int restart_answers = 3;       ///< consecutive outliers that agree: the server's clock restarted
+  std::size_t outstanding = 16;  ///< requests awaiting an answer, at most
 };
 
 /// What became of one ECHORESPONSE.
 enum class EchoVerdict : std::uint8_t {
   kUsed,
-  kUnknown,   ///< answers no request awaiting one (a repeat, a corrupted or a foreign datagram)
-  kSlow,      ///< round trip longer than max_round_trip
-  kOutlier,   ///< far off the line (kept aside in case the server's clock restarted)
-  kRestart,   ///< used, and the line started again from the agreeing outliers
+  kUnknown,  ///< answers no request awaiting one (a repeat, a corrupted or a foreign datagram)
+  kSlow,     ///< round trip longer than max_round_trip
+  kOutlier,  ///< far off the line (kept aside in case the server's clock restarted)
+  kRestart,  ///< used, and the line started again from the agreeing outliers
 };
 
 /// Counts of what an EchoClock did.

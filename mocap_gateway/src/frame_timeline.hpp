@@ -34,7 +34,7 @@ enum class FrameVerdict : std::uint8_t {
 
 /// Frames judged, by verdict.
 struct FrameTimelineCounters {
-  std::uint64_t accepted = 0;     ///< kAccepted and kNewBase
+  std::uint64_t accepted = 0;  ///< kAccepted and kNewBase
   std::uint64_t new_bases = 0;
   std::uint64_t old = 0;
   std::uint64_t implausible = 0;

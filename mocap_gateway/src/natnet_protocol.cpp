@@ -371,7 +371,9 @@ std::array<std::uint8_t, kHeaderBytes + kEchoRequestBytes> encode_echo_request(
   b[0] = static_cast<std::uint8_t>(id & 0xFFU);
   b[1] = static_cast<std::uint8_t>(id >> 8U);
   b[2] = static_cast<std::uint8_t>(kEchoRequestBytes);
-  for (std::size_t i = 0; i < 8; ++i) b[kHeaderBytes + i] = static_cast<std::uint8_t>(value >> (8 * i));
+  for (std::size_t i = 0; i < 8; ++i) {
+    b[kHeaderBytes + i] = static_cast<std::uint8_t>(value >> (8 * i));
+  }
   return b;
 }
 

@@ -18,7 +18,7 @@ TEST(EchoClock, MeasuresOffsetAndDriftOfASlowServerClock) {
   EchoClock clock;
   std::mt19937_64 rng(12);
   std::exponential_distribution<double> delay(1.0 / 0.0004);  // mean 0.4 ms each way
-  const double drift = -1e-3;  // 1 ms per second slow
+  const double drift = -1e-3;                                 // 1 ms per second slow
   double t = 50.0;
   for (int i = 0; i < 40; ++i, t += 0.5) {
     const std::uint64_t value = clock.request(t);

@@ -42,7 +42,10 @@ Bytes recorded_frame() {
 }
 
 enum Kind { kRandom, kTruncated, kWrongLength, kOtherId, kFlippedStream, kFlippedRecorded, kKinds };
-const char* const kKindNames[kKinds] = {"random", "truncated", "wrong length", "other id",
+const char* const kKindNames[kKinds] = {"random",
+                                        "truncated",
+                                        "wrong length",
+                                        "other id",
                                         "byte flips of stream frames",
                                         "byte flips of the recorded frame"};
 
@@ -67,8 +70,10 @@ Bytes bad_datagram(std::mt19937_64& rng, Kind kind, const Bytes& stream_frame,
                    const Bytes& recorded) {
   const Bytes& real = rng() % 2 == 0 ? stream_frame : recorded;
   switch (kind) {
-    case kRandom: return random_bytes(rng, 1 + rng() % 1400);
-    case kTruncated: return Bytes(real.begin(), real.begin() + static_cast<std::ptrdiff_t>(rng() % real.size()));
+    case kRandom:
+      return random_bytes(rng, 1 + rng() % 1400);
+    case kTruncated:
+      return Bytes(real.begin(), real.begin() + static_cast<std::ptrdiff_t>(rng() % real.size()));
     case kWrongLength: {
       Bytes b = real;
       std::uint16_t size = 0;
@@ -80,11 +85,11 @@ Bytes bad_datagram(std::mt19937_64& rng, Kind kind, const Bytes& stream_frame,
       return b;
     }
     case kOtherId: {
-      const std::uint16_t ids[] = {0, 1, 2, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 14, 100,
-                                   static_cast<std::uint16_t>(rng())};
+      const std::uint16_t ids[] = {0, 1,  2,  3,  4,  5,  6,   8,
+                                   9, 10, 11, 12, 13, 14, 100, static_cast<std::uint16_t>(rng())};
       const std::uint16_t id = ids[rng() % std::size(ids)];
       // Payloads of the right size for the ids the gateway reads: they parse.
-      const std::size_t n = id == 1 ? natnet::kServerInfoBytes
+      const std::size_t n = id == 1    ? natnet::kServerInfoBytes
                             : id == 13 ? natnet::kEchoResponseBytes
                                        : rng() % 300;
       Bytes b = random_bytes(rng, natnet::kHeaderBytes + n);
@@ -94,9 +99,12 @@ Bytes bad_datagram(std::mt19937_64& rng, Kind kind, const Bytes& stream_frame,
       b[3] = static_cast<std::uint8_t>(n >> 8U);
       return b;
     }
-    case kFlippedStream: return flipped(rng, stream_frame);
-    case kFlippedRecorded: return flipped(rng, recorded);
-    case kKinds: break;
+    case kFlippedStream:
+      return flipped(rng, stream_frame);
+    case kFlippedRecorded:
+      return flipped(rng, recorded);
+    case kKinds:
+      break;
   }
   return {};
 }
@@ -133,7 +141,8 @@ std::string wrong(const Received& r, const Trajectory& trajectory, const TestSer
   // A secant to one of the frames before (a frame dropped on the way spans two periods).
   for (int j = 1; j <= 5; ++j) {
     const Eigen::Vector3d secant =
-        (natnet_wire_position(trajectory, tau) - natnet_wire_position(trajectory, tau - j * kDt)) / (j * kDt);
+        (natnet_wire_position(trajectory, tau) - natnet_wire_position(trajectory, tau - j * kDt)) /
+        (j * kDt);
     if ((s.v_W - secant).norm() < 1e-4 &&
         (s.w_B - trajectory.w_B(tau - j * kDt / 2)).norm() < 3e-3) {
       return "";
@@ -211,7 +220,8 @@ TEST(NatNetFlood, NoCorruptedDatagramBecomesAPublishedPose) {
 
   std::ostringstream report;
   report << "flood: " << kFloodDatagrams << " datagrams (";
-  for (int k = 0; k < kKinds; ++k) report << (k ? ", " : "") << kKindNames[k] << " " << sent_by_kind[k];
+  for (int k = 0; k < kKinds; ++k)
+    report << (k ? ", " : "") << kKindNames[k] << " " << sent_by_kind[k];
   report << ") during " << frames_during << " stream frames\npublished with a pose " << posed
          << "; by quality:";
   for (const auto& [q, n] : published_by_quality) report << " " << q << ":" << n;

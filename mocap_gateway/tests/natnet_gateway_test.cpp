@@ -62,7 +62,8 @@ std::size_t check_against_trajectory(const std::vector<Received>& samples, core:
     if (!sent) continue;
     const double tau = sent->tau;
     // Position: the wire's floats, exactly, in W.
-    EXPECT_LT((s.p_W - natnet_wire_position(trajectory, tau)).norm(), 1e-9) << "frame " << s.frame_number;
+    EXPECT_LT((s.p_W - natnet_wire_position(trajectory, tau)).norm(), 1e-9)
+        << "frame " << s.frame_number;
     // Velocity: the secant of consecutive frames; it equals v at the midpoint to O(dt^2).
     const Eigen::Vector3d secant =
         (natnet_wire_position(trajectory, tau) - natnet_wire_position(trajectory, tau - kDt)) / kDt;
@@ -285,9 +286,9 @@ TEST(NatNetGateway, ConnectCarriesTheSdkPayloadForTheConfiguredVersion) {
   NatNetTestServer server(options, bodies());
   StateRecorder recorder(test_domain());
   // WHEN the gateway is configured for NatNet 4.1
-  GatewayProcess gateway(config_with("server_address: 127.0.0.1, command_port: " +
-                                     std::to_string(server.command_port()) +
-                                     ", local_address: 127.0.0.1, multicast: false, version: '4.1'"));
+  GatewayProcess gateway(config_with(
+      "server_address: 127.0.0.1, command_port: " + std::to_string(server.command_port()) +
+      ", local_address: 127.0.0.1, multicast: false, version: '4.1'"));
   ASSERT_TRUE(recorder.wait_for([](const auto& s) { return enough_valid(s, 30); }, 20.0));
   gateway.stop();
   server.stop();
@@ -346,9 +347,8 @@ double worst_stamp_error(const std::vector<Received>& samples, const TestServerB
 
 // Streams for `seconds` from a server whose clock runs 1000 ppm slow; returns the samples and
 // the gateway's log.
-std::pair<std::vector<Received>, std::string> drifting_stream(double echo_interval,
-                                                             const std::string& name,
-                                                             std::unique_ptr<NatNetTestServer>& server) {
+std::pair<std::vector<Received>, std::string> drifting_stream(
+    double echo_interval, const std::string& name, std::unique_ptr<NatNetTestServer>& server) {
   NatNetServerOptions options;
   options.clock_drift = -1e-3;
   options.send_junk = false;

@@ -100,14 +100,16 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
   FarEnd far_end(master);
   // WHEN rc_gateway runs with --domain and a far end that does not answer yet
   std::string exe = WINGSWARM_RC_GATEWAY;
-  std::vector<std::string> args = {exe, "-c", base + ".yaml", "--port", port, "--domain",
-                                   std::to_string(domain), "--stats-interval", "0.3"};
+  std::vector<std::string> args = {exe,  "-c",       base + ".yaml",         "--port",
+                                   port, "--domain", std::to_string(domain), "--stats-interval",
+                                   "0.3"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, (base + ".log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 1, (base + ".log").c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
   pid_t pid = -1;
   ASSERT_EQ(posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ), 0);
@@ -123,7 +125,8 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
     std::lock_guard<std::mutex> lock(mutex);
     return health;
   };
-  ASSERT_TRUE(wait_until([&] { return samples().size() >= 5 && far_end.frames.load() >= 20; }, 15.0))
+  ASSERT_TRUE(
+      wait_until([&] { return samples().size() >= 5 && far_end.frames.load() >= 20; }, 15.0))
       << read_text(base + ".log");
   // THEN health arrives on that domain, with the five configured channels and no round trip
   const std::size_t before_acks = samples().size();
@@ -132,19 +135,22 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
     EXPECT_EQ(h.channels().size(), 5u) << "the calibration's channels only";
     EXPECT_EQ(h.round_trip_time(), -1.0) << "nothing acknowledged yet";
   }
-  ASSERT_TRUE(wait_until([&] { return read_text(base + ".log").find("rtt none") != std::string::npos; }, 5.0))
+  ASSERT_TRUE(wait_until(
+      [&] { return read_text(base + ".log").find("rtt none") != std::string::npos; }, 5.0))
       << read_text(base + ".log");
   // ... and `wingswarm topic echo` shows the same to a person
   {
     std::string tool = WINGSWARM_TOOL;
-    std::vector<std::string> echo = {tool, "topic", "echo", "rc_link_health", "--domain",
-                                     std::to_string(domain), "--count", "3", "--duration", "10"};
+    std::vector<std::string> echo = {
+        tool, "topic",      "echo", "rc_link_health", "--domain", std::to_string(domain), "--count",
+        "3",  "--duration", "10"};
     std::vector<char*> echo_argv;
     for (auto& a : echo) echo_argv.push_back(a.data());
     echo_argv.push_back(nullptr);
     posix_spawn_file_actions_t out;
     posix_spawn_file_actions_init(&out);
-    posix_spawn_file_actions_addopen(&out, 1, (base + ".echo").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&out, 1, (base + ".echo").c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
     pid_t echo_pid = -1;
     ASSERT_EQ(posix_spawn(&echo_pid, tool.c_str(), &out, nullptr, echo_argv.data(), environ), 0);
     posix_spawn_file_actions_destroy(&out);
@@ -163,11 +169,14 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
   }
   // WHEN the far end acknowledges every frame THEN a round trip is shown
   far_end.ack.store(true);
-  ASSERT_TRUE(wait_until([&] {
-    const auto s = samples();
-    return s.size() > before_acks && s.back().round_trip_time() > 0.0 &&
-           read_text(base + ".log").find(" ms; commands") != std::string::npos;
-  }, 10.0)) << read_text(base + ".log");
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto s = samples();
+        return s.size() > before_acks && s.back().round_trip_time() > 0.0 &&
+               read_text(base + ".log").find(" ms; commands") != std::string::npos;
+      },
+      10.0))
+      << read_text(base + ".log");
   EXPECT_LT(samples().back().round_trip_time(), 0.1);
   kill(pid, SIGTERM);
   int status = 0;
