@@ -3,8 +3,9 @@
 // ECHOREQUEST carrying its own time, the server answers with that value and its clock at
 // receipt. Each answer bounds swarm minus server time to [sent - S, received - S]; the midpoint
 // is good to half the round trip. A straight line through the recent answers with the shortest
-// round trips gives the offset and its drift (the two clocks' rate difference), so frame stamps
-// stay right on a server whose clock runs fast or slow. Pure: every time is an argument.
+// round trips gives the offset and its drift (the two clocks' rate difference); the gateway's
+// frame stamps move with that drift, so they stay right on a server whose clock runs fast or
+// slow. Pure: every time is an argument.
 
 #include <cstddef>
 #include <cstdint>

@@ -116,20 +116,21 @@ std::string Gateway::summary() const {
     const auto& t = natnet_->timeline();
     o << "; frames on the time base " << t.accepted << " (new bases " << t.new_bases
       << "), dropped as old " << t.old << ", implausible number or time " << t.implausible
-      << ", while acquiring " << t.acquiring << "; transmit ticks off the server's latency "
+      << ", while acquiring " << t.acquiring << "; implausible transmit ticks "
       << c.latency_outliers;
     const auto& echo = natnet_->echo();
     char clock[160];
     if (echo.ready()) {
       std::snprintf(clock, sizeof clock,
-                    "; clock by echo: offset %.6f s, server clock drift %+.1f ppm, round trip "
-                    "%.2f ms (answers %llu, unknown %llu)",
-                    natnet_->clock_offset(), -echo.drift() * 1e6, echo.best_round_trip() * 1e3,
+                    "; clock: offset %.6f s (echo's %.6f s), server clock drift %+.1f ppm, echo "
+                    "round trip %.2f ms (answers %llu, unknown %llu)",
+                    natnet_->clock_offset(), echo.offset(system_clock_seconds()),
+                    -echo.drift() * 1e6, echo.best_round_trip() * 1e3,
                     static_cast<unsigned long long>(echo.counters().used),
                     static_cast<unsigned long long>(c.echo_unknown));
     } else {
       std::snprintf(clock, sizeof clock,
-                    "; clock by receipt times: offset %.6f s (no echo answers yet)",
+                    "; clock: offset %.6f s, no echo answers (drift not measured)",
                     natnet_->clock_offset());
     }
     o << clock;

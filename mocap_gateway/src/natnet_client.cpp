@@ -42,8 +42,8 @@ bool same_server(const natnet::ServerInfo& a, const natnet::ServerInfo& b) {
 
 // Largest plausible server latency, mid-exposure to transmit [s].
 constexpr double kMaxServerLatency = 0.5;
-// A frame's latency this far from the recent median is not used for the clock mapping [s].
-constexpr double kLatencyTolerance = 0.001;
+// Largest drift between the clocks believed from the echo [s/s] (quartz clocks: 1e-4).
+constexpr double kMaxDrift = 0.01;
 
 }  // namespace
 
@@ -276,7 +276,6 @@ void NatNetClient::handle_server_info(const natnet::ServerInfo& info, const Endp
   clock_mapping_.reset();
   echo_.reset();
   timeline_.reset();
-  latency_count_ = 0;
   if (settings_.multicast) join_data_stream(info);
   sink.on_source_restart();
   send_due(connected_at_);
@@ -321,34 +320,27 @@ void NatNetClient::handle_frame(const natnet::FrameOfData& frame, double receipt
     // The server's clock started over: a new time base for everything downstream.
     clock_mapping_.reset();
     echo_.reset();
-    latency_count_ = 0;
     sink.on_source_restart();
   }
   if (frames_since_connect_ == 0 && silence_reported_) spdlog::info("natnet: frames arriving");
   ++frames_since_connect_;
   last_frame_receipt_ = receipt;
   const double line = timeline_.line_time(frame.frame_number);
-  if (echo_.ready()) {
-    clock_offset_ = echo_.offset(receipt);
-  } else {
-    // Receipt bound on the offset, with the server's latency taken out. The latency is that of
-    // the recent frames (median), not this frame's alone: its transmit tick is not checked by
-    // the time base and must not move every later stamp.
-    double latency = 0.0;
-    if (ticks && frame.transmit >= frame.camera_mid_exposure) {
-      const double own =
-          static_cast<double>(frame.transmit - frame.camera_mid_exposure) / frequency;
-      if (own <= kMaxServerLatency) latencies_[latency_count_++ % latencies_.size()] = own;
-      const std::size_t n = std::min(latency_count_, latencies_.size());
-      if (n > 0) {
-        std::array<double, 15> sorted = latencies_;
-        const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(n / 2);
-        std::nth_element(sorted.begin(), mid, sorted.begin() + static_cast<std::ptrdiff_t>(n));
-        latency = *mid;
-      }
-      if (std::abs(own - latency) > kLatencyTolerance) ++counters_.latency_outliers;
+  {
+    // Receipt bound on the offset, with the server's own latency (transmit - mid-exposure)
+    // taken out. The echo's drift keeps the bound's minimum right on a server clock that runs
+    // slow (its midpoints, good to half a round trip, are less exact than the minimum over many
+    // frames on a loaded machine).
+    double transmit = line;
+    if (ticks && frame.transmit >= frame.camera_mid_exposure &&
+        static_cast<double>(frame.transmit - frame.camera_mid_exposure) / frequency <=
+            kMaxServerLatency) {
+      transmit += static_cast<double>(frame.transmit - frame.camera_mid_exposure) / frequency;
+    } else if (ticks) {
+      ++counters_.latency_outliers;
     }
-    clock_mapping_.update(line + latency, receipt);
+    const double drift = echo_.ready() ? std::clamp(echo_.drift(), -kMaxDrift, kMaxDrift) : 0.0;
+    clock_mapping_.update(transmit, receipt, drift);
     clock_offset_ = clock_mapping_.offset();
   }
   RigidBodyObservation body;

@@ -10,8 +10,8 @@
 //
 // What is believed: SERVERINFO only in answer to our CONNECT or DISCOVERY, ECHORESPONSE only to
 // a request awaiting it, frames only on the stream's time base (frame_timeline.hpp). Stamps: the
-// camera mid-exposure time mapped onto the swarm clock by the echo clock (echo_clock.hpp) while
-// the server answers echoes, else by the smallest receipt-transmit offset (clock_mapping.hpp).
+// camera mid-exposure time mapped onto the swarm clock by the smallest receipt-transmit offset
+// (clock_mapping.hpp), moved with the clocks' drift that the echo measures (echo_clock.hpp).
 
 #include <array>
 #include <cstdint>
@@ -48,7 +48,7 @@ struct NatNetCounters {
   std::uint64_t discoveries_sent = 0;
   std::uint64_t keepalives_sent = 0;
   std::uint64_t echo_unknown = 0;     ///< ECHORESPONSE to no request awaiting one (dropped)
-  std::uint64_t latency_outliers = 0; ///< frames whose transmit tick is implausible (not mapped)
+  std::uint64_t latency_outliers = 0; ///< frames whose transmit tick is implausible (not used)
 };
 
 /// One NatNet connection, driven by poll() from the gateway's thread.
@@ -105,8 +105,6 @@ class NatNetClient {
   ServerClockMapping clock_mapping_;
   EchoClock echo_;
   FrameTimeline timeline_;
-  std::array<double, 15> latencies_{};  // transmit - mid-exposure of recent frames [s]
-  std::size_t latency_count_ = 0;
   double clock_offset_ = 0.0;
   NatNetCounters counters_;
   double last_frame_receipt_ = 0.0;
