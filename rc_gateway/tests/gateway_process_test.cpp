@@ -42,6 +42,21 @@ std::string read_text(const std::string& path) {
   return o.str();
 }
 
+// Starts argv[0] with stdout and stderr into `log`; the pid, or -1.
+pid_t spawn(std::vector<std::string> args, const std::string& log) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
+}
+
 // Reads the gateway's frames from the pty's master; acknowledges each once `ack` is set.
 class FarEnd {
  public:
@@ -99,21 +114,10 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
       });
   FarEnd far_end(master);
   // WHEN rc_gateway runs with --domain and a far end that does not answer yet
-  std::string exe = WINGSWARM_RC_GATEWAY;
-  std::vector<std::string> args = {exe,  "-c",       base + ".yaml",         "--port",
-                                   port, "--domain", std::to_string(domain), "--stats-interval",
-                                   "0.3"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, (base + ".log").c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = -1;
-  ASSERT_EQ(posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ), 0);
-  posix_spawn_file_actions_destroy(&actions);
+  const pid_t pid = spawn({WINGSWARM_RC_GATEWAY, "-c", base + ".yaml", "--port", port,
+                           "--domain", std::to_string(domain), "--stats-interval", "0.3"},
+                          base + ".log");
+  ASSERT_GT(pid, 0);
   const auto wait_until = [&](const std::function<bool()>& done, double seconds) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     while (!done() && std::chrono::steady_clock::now() < end) {
@@ -140,20 +144,10 @@ TEST(RcGatewayProcess, DomainOptionChannelsAndNoRoundTripBeforeTheFirstAcknowled
       << read_text(base + ".log");
   // ... and `wingswarm topic echo` shows the same to a person
   {
-    std::string tool = WINGSWARM_TOOL;
-    std::vector<std::string> echo = {
-        tool, "topic",      "echo", "rc_link_health", "--domain", std::to_string(domain), "--count",
-        "3",  "--duration", "10"};
-    std::vector<char*> echo_argv;
-    for (auto& a : echo) echo_argv.push_back(a.data());
-    echo_argv.push_back(nullptr);
-    posix_spawn_file_actions_t out;
-    posix_spawn_file_actions_init(&out);
-    posix_spawn_file_actions_addopen(&out, 1, (base + ".echo").c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    pid_t echo_pid = -1;
-    ASSERT_EQ(posix_spawn(&echo_pid, tool.c_str(), &out, nullptr, echo_argv.data(), environ), 0);
-    posix_spawn_file_actions_destroy(&out);
+    const pid_t echo_pid = spawn({WINGSWARM_TOOL, "topic", "echo", "rc_link_health", "--domain",
+                                  std::to_string(domain), "--count", "3", "--duration", "10"},
+                                 base + ".echo");
+    ASSERT_GT(echo_pid, 0);
     int echo_status = 0;
     ASSERT_EQ(waitpid(echo_pid, &echo_status, 0), echo_pid);
     const std::string lines = read_text(base + ".echo");
