@@ -14,24 +14,10 @@ double ServerClockMapping::update(double server_transmit, double receipt, double
   } else {
     const double elapsed = std::max(0.0, receipt - last_receipt_);
     const double crept = offset_ + (drift + settings_.max_drift) * elapsed;
-    if (bound - crept > settings_.reset_threshold) {
-      offset_ = bound;
-      has_candidate_ = false;
-    } else if (bound < crept - settings_.confirm) {
-      if (has_candidate_ && std::abs(bound - candidate_) <= settings_.confirm) {
-        // Two witnesses: the higher of them, in case one is a corrupted tick.
-        offset_ = std::max(bound, candidate_);
-        has_candidate_ = false;
-      } else {
-        candidate_ = bound;
-        has_candidate_ = true;
-        offset_ = crept;
-      }
-    } else {
-      offset_ = std::min(crept, bound);
-      has_candidate_ = false;
-    }
+    const double paired = std::max(bound, previous_bound_);
+    offset_ = paired - crept > settings_.reset_threshold ? paired : std::min(crept, paired);
   }
+  previous_bound_ = bound;
   last_receipt_ = receipt;
   return offset_;
 }

@@ -3,8 +3,9 @@
 // Each packet gives one bound: offset <= receipt time - server transmit time (the network delay is
 // never negative). The estimate is the smallest bound seen, allowed to creep up at max_drift so
 // that clock drift and a rare fast packet do not pin it for ever; a jump of more than
-// reset_threshold (a restarted server) starts again, and a drop of more than `confirm` needs a
-// second packet to agree. Where the two clocks' drift is known (NatNet's
+// reset_threshold (a restarted server) starts again. Each bound is taken with the one before it,
+// the larger of the two: a single packet with a corrupted transmit time cannot pin every later
+// stamp (it would take two in a row). Where the two clocks' drift is known (NatNet's
 // echo measures it) the estimate moves with it as well, so a server clock that runs slow by more
 // than max_drift is followed too.
 
@@ -14,9 +15,6 @@ namespace wingswarm::mocap {
 struct ClockMappingSettings {
   double max_drift = 1e-4;        ///< largest relative drift of the two clocks [s/s]
   double reset_threshold = 0.25;  ///< a bound this far above the estimate restarts it [s]
-  /// A bound this far below the estimate lowers it only once a second one agrees to within
-  /// this: a single packet with a corrupted transmit time cannot pin every later stamp [s].
-  double confirm = 0.001;
 };
 
 /// Running estimate of swarm time minus server time.
@@ -33,18 +31,14 @@ class ServerClockMapping {
   double to_swarm(double server_time) const noexcept { return server_time + offset_; }
   bool initialised() const noexcept { return initialised_; }
   double offset() const noexcept { return offset_; }
-  void reset() noexcept {
-    initialised_ = false;
-    has_candidate_ = false;
-  }
+  void reset() noexcept { initialised_ = false; }
 
  private:
   ClockMappingSettings settings_;
   bool initialised_ = false;
   double offset_ = 0.0;
   double last_receipt_ = 0.0;
-  bool has_candidate_ = false;  // a much lower bound awaiting a second one
-  double candidate_ = 0.0;
+  double previous_bound_ = 0.0;  // of the packet before
 };
 
 }  // namespace wingswarm::mocap

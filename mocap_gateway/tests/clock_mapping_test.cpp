@@ -49,5 +49,20 @@ TEST(ServerClockMapping, AServerRestartResetsTheOffset) {
   EXPECT_NEAR(m.to_swarm(1.1), 10001.1015, 1e-9);
 }
 
+TEST(ServerClockMapping, OneCorruptedTransmitTimeDoesNotMoveTheOffset) {
+  // GIVEN packets 1 ms after they left, 10 ms apart
+  ServerClockMapping m;
+  double t = 100.0;
+  for (int k = 0; k < 10; ++k, t += 0.01) m.update(t, t + 50.0 + 0.001);
+  EXPECT_NEAR(m.offset(), 50.001, 1e-9);
+  // WHEN one packet's transmit time reads 6.5 ms late (a flipped byte of its tick count)
+  m.update(t + 0.0065, t + 50.001);
+  t += 0.01;
+  // THEN the offset does not drop with it, nor after the next good packet
+  EXPECT_NEAR(m.offset(), 50.001, 1e-6);
+  m.update(t, t + 50.001);
+  EXPECT_NEAR(m.offset(), 50.001, 1e-6);
+}
+
 }  // namespace
 }  // namespace wingswarm::mocap
