@@ -2,7 +2,8 @@
 // a DDS domain of this test's own:
 // - the mocap gateway (wingswarm-mocap) fed a known trajectory by a test NatNet server over UDP:
 //   echo prints every sample it publishes with the values of the frames sent, as text and CSV;
-//   hz reports its 100 Hz; list names the topic, its type and its writer;
+//   hz reports its 100 Hz; list names the topic, its type and its writer; record writes a run
+//   folder of the lab (no agents) whose truth is the trajectory;
 // - a distributed flight (wingswarm-world and two agents, wingswarm fly): record writes a run
 //   folder the analysis reads, whose truth is the world's to the mocap noise, and which
 //   `wingswarm report` turns into a report.
@@ -72,10 +73,15 @@ TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
       dir + "/hz.txt");
   const pid_t list =
       spawn_process({tool(), "topic", "list", "--domain", d, "--duration", "3"}, dir + "/list.txt");
+  // A lab's recording: the mocap gateway alone, no agents.
+  const pid_t record = spawn_process(
+      {tool(), "topic", "record", "--domain", d, "--duration", "3", "--out", dir + "/lab"},
+      dir + "/record.txt");
   EXPECT_EQ(wait_child(echo_csv), 0);
   EXPECT_EQ(wait_child(echo_text), 0);
   EXPECT_EQ(wait_child(hz), 0);
   EXPECT_EQ(wait_child(list), 0);
+  EXPECT_EQ(wait_child(record), 0) << mt::read_text(dir + "/record.txt");
   EXPECT_EQ(gateway.stop(), 0);
   server.stop();
 
@@ -124,6 +130,18 @@ TEST(TopicTool, EchoHzAndListShowWhatTheMocapGatewayPublishes) {
             std::string::npos)
       << topics;
   EXPECT_NE(topics.find("rt/wingswarm/command"), std::string::npos) << "every swarm topic listed";
+  // record: the analysis reads the lab's recording; its truth is the trajectory on a 50 Hz grid.
+  RunFolder lab;
+  ASSERT_NO_THROW(lab = read_run_folder(dir + "/lab")) << mt::read_text(dir + "/record.txt");
+  ASSERT_EQ(lab.flight.planes.size(), 1u);
+  EXPECT_EQ(lab.flight.planes[0].plane, kAgent);
+  EXPECT_GE(lab.flight.planes[0].t.size(), 100u) << "about 3 s at 50 Hz";
+  for (std::size_t i = 0; i < lab.flight.planes[0].t.size(); ++i) {
+    const double tau = lab.flight.planes[0].t[i] - server.start_time();
+    // Linear between frames 10 ms apart on a 3 m circle at 2 rad/s: within 2 mm of the curve.
+    EXPECT_LT((lab.flight.planes[0].x[i].head<3>() - trajectory.p_W(tau)).norm(), 0.004)
+        << "t " << lab.flight.planes[0].t[i];
+  }
   fs::remove_all(dir);
 }
 

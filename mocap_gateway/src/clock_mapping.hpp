@@ -2,12 +2,15 @@
 // Maps a motion-capture server's clock onto the swarm clock without a clock-sync protocol.
 // Each packet gives one bound: offset <= receipt time - server transmit time (the network delay is
 // never negative). The estimate is the smallest bound seen, allowed to creep up at max_drift so
-// that clock drift and a rare fast packet do not pin it for ever; a jump of more than
-// reset_threshold (a restarted server) starts again. Each bound is taken with the one before it,
-// the larger of the two: a single packet with a corrupted transmit time cannot pin every later
-// stamp (it would take two in a row). Where the two clocks' drift is known (NatNet's
-// echo measures it) the estimate moves with it as well, so a server clock that runs slow by more
-// than max_drift is followed too.
+// that clock drift and a rare fast packet do not pin it for ever; two packets in a row more than
+// reset_threshold above it (a restarted server) start again. The bound used is the second
+// smallest of the last kWindow packets': a single packet with a corrupted transmit time cannot
+// pin every later stamp, while a stream whose every other packet is late still gives the on-time
+// ones. Where the two clocks' drift is known (NatNet's echo measures it) the estimate moves with
+// it as well, so a server clock that runs slow by more than max_drift is followed too.
+
+#include <array>
+#include <cstddef>
 
 namespace wingswarm::mocap {
 
@@ -31,14 +34,23 @@ class ServerClockMapping {
   double to_swarm(double server_time) const noexcept { return server_time + offset_; }
   bool initialised() const noexcept { return initialised_; }
   double offset() const noexcept { return offset_; }
-  void reset() noexcept { initialised_ = false; }
+  void reset() noexcept {
+    initialised_ = false;
+    count_ = 0;
+    above_ = 0;
+  }
+  /// Packets whose bounds are weighed together.
+  static constexpr std::size_t kWindow = 8;
 
  private:
   ClockMappingSettings settings_;
   bool initialised_ = false;
   double offset_ = 0.0;
   double last_receipt_ = 0.0;
-  double previous_bound_ = 0.0;  // of the packet before
+  std::array<double, kWindow> bounds_{};  // of the last packets, a ring
+  std::size_t count_ = 0;                  // packets since the reset
+  double previous_bound_ = 0.0;
+  int above_ = 0;                          // packets in a row far above the estimate
 };
 
 }  // namespace wingswarm::mocap

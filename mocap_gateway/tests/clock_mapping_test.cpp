@@ -45,6 +45,8 @@ TEST(ServerClockMapping, AServerRestartResetsTheOffset) {
   m.update(5000.01, 10000.011);
   EXPECT_NEAR(m.offset(), 5000.001, 1e-9);
   m.update(1.0, 10001.0015);  // server clock restarted near zero
+  EXPECT_NEAR(m.offset(), 5000.001, 0.01) << "one packet could be a corrupted one";
+  m.update(1.01, 10001.0115);
   EXPECT_NEAR(m.offset(), 10000.0015, 1e-9);
   EXPECT_NEAR(m.to_swarm(1.1), 10001.1015, 1e-9);
 }
