@@ -45,8 +45,25 @@ TEST(ServerClockMapping, AServerRestartResetsTheOffset) {
   m.update(5000.01, 10000.011);
   EXPECT_NEAR(m.offset(), 5000.001, 1e-9);
   m.update(1.0, 10001.0015);  // server clock restarted near zero
+  EXPECT_NEAR(m.offset(), 5000.001, 0.01) << "one packet could be a corrupted one";
+  m.update(1.01, 10001.0115);
   EXPECT_NEAR(m.offset(), 10000.0015, 1e-9);
   EXPECT_NEAR(m.to_swarm(1.1), 10001.1015, 1e-9);
+}
+
+TEST(ServerClockMapping, OneCorruptedTransmitTimeDoesNotMoveTheOffset) {
+  // GIVEN packets 1 ms after they left, 10 ms apart
+  ServerClockMapping m;
+  double t = 100.0;
+  for (int k = 0; k < 10; ++k, t += 0.01) m.update(t, t + 50.0 + 0.001);
+  EXPECT_NEAR(m.offset(), 50.001, 1e-9);
+  // WHEN one packet's transmit time reads 6.5 ms late (a flipped byte of its tick count)
+  m.update(t + 0.0065, t + 50.001);
+  t += 0.01;
+  // THEN the offset does not drop with it, nor after the next good packet
+  EXPECT_NEAR(m.offset(), 50.001, 1e-6);
+  m.update(t, t + 50.001);
+  EXPECT_NEAR(m.offset(), 50.001, 1e-6);
 }
 
 }  // namespace
