@@ -350,6 +350,10 @@ int main(int argc, char** argv) {
                   "DDS participant profile of the swarm (e.g. wingswarm.loopback, wingswarm.udp)");
     c->add_option("--duration", to.duration, "stop after this many seconds (0: at Ctrl-C)")
         ->check(CLI::Range(0.0, 1e7));
+    c->add_option("--secure", to.secure_dir,
+                  "DDS Security: the folder made by scripts/swarm_pki.sh (default: off)")
+        ->check(CLI::ExistingDirectory);
+    c->add_option("--identity", to.identity, "with --secure: the identity (default: recorder)");
   };
   CLI::App* topic_list = topic->add_subcommand("list", "the topics on the bus, writers, readers");
   bus_options(topic_list);

@@ -263,6 +263,7 @@ dds::ParticipantSettings participant_settings(const TopicOptions& o, const std::
   s.domain_id = o.domain;
   s.name = "wingswarm_topic_" + what;
   s.profile = o.profile;
+  s.security = {o.secure_dir, o.identity.empty() ? "recorder" : o.identity};
   return s;
 }
 

@@ -28,6 +28,8 @@ struct TopicOptions {
   double window = 1.0;      ///< hz: seconds between report lines
   std::string out_dir;      ///< record: the run folder (must not exist, or be empty)
   std::string config_file;  ///< record: the swarm's scenario file, copied as config.yaml
+  std::string secure_dir;   ///< DDS Security folder (scripts/swarm_pki.sh); "": off
+  std::string identity;     ///< its identity; "": recorder (reads only)
 };
 
 /// The swarm's topics by short name: state, trajectory, command, status, clock, rc_link_health.
