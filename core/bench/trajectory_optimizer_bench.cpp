@@ -2,9 +2,12 @@
 // turn at 4 m/s, replanning every T = 0.2 s toward the point one horizon ahead, among peers that
 // circle the same turn the other way at other heights (so their plans conflict with the plane's
 // unconstrained plan again and again). Cold: every solve from the straight-line guess with a fresh
-// Ipopt state; warm: from the previous plan (and, optionally, its multipliers shifted by T). Each benchmark run
-// flies `steps` replans and reports the median and 99th percentile of the solve wall time, the
-// median iteration count and how many solves were not usable.
+// Ipopt state; warm: from the previous plan (and, optionally, its multipliers shifted by T). Each
+// benchmark run flies `warmup` replans in which the peers close in from three times their height
+// offsets to their own (a plane that joins a crowded circle from level flight meets its first
+// peer within half a gap, 0.17 s at 7 peers, and no plane can climb or dive 0.35 m that fast),
+// then `steps` replans in the crowd, and reports over those the median and 99th percentile of
+// the solve wall time, the median iteration count and how many solves were not usable.
 //
 // For load-independent counts (valgrind --tool=callgrind, Ipopt iterations), two environment
 // variables: WINGSWARM_BENCH_CPU_BUDGET=<seconds> replaces the planner's 1 s CPU budget (under
@@ -64,12 +67,13 @@ constexpr double kRadius = 3.0, kSpeed = 4.0, kT = 0.2;
 // Peer i circles clockwise, 0.6 m + 0.15 m * (i/2) above or below the plane's height, phases
 // spread around the circle: closer than the inflated separation (0.94 m at h = 0.1 s), so every
 // meeting is a conflict to resolve, yet each can be resolved by climbing or diving.
-SharedPlan peer_plan(int i, int peers, double t0) {
+// `spread` scales the height offsets (1: the crowd; larger while it closes in).
+SharedPlan peer_plan(int i, int peers, double t0, double spread) {
   SharedPlan plan;
   plan.agent_id = static_cast<AgentId>(10 + i);
   plan.start = t0;
   plan.stamp = t0;
-  const double dz = (i % 2 == 0 ? 1.0 : -1.0) * (0.6 + 0.15 * (i / 2));
+  const double dz = spread * (i % 2 == 0 ? 1.0 : -1.0) * (0.6 + 0.15 * (i / 2));
   const double phase = 2.0 * M_PI * (i + 0.5) / peers;
   const double rate = -kSpeed / kRadius;
   for (int k = 0; k <= 12; ++k) {
@@ -90,7 +94,8 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
   const bool multipliers = state.range(2) == 1;
   const int pairing = static_cast<int>(state.range(3));
   const bool mumps = state.range(4) == 1;
-  const int steps = 50;
+  const bool hard_final_box = state.range(5) == 0;
+  const int warmup = 10, steps = 50;
   static const FlightModel model(load_aircraft(default_aircraft_file()));
   static const TrimResult trim = trim_level_flight(model, kSpeed);
   PlannerSettings settings = PlannerSettings::defaults(model.parameters());
@@ -102,6 +107,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     settings.pairing_window = 0.15;
   }
   if (mumps) settings.linear_solver = LinearSolver::kMumps;
+  if (hard_final_box) settings.final_box_penalty = 0.0;
   apply_environment(&settings);
   double min_separation = 1e9;
   std::vector<double> times;
@@ -116,10 +122,12 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
     WarmStart warm;
     StateVector start = trim.x;
     start.segment<3>(ix::kPx) << 0.0, -kRadius, 2.0;
-    for (int i = 0; i <= steps; ++i) {
+    for (int i = 0; i < warmup + steps; ++i) {
       const double t0 = kT * i;
+      const bool measured = i >= warmup;
+      const double spread = measured ? 1.0 : 3.0 - 2.0 * i / warmup;
       TrajectoryObstacleMap map(1);
-      for (int j = 0; j < peers; ++j) map.update(peer_plan(j, peers, t0));
+      for (int j = 0; j < peers; ++j) map.update(peer_plan(j, peers, t0, spread));
       PlanningProblem p;
       p.t0 = t0;
       p.x_start = start;
@@ -144,7 +152,7 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
         TrajectoryOptimizer fresh(model, settings, now);
         r = fresh.solve(p);
       }
-      if (i > 0) {  // the first solve of a warm sequence is cold
+      if (measured) {
         times.push_back(r.solve_time);
         iterations.push_back(r.iterations);
       }
@@ -156,14 +164,14 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
       if (r.usable()) {
         // Safety: the true distance to every peer's plan over the first interval T (the part that
         // is flown before the next plan), sampled every 1 ms.
-        for (double t = t0; t <= t0 + kT; t += 1e-3) {
+        for (double t = t0; measured && t <= t0 + kT; t += 1e-3) {
           min_separation = std::min(min_separation, map.clearance(r.plan.state(t).segment<3>(ix::kPx), t));
         }
         previous = r.plan;
         warm = r.warm_start;
         start = previous.state(t0 + kT);
       } else {
-        ++unusable;
+        if (measured) ++unusable;
         // Keep flying the previous plan (as the controller would) or, without one, the trim.
         if (!previous.empty()) {
           start = previous.state(t0 + kT);
@@ -192,12 +200,13 @@ void BM_RecedingHorizonSolve(benchmark::State& state) {
 
 // Arguments: intervals N, peers, start (0 cold, 1 warm: previous plan and multipliers, 2 warm:
 // previous plan only), pairing (0 interpolated, 1 every pair, 2 window 0.15 s), linear solver (0
-// ours, 1 MUMPS).
+// ours, 1 MUMPS), final box (1 elastic, the default; 0 hard, the paper's).
 BENCHMARK(BM_RecedingHorizonSolve)
-    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1, 2}, {0}, {0}})
-    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1}, {0}, {1}})
-    ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}, {0}})
-    ->ArgsProduct({{10}, {3}, {1}, {1, 2}, {0}})
+    ->ArgsProduct({{10}, {0, 1, 3, 7, 15}, {0, 1, 2}, {0}, {0}, {1}})
+    ->ArgsProduct({{10}, {0, 1, 3, 7, 15}, {1}, {0}, {0}, {0}})
+    ->ArgsProduct({{10}, {0, 3, 7}, {0, 1}, {0}, {1}, {1}})
+    ->ArgsProduct({{20}, {0, 3, 7}, {0, 1}, {0}, {0}, {1}})
+    ->ArgsProduct({{10}, {3}, {1}, {1, 2}, {0}, {1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

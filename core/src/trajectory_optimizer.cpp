@@ -28,6 +28,9 @@ namespace wingswarm::core {
 namespace {
 
 constexpr int kNv = 2 * kNz + 1;  // variables of one interval: z_k, z_{k+1}, h
+// The final box's entries that are elastic with PlannerSettings::final_box_penalty: position and
+// Euler angles (the others are loose).
+constexpr int kElastic = 6;
 using IntervalMatrix = Eigen::Matrix<double, kNv, kNv>;
 using ZMatrix = Eigen::Matrix<double, kNz, kNz>;
 
@@ -130,6 +133,7 @@ void PlannerSettings::validate() const {
     fail("a lower bound exceeds its upper bound");
   }
   if (!(separation >= 0.0)) fail("separation must not be negative");
+  if (!(final_box_penalty >= 0.0)) fail("final_box_penalty must not be negative");
   if (!(separation_recovery_acceleration >= 0.0)) {
     fail("separation_recovery_acceleration must not be negative");
   }
@@ -142,6 +146,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   const ConfigNode root = ConfigNode::load_file(path);
   PlannerSettings s = PlannerSettings::defaults(aircraft);
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
+                    "final_box_penalty",
                     "x_min", "x_max", "u_min", "u_max", "separation", "separation_recovery_acceleration",
                     "pairing", "pairing_window",
                     "collision_form",
@@ -168,6 +173,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   vec4("u_min", &s.u_min);
   vec4("u_max", &s.u_max);
   s.separation = root.number_in_or("separation", 0.0, 100.0, s.separation);
+  s.final_box_penalty = root.number_in_or("final_box_penalty", 0.0, 1e9, s.final_box_penalty);
   s.separation_recovery_acceleration = root.number_in_or(
       "separation_recovery_acceleration", 0.0, 100.0, s.separation_recovery_acceleration);
   // An enumerated setting: one of `names`, mapped to the value at the same place in `values`.
@@ -224,8 +230,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
       : model_(model), pattern_(pattern), s_(s), p_(p), warm_(warm), clock_(std::move(clock)),
         start_time_(start_time) {
     n_knots_ = s_.intervals + 1;
-    n_ = kNz * n_knots_ + 1;
     h_index_ = kNz * n_knots_;
+    elastic_ = s_.final_box_penalty > 0.0 ? kElastic : 0;
+    slack_index_ = h_index_ + 1;
+    n_ = kNz * n_knots_ + 1 + 2 * elastic_;
     goal_ = p_.x_goal;
     goal_(ix::kYaw) = unwrap_angle(goal_(ix::kYaw), p_.x_start(ix::kYaw));
     build_guess();
@@ -266,6 +274,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool cancelled() const { return cancelled_; }
   bool deadline_hit() const { return deadline_hit_; }
   double final_cost() const { return final_cost_; }
+  double final_box_excess() const { return final_box_excess_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
   // Position of own knot k must clear peer at time t: squared-distance constraint value and
@@ -274,8 +283,8 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
     n = n_;
-    m = kNx * s_.intervals + static_cast<int>(rows_.size());
-    nnz_jac = static_cast<int>(jac_entries_.size()) * s_.intervals + jac_collision_nnz();
+    m = goal_row0() + elastic_;
+    nnz_jac = static_cast<int>(jac_entries_.size()) * s_.intervals + jac_collision_nnz() + 3 * elastic_;
     nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
     style = TNLP::C_STYLE;
     return true;
@@ -291,7 +300,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
           // The start box alone: the plane is where it is, even outside the state bounds.
           lo = p_.x_start(i) - s_.initial_box(i);
           hi = p_.x_start(i) + s_.initial_box(i);
-        } else if (k == n_knots_ - 1) {
+        } else if (k == n_knots_ - 1 && i >= elastic_) {
           lo = std::max(lo, goal_(i) - s_.final_box(i));
           hi = std::min(hi, goal_(i) + s_.final_box(i));
         }
@@ -305,10 +314,19 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     x_l[h_index_] = s_.h_min;
     x_u[h_index_] = s_.h_max;
+    for (int i = slack_index_; i < n; ++i) {
+      x_l[i] = 0.0;
+      x_u[i] = 2e19;
+    }
     for (int j = 0; j < m; ++j) {
       const bool defect = j < kNx * s_.intervals;
       g_l[j] = 0.0;
       g_u[j] = defect ? 0.0 : 2e19;
+    }
+    // Elastic final box: lo <= x_N(i) - e+_i + e-_i <= hi.
+    for (int i = 0; i < elastic_; ++i) {
+      g_l[goal_row0() + i] = goal_(i) - s_.final_box(i);
+      g_u[goal_row0() + i] = goal_(i) + s_.final_box(i);
     }
     return true;
   }
@@ -319,6 +337,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
     if (init_x) {
       for (int i = 0; i < n; ++i) x[i] = guess_(i);
     }
+    // (the guess's slacks are those that meet the elastic rows at its end knot)
     const bool use_warm = warm_ != nullptr && warm_->valid && warm_->intervals == s_.intervals;
     if (init_z) {
       for (int i = 0; i < n; ++i) {
@@ -339,6 +358,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
         }
         z_L[h_index_] = std::max(1e-8, warm_->z_lower(h_index_));
         z_U[h_index_] = std::max(1e-8, warm_->z_upper(h_index_));
+        for (int i = slack_index_; i < n && i < warm_->z_lower.size(); ++i) {
+          z_L[i] = std::max(1e-8, warm_->z_lower(i));
+          z_U[i] = std::max(1e-8, warm_->z_upper(i));
+        }
       }
     }
     if (init_lambda) {
@@ -388,6 +411,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
         for (int i = 0; i < kNx; ++i) grad[kNz * k + i] = gx(i);
       }
     }
+    for (int i = slack_index_; i < n; ++i) grad[i] = s_.final_box_penalty;
     return true;
   }
 
@@ -405,6 +429,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     for (std::size_t r = 0; r < rows_.size(); ++r) {
       g[kNx * s_.intervals + static_cast<int>(r)] = collision_value(rows_[r], x);
+    }
+    for (int i = 0; i < elastic_; ++i) {
+      g[goal_row0() + i] = x[kNz * s_.intervals + i] - x[slack_index_ + 2 * i] + x[slack_index_ + 2 * i + 1];
     }
     return true;
   }
@@ -437,6 +464,13 @@ class TrajectoryNlp : public Ipopt::TNLP {
           ++e;
         }
       }
+      for (int i = 0; i < elastic_; ++i) {
+        for (int c : {kNz * s_.intervals + i, slack_index_ + 2 * i, slack_index_ + 2 * i + 1}) {
+          irow[e] = goal_row0() + i;
+          jcol[e] = c;
+          ++e;
+        }
+      }
       return true;
     }
     (void)new_x;  // the cache compares x itself (Ipopt's derivative checker does not flag new points)
@@ -454,6 +488,11 @@ class TrajectoryNlp : public Ipopt::TNLP {
       collision_gradient(row, x, &dp, &dh);
       for (int c = 0; c < 3; ++c) values[e++] = dp(c);
       if (interpolated()) values[e++] = dh;
+    }
+    for (int i = 0; i < elastic_; ++i) {
+      values[e++] = 1.0;
+      values[e++] = -1.0;
+      values[e++] = 1.0;
     }
     return true;
   }
@@ -604,12 +643,18 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     *min_margin = std::numeric_limits<double>::infinity();
     for (const CollisionRow& row : rows_) *min_margin = std::min(*min_margin, collision_value(row, z.data()));
+    final_box_excess_ = 0.0;
+    for (int i = 0; i < elastic_; ++i) {
+      final_box_excess_ = std::max(final_box_excess_, std::abs(xs.back()(i) - goal_(i)) - s_.final_box(i));
+    }
     *plan = HermiteTrajectory(p_.t0, h, std::move(xs), std::move(us), std::move(fs));
     return true;
   }
 
  private:
   bool interpolated() const { return s_.pairing == CollisionPairing::kInterpolated; }
+  // Rows: the defects, the trajectory-obstacle rows, then the elastic final box's.
+  int goal_row0() const { return kNx * s_.intervals + static_cast<int>(rows_.size()); }
   int jac_collision_nnz() const { return static_cast<int>(rows_.size()) * (interpolated() ? 4 : 3); }
   int interval_var(int k, int c) const { return c < 2 * kNz ? kNz * k + c : h_index_; }
   int multiplier_shift_knots() const {
@@ -628,6 +673,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
         c += (xk - goal_).cwiseAbs2().dot(s_.q_final);
       }
     }
+    for (int i = slack_index_; i < n_; ++i) c += s_.final_box_penalty * x[i];
     return c;
   }
 
@@ -670,6 +716,12 @@ class TrajectoryNlp : public Ipopt::TNLP {
       }
     }
     guess_(h_index_) = h;
+    // The elastic final box's slacks that its end knot needs.
+    for (int i = 0; i < elastic_; ++i) {
+      const double xn = guess_(kNz * s_.intervals + i);
+      guess_(slack_index_ + 2 * i) = std::max(0.0, xn - (goal_(i) + s_.final_box(i)));
+      guess_(slack_index_ + 2 * i + 1) = std::max(0.0, (goal_(i) - s_.final_box(i)) - xn);
+    }
   }
 
   // Broad phase over swept segments (FCL), then the rows.
@@ -1114,6 +1166,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   Clock clock_;
   double start_time_ = 0.0;
   int n_knots_ = 0, n_ = 0, h_index_ = 0;
+  int elastic_ = 0, slack_index_ = 0;  // elastic final-box entries; first of their 2 slacks each
   StateVector goal_;
   Eigen::VectorXd guess_;
   std::vector<CollisionRow> rows_;
@@ -1137,6 +1190,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
   Eigen::VectorXd solution_, zl_, zu_, lambda_;
   double final_cost_ = 0.0;
+  double final_box_excess_ = 0.0;
   bool stopped_by_budget_ = false;
   bool stalled_ = false, stall_checked_ = false, cancelled_ = false, deadline_hit_ = false;
   double initial_infeasibility_ = 0.0;
@@ -1230,7 +1284,8 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   // reachable at the fastest speed within the longest horizon.
   StateVector goal = problem.x_goal;
   goal(ix::kYaw) = unwrap_angle(goal(ix::kYaw), problem.x_start(ix::kYaw));
-  for (int i = 0; i < kNx; ++i) {
+  const int elastic = settings_.final_box_penalty > 0.0 ? kElastic : 0;
+  for (int i = elastic; i < kNx; ++i) {
     if (goal(i) - settings_.final_box(i) > settings_.x_max(i) ||
         goal(i) + settings_.final_box(i) < settings_.x_min(i)) {
       result.status = SolveStatus::kInfeasible;
@@ -1243,7 +1298,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   const double reach = max_speed * settings_.h_max * settings_.intervals;
   const double distance = (goal.segment<3>(ix::kPx) - problem.x_start.segment<3>(ix::kPx)).norm() -
                           settings_.final_box.head<3>().norm() - settings_.initial_box.head<3>().norm();
-  if (distance > reach) {
+  if (elastic == 0 && distance > reach) {
     result.status = SolveStatus::kInfeasible;
     result.message = "the goal is out of reach: " + std::to_string(distance) + " m away, at most " +
                      std::to_string(reach) + " m in the longest horizon";
@@ -1359,6 +1414,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   result.max_defect = max_defect;
   result.min_clearance_margin = margin;
   result.cost = nlp->final_cost();
+  result.final_box_excess = std::max(0.0, nlp->final_box_excess());
   if (result.usable()) {
     if (!finite || max_defect > 1e-4 || margin < -1e-4) {
       result.status = SolveStatus::kFailed;

@@ -98,6 +98,11 @@ PlanResult check_derivatives(CollisionForm form, CollisionPairing pairing, const
   s.collision_form = form;
   s.pairing = pairing;
   s.intervals = 5;  // fewer variables: the second-order check perturbs each one
+  // The elastic final box's rows and slacks stay in, at a penalty of 1: the checker evaluates at
+  // a randomly perturbed point (Ipopt's point_perturbation_radius), where slacks of several
+  // metres at the default penalty make the objective so large that its finite differences lose
+  // the digits the other terms' gradients are checked to.
+  s.final_box_penalty = 1.0;
   const std::string out = (std::filesystem::temp_directory_path() /
                            ("wingswarm_derivative_check_" + std::to_string(::getpid()) + ".txt"))
                               .string();
@@ -430,9 +435,11 @@ TEST(TrajectoryOptimizer, IpoptsTimersReadNoSystemTimeAndStillCountWallClockTime
   }
 }
 
-TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
+TEST(TrajectoryOptimizer, AGoalOutOfReachIsInfeasibleAtOnceWithAHardBoxAndApproachedWithAnElasticOne) {
   Fixture f;
-  TrajectoryOptimizer optimizer(f.model, PlannerSettings::defaults(f.model.parameters()), now_seconds);
+  PlannerSettings hard = PlannerSettings::defaults(f.model.parameters());
+  hard.final_box_penalty = 0.0;
+  TrajectoryOptimizer optimizer(f.model, hard, now_seconds);
   PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
   p.x_goal.segment<3>(ix::kPx) << 60.0, 0.0, 2.0;
   const double t0 = now_seconds();
@@ -441,6 +448,74 @@ TEST(TrajectoryOptimizer, GoalOutOfReachReturnsInfeasibleQuicklyWithoutAPlan) {
   EXPECT_TRUE(r.plan.empty());
   EXPECT_NE(r.message.find("out of reach"), std::string::npos);
   EXPECT_LT(now_seconds() - t0, 0.1);
+
+  // The elastic box: a plan toward the goal that ends as far along as it can, outside the box.
+  PlannerSettings elastic = PlannerSettings::defaults(f.model.parameters());
+  elastic.cpu_time_budget = 60.0;
+  TrajectoryOptimizer toward(f.model, elastic);
+  const PlanResult e = toward.solve(p);
+  ASSERT_TRUE(e.usable()) << to_string(e.status) << " " << e.message;
+  const double end_x = e.plan.knot_states().back()(ix::kPx);
+  EXPECT_GT(end_x, 4.0) << "it heads for the goal";
+  EXPECT_NEAR(e.final_box_excess, 60.0 - end_x - elastic.final_box(ix::kPx), 1e-6);
+  EXPECT_GT(e.final_box_excess, 1.0);
+}
+
+// The elastic box is exact: where the hard box can be met, both give the same plan (to the
+// optimum without peers; with a head-on peer, whose concave rows Ipopt stops at its acceptable
+// level, to the same cost).
+TEST(TrajectoryOptimizer, AnElasticFinalBoxThatCanBeMetGivesTheHardBoxsPlan) {
+  Fixture f;
+  PlannerSettings hard = PlannerSettings::defaults(f.model.parameters());
+  hard.cpu_time_budget = 60.0;
+  hard.final_box_penalty = 0.0;
+  PlannerSettings elastic = hard;
+  elastic.final_box_penalty = 1000.0;
+  for (PlannerSettings* s : {&hard, &elastic}) {
+    s->tolerance = 1e-8;
+    s->acceptable_tolerance = 1e-8;
+  }
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  {
+    TrajectoryOptimizer a(f.model, hard), b(f.model, elastic);
+    const PlanResult ra = a.solve(p), rb = b.solve(p);
+    ASSERT_EQ(ra.status, SolveStatus::kSolved);
+    ASSERT_EQ(rb.status, SolveStatus::kSolved);
+    EXPECT_LT(rb.final_box_excess, 1e-6);
+    EXPECT_NEAR(ra.plan.time_step(), rb.plan.time_step(), 1e-5);
+    for (std::size_t k = 0; k < ra.plan.knot_states().size(); ++k) {
+      EXPECT_LT((ra.plan.knot_states()[k] - rb.plan.knot_states()[k]).norm(), 1e-4) << k;
+    }
+  }
+  TrajectoryObstacleMap map(1);
+  map.update(straight_peer(2, 0.0, {4.0, 0.0, 2.5}, {-4.0, 0.0, 0.0}));  // head-on, above
+  p.obstacles = &map;
+  hard.tolerance = elastic.tolerance = 1e-5;
+  hard.acceptable_tolerance = elastic.acceptable_tolerance = 5e-2;
+  TrajectoryOptimizer a(f.model, hard), b(f.model, elastic);
+  const PlanResult ra = a.solve(p), rb = b.solve(p);
+  ASSERT_TRUE(ra.usable() && rb.usable()) << to_string(ra.status) << " " << to_string(rb.status);
+  EXPECT_LT(rb.final_box_excess, 1e-6);
+  EXPECT_NEAR(ra.cost, rb.cost, 0.01 * ra.cost);
+}
+
+// A peer parked on the goal: the hard box has no plan at all; the elastic one keeps the
+// separation from it and ends short of the goal.
+TEST(TrajectoryOptimizer, APeerParkedOnTheGoalLeavesTheElasticBoxAPlanThatKeepsItsDistance) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;
+  TrajectoryOptimizer optimizer(f.model, s);
+  PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
+  TrajectoryObstacleMap blocking(1);
+  blocking.update(straight_peer(3, 0.0, {4.0, 0.0, 2.0}, {0.0, 0.0, 0.0}));
+  p.obstacles = &blocking;
+  const PlanResult r = optimizer.solve(p);
+  ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+  EXPECT_GT(r.final_box_excess, 0.3);
+  for (double t = 0.0; t <= r.plan.end_time(); t += 1e-3) {
+    EXPECT_GT(blocking.clearance(r.plan.state(t).segment<3>(ix::kPx), t), s.separation - 1e-3) << t;
+  }
 }
 
 // A head-on peer whose plan is old (its next plans lost, or the peer gone): the plan keeps
@@ -577,6 +652,7 @@ TEST(TrajectoryOptimizer, AStallingSolveGivesWayAtItsCheckAndAConvergingOneDoesN
   Fixture f;
   PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
   s.cpu_time_budget = 60.0;  // behaviour, not speed: sanitizer builds are slower
+  s.final_box_penalty = 0.0;  // the hard box, which a peer can make infeasible
   TrajectoryOptimizer optimizer(f.model, s);
   PlanningProblem p = f.straight_problem({0.0, 0.0, 2.0});
 

@@ -70,6 +70,12 @@ struct PlannerSettings {
   StateVector q_final;         ///< terminal weights (diagonal of Q_f)
   StateVector initial_box;     ///< delta_i: |x_0 - x_start| <= delta_i
   StateVector final_box;       ///< delta_f: |x_N - x_goal| <= delta_f
+  /// Elastic final box: the position and attitude entries of the final box are kept with an
+  /// exact (L1) penalty of this much cost per metre or radian outside it, instead of as hard
+  /// bounds; 0: hard bounds (the paper's). A goal that a peer's plan passes through, or one out
+  /// of reach, then costs a plan that ends short of it instead of an infeasible problem; while
+  /// the box can be met (the penalty above the box's multipliers) the plan is the hard box's.
+  double final_box_penalty = 1000.0;
   StateVector x_min, x_max;    ///< state bounds (x_0 is bounded by its box only)
   InputVector u_min, u_max;    ///< input bounds
   double separation = 0.7;     ///< d between plan centres [m]
@@ -179,6 +185,8 @@ struct PlanResult {
   /// Peers that were inside the separation at the start, whose rows asked for a growing gap
   /// (PlannerSettings::separation_recovery_rate).
   int recovering_peers = 0;
+  /// How far the plan's end lies outside the final box, largest entry [m or rad] (elastic box).
+  double final_box_excess = 0.0;
   double cost = 0.0;
   bool stopped_at_deadline = false;  ///< PlanningProblem::deadline passed
   /// What this solve leaves for warm-starting the next (valid when usable()).
