@@ -1,6 +1,7 @@
 #include "wingswarm/agent/swarm_config.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -147,6 +148,10 @@ SwarmConfig SwarmConfig::defaults(const std::string& aircraft_file) {
   // Plan centres 0.9 m apart: the airframe boxes (0.60 long, 0.61 span) touch up to 0.87 m apart
   // centre to centre (docs/controller.md).
   c.agent.planner.separation = 0.9;
+  // Plans at least two intervals T long (N h_min = 0.4 s): a shorter one leaves nothing to fly
+  // when the next solve fails, and with the elastic final box a solve can otherwise shrink h until
+  // every knot sits by the start, every row met, and pay the penalty for the goal it gave up.
+  c.agent.planner.h_min = 2.0 * c.agent.controller.replan_interval / c.agent.planner.intervals;
   c.geofence.constrain(&c.agent.planner, c.geofence_inset);
   return c;
 }
@@ -284,6 +289,8 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       number("controller.safe_z_max", &r.safe_z_max, -100.0, 100.0, "fallback band [m]"),
       number("controller.fallback_altitude_error_limit", &r.fallback_altitude_error_limit, 0.0,
              10.0, "[m]"),
+      number("controller.fallback_return_lookahead", &r.fallback_return_lookahead, 0.0, 10.0,
+             "the fallback turns back when this far ahead leaves its rectangle [s]"),
       number("controller.goal_clearance", &r.goal_clearance, 0.0, 10.0, "0: no goal deconfliction [m]"),
       number("controller.goal_clearance_window", &r.goal_clearance_window, 0.0, 10.0, "[s]"),
       number("controller.goal_lateral_step", &r.goal_lateral_step, 0.0, 10.0, "[m]"),
@@ -301,6 +308,8 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       vector("planner.u_min", &p.u_min, "input bounds"),
       vector("planner.u_max", &p.u_max, "input bounds"),
       number("planner.separation", &p.separation, 0.0, 100.0, "d between plan centres [m]"),
+      number("planner.final_box_penalty", &p.final_box_penalty, 0.0, 1e9,
+             "elastic final box: cost per m or rad outside it; 0: hard bounds"),
       number("planner.separation_recovery_acceleration", &p.separation_recovery_acceleration, 0.0,
              100.0, "[m/s^2]"),
       choice("planner.pairing", &p.pairing,
@@ -409,6 +418,72 @@ std::string to_yaml(const SwarmConfig& c) {
   return o.str();
 }
 
+namespace {
+
+// Launch points of a box swarm of more than four planes, as arc lengths of the counter-clockwise
+// loop (the layouts of two to four planes are fixed, in plane_setup). Candidates are the points of
+// the straight edges every 0.1 m (a throw into a corner, near the fence, leaves no room to turn).
+// Plane by plane, each takes the candidate that is (1) at least `close` from every plane placed
+// where they are thrown, `lead` before their launch points (horizontally along the loop, with the
+// height difference; those flying its way keep that
+// spacing for the whole flight), or the one that falls least short, then (2) met latest by a
+// plane flying the other way within close/2 of its altitude (an encounter that needs a large
+// climb or dive), then (3) latest by one within `close`; ties go to the first candidate. Two
+// planes flying opposite ways at v meet when their gap along the loop has closed at 2 v.
+std::vector<double> box_launch_arcs(const core::BoxPattern& loop, const std::vector<double>& altitude,
+                                    const std::vector<bool>& clockwise, double speed, double close,
+                                    double lead) {
+  const double perimeter = loop.perimeter();
+  std::vector<double> candidates;
+  for (double s = 0.0; s < perimeter; s += 0.1) {
+    Eigen::Vector3d p;
+    double yaw = 0.0, k_before = 0.0, k_at = 0.0, k_after = 0.0;
+    loop.at(s - 0.1, &p, &yaw, &k_before);
+    loop.at(s, &p, &yaw, &k_at);
+    loop.at(s + 0.1, &p, &yaw, &k_after);
+    if (k_before == 0.0 && k_at == 0.0 && k_after == 0.0) candidates.push_back(s);
+  }
+  const auto along = [&](double a, double b) {  // a ahead of b along the loop [m], in [0, P)
+    const double d = std::fmod(a - b, perimeter);
+    return d < 0.0 ? d + perimeter : d;
+  };
+  // Where each is thrown: `lead` before its launch point, along its own direction.
+  const auto thrown = [&](double s, bool cw) { return cw ? s + lead : s - lead; };
+  std::vector<double> arcs, throws;
+  for (std::size_t i = 0; i < altitude.size(); ++i) {
+    double best_s = candidates.front();
+    std::array<double, 3> best_key{-1e9, -1e9, -1e9};
+    for (double launch : candidates) {
+      const double s = thrown(launch, clockwise[i]);
+      double spacing = 0.0, hard = 1e9, soft = 1e9;  // spacing: the worst shortfall, <= 0
+      for (std::size_t j = 0; j < arcs.size(); ++j) {
+        const double dz = std::abs(altitude[i] - altitude[j]);
+        if (dz >= close) continue;
+        const double needed = std::sqrt(close * close - dz * dz);
+        spacing = std::min(spacing, std::min(along(s, throws[j]), along(throws[j], s)) - needed);
+        if (clockwise[i] != clockwise[j]) {
+          // The counter-clockwise plane moves to larger arcs; they meet when it has closed the
+          // gap to the clockwise one.
+          const double gap = clockwise[i] ? along(s, throws[j]) : along(throws[j], s);
+          const double meet = gap / (2.0 * speed);
+          soft = std::min(soft, meet);
+          if (dz < 0.5 * close) hard = std::min(hard, meet);
+        }
+      }
+      const std::array<double, 3> key{spacing, hard, soft};
+      if (key > best_key) {
+        best_key = key;
+        best_s = launch;
+      }
+    }
+    arcs.push_back(best_s);
+    throws.push_back(thrown(best_s, clockwise[i]));
+  }
+  return arcs;
+}
+
+}  // namespace
+
 PlaneSetup plane_setup(const SwarmConfig& c, const core::FlightModel& nominal, int i) {
   const int n = c.scenario.planes;
   const double big_t = c.agent.controller.replan_interval;
@@ -444,9 +519,25 @@ PlaneSetup plane_setup(const SwarmConfig& c, const core::FlightModel& nominal, i
     // Alternating boxes of 2-4 planes: launched at edge middles (in counter-clockwise loop terms:
     // 0 bottom, 1 right, 2 top, 3 left) chosen so that clockwise/counter-clockwise pairs first
     // meet after about 1.15-1.7 s, one pair of the 4-plane layout at 0.6 s (docs/controller.md).
+    // More planes: straight-edge points chosen plane by plane (box_launch_arcs).
     static constexpr int kEdges[3][4] = {{0, 2, 0, 0}, {0, 2, 3, 0}, {0, 2, 3, 1}};
-    if (n >= 2 && n <= 4) {
-      const double s_ccw = b->edge_middle(kEdges[n - 2][i]);
+    if (n >= 2) {
+      double s_ccw = 0.0;
+      if (n <= 4) {
+        s_ccw = b->edge_middle(kEdges[n - 2][i]);
+      } else {
+        core::BoxPatternSettings loop_settings;
+        loop_settings.corner_radius = c.scenario.corner_radius;
+        const core::BoxPattern loop(loop_settings, shape);
+        std::vector<double> altitude;
+        std::vector<bool> clockwise;
+        for (int j = 0; j <= i; ++j) {
+          altitude.push_back(c.scenario.altitude + c.scenario.altitude_step * j);
+          clockwise.push_back(j % 2 == 1);
+        }
+        s_ccw = box_launch_arcs(loop, altitude, clockwise, c.agent.controller.cruise_speed,
+                                c.agent.planner.separation + 0.25, c.world.launch_lead).back();
+      }
       // The clockwise pattern is the mirror image in y: its arc length s' reaches the
       // counter-clockwise loop's point s at s' = P/2 - s.
       const double s_own = (i % 2 == 1) ? 0.5 * b->perimeter() - s_ccw : s_ccw;

@@ -40,6 +40,7 @@ void RecedingHorizonSettings::validate() const {
   if (std::isinf(fallback_altitude)) fail("fallback_altitude must be finite or NaN");
   if (!(fallback_altitude_error_limit > 0.0)) fail("fallback_altitude_error_limit must be > 0");
   if (!(fallback_heading_error_limit > 0.0)) fail("fallback_heading_error_limit must be > 0");
+  if (!(fallback_return_lookahead >= 0.0)) fail("fallback_return_lookahead must be >= 0");
   if (!return_center.allFinite() || (return_half_extent.array() < 0.0).any()) {
     fail("return_center must be finite and return_half_extent >= 0");
   }
@@ -125,7 +126,15 @@ InputVector RecedingHorizonController::law_input(Law law, double t, const StateV
       xr(ix::kPy) = x(ix::kPy);
       xr(ix::kYaw) = x(ix::kYaw);
       const Eigen::Vector2d to_center = settings_.return_center - x.segment<2>(ix::kPx);
-      if ((to_center.cwiseAbs().array() > settings_.return_half_extent.array()).any()) {
+      const Eigen::Vector2d ahead =
+          x.segment<2>(ix::kPx) + settings_.fallback_return_lookahead *
+                                      (rotation_matrix(x.segment<3>(ix::kRoll)) *
+                                       x.segment<3>(ix::kVx)).head<2>();
+      const auto outside = [&](const Eigen::Vector2d& p) {
+        return ((settings_.return_center - p).cwiseAbs().array() >
+                settings_.return_half_extent.array()).any();
+      };
+      if (outside(x.segment<2>(ix::kPx)) || outside(ahead)) {
         const double err = std::remainder(std::atan2(to_center.y(), to_center.x()) - x(ix::kYaw),
                                           2.0 * std::numbers::pi);
         const double lim = settings_.fallback_heading_error_limit;

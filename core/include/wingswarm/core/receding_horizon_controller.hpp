@@ -71,6 +71,10 @@ struct RecedingHorizonSettings {
   Eigen::Vector2d return_center = Eigen::Vector2d::Zero();  ///< [m]
   Eigen::Vector2d return_half_extent = Eigen::Vector2d::Constant(1e9);  ///< [m]
   double fallback_heading_error_limit = 1.0;  ///< [rad]
+  /// The turn back starts when the point this far ahead at the current ground velocity leaves the
+  /// rectangle, not the plane itself: at 4 m/s a plane needs about a metre to turn away from the
+  /// fence, and a plan that runs out near its edge leaves the fallback heading for it. [s]
+  double fallback_return_lookahead = 0.5;
   /// Goal deconfliction: when a peer's plan passes within goal_clearance of the goal around the
   /// plan's end (t0 + horizon +- goal_clearance_window), the goal moves sideways or vertically to
   /// the first candidate offset that clears it (or the one that clears most). A goal inside a
