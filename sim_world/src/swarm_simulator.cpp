@@ -39,6 +39,7 @@ struct PendingMessage {
 struct PlaneRecord {
   PlaneSummary summary;
   double tracking_error_sum = 0.0;
+  double tube_sum = 0.0;  // of the tube radii it published [m]
 };
 
 class SwarmSimulation {
@@ -113,6 +114,7 @@ SimResult SwarmSimulation::fly() {
     s.tracking_error_mean =
         s.tracking_samples ? records_[static_cast<std::size_t>(i)].tracking_error_sum / s.tracking_samples : 0.0;
     s.solve_wall_mean = s.agent.solves ? s.agent.solve_wall_sum / s.agent.solves : 0.0;
+    s.tube_mean = s.tube_plans ? records_[static_cast<std::size_t>(i)].tube_sum / s.tube_plans : 0.0;
     s.iterations_mean = s.agent.solves ? s.agent.iterations_sum / s.agent.solves : 0.0;
     s.altitude_violations = world_.fence(i).altitude_violations();
     s.geofence_violations = world_.fence(i).horizontal_violations();
@@ -145,6 +147,12 @@ void SwarmSimulation::control(int i, double t) {
       if (overrun) ++rec.summary.overruns;
       const agent::PlanOutcome logged = o;
       const agent::Publication pub = a.finish(std::move(o), t);
+      if (pub.plan && pub.fresh) {
+        const double tube = pub.plan->tube_radius;
+        rec.summary.tube_max = std::max(rec.summary.tube_max, tube);
+        rec.tube_sum += tube;
+        ++rec.summary.tube_plans;
+      }
       share(i, t, pub);
       log_.plan(t, a.id(), logged, overrun, pub);
     }
@@ -192,6 +200,14 @@ std::uint64_t SimResult::geofence_violations() const {
   std::uint64_t n = 0;
   for (const PlaneSummary& p : planes) n += p.geofence_violations;
   return n;
+}
+double SimResult::usable_fraction() const {
+  std::uint64_t solves = 0, accepted = 0;
+  for (const PlaneSummary& p : planes) {
+    solves += p.agent.solves;
+    accepted += p.agent.controller.accepted;
+  }
+  return solves == 0 ? 0.0 : static_cast<double>(accepted) / solves;
 }
 std::uint64_t SimResult::overruns() const {
   std::uint64_t n = 0;
@@ -265,6 +281,17 @@ std::string summary_text(const SimConfig& config, const SimResult& r) {
   std::snprintf(line, sizeof line, "  tracking errors under rho = %.2f m: %.1f %% (paper: 93 %%)\n",
                 config.tracking_threshold, 100.0 * r.tracking_fraction());
   o << line;
+  double tube_max = 0.0, tube_sum = 0.0;
+  std::uint64_t tube_plans = 0;
+  for (const PlaneSummary& p : r.planes) {
+    tube_max = std::max(tube_max, p.tube_max);
+    tube_sum += p.tube_mean * static_cast<double>(p.tube_plans);
+    tube_plans += p.tube_plans;
+  }
+  std::snprintf(line, sizeof line,
+                "  usable plans %.1f %% of intervals; tubes published mean %.3f m, largest %.3f m\n",
+                100.0 * r.usable_fraction(), tube_plans ? tube_sum / tube_plans : 0.0, tube_max);
+  o << line;
   const WorldTotals& w = r.world;
   if (config.scenario.planes > 1) {
     double pm = 0, pa = 0;
@@ -302,6 +329,7 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
     << "\nseed: " << config.seed << "\nduration: " << r.duration << "\nwall_time: " << r.wall_time
     << "\nreal_time_factor: " << r.real_time_factor() << "\ncpu_time: " << r.cpu_time
     << "\ntracking_fraction: " << r.tracking_fraction()
+    << "\nusable_fraction: " << r.usable_fraction()
     << "\nmin_distance: " << finite(w.min_distance) << "\nmean_closest_pair: " << w.mean_closest_pair
     << "\nmin_box_distance: " << finite(w.min_box_distance)
     << "\nmin_part_distance: " << finite(w.min_part_distance) << "\ncollisions: " << w.collisions
@@ -331,6 +359,7 @@ std::string summary_yaml(const SimConfig& config, const SimResult& r) {
       << "\n    geofence_violations: " << p.geofence_violations
       << "\n    time_outside: " << p.time_outside << "\n    plans_received: " << a.plans_received
       << "\n    plans_lost: " << p.plans_lost << "\n    plans_held_back: " << p.plans_held_back
+      << "\n    tube_mean: " << p.tube_mean << "\n    tube_max: " << p.tube_max
       << "\n    plans_rejected: " << a.plans_rejected << "\n";
   }
   return o.str();

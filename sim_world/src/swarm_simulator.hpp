@@ -43,6 +43,14 @@ struct PlaneSummary {
   double time_outside = 0.0;             ///< [s]
   std::uint64_t plans_lost = 0;          ///< messages to this plane lost
   std::uint64_t plans_held_back = 0;     ///< messages to this plane held back (reordering)
+  double tube_max = 0.0;                 ///< largest tube radius it measured and published [m]
+  double tube_mean = 0.0;                ///< its mean over the plans it published [m]
+  std::uint64_t tube_plans = 0;          ///< plans the mean is over
+  /// Intervals that got a usable plan, of those planned [-].
+  double usable_fraction() const {
+    return agent.solves == 0 ? 0.0
+                             : static_cast<double>(agent.controller.accepted) / agent.solves;
+  }
   double tracking_fraction() const {
     return tracking_samples == 0 ? 0.0 : static_cast<double>(tracking_within) / tracking_samples;
   }
@@ -59,6 +67,7 @@ struct SimResult {
   std::uint64_t altitude_violations() const;
   std::uint64_t geofence_violations() const;
   double tracking_fraction() const;      ///< over all planes' samples
+  double usable_fraction() const;        ///< over all planes' intervals
   std::uint64_t overruns() const;
 };
 

@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <string>
 
 #include "swarm_simulator.hpp"
+#include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/aircraft.hpp"
 
 namespace wingswarm::sim {
@@ -43,6 +46,22 @@ TEST(Scenario, ThreePlaneAlternatingBoxFor20SecondsHasNoCollision) {
   std::uint64_t held = 0;
   for (const PlaneSummary& p : r.planes) held += p.plans_held_back;
   EXPECT_GT(held, 0u);
+}
+
+// The 8-plane box as shipped (config/scenarios/box8.yaml), its first 20 s: the launch of eight
+// planes into alternating lanes 0.2 m apart, and the first encounters.
+TEST(Scenario, EightPlaneBoxFromItsScenarioFileFor20SecondsHasNoCollision) {
+  const std::filesystem::path file = std::filesystem::path(core::default_aircraft_file())
+                                         .parent_path().parent_path() / "scenarios" / "box8.yaml";
+  SimConfig c = agent::load_swarm_config(file.string());
+  ASSERT_EQ(c.scenario.planes, 8);
+  c.scenario.duration = 20.0;
+  const SimResult r = run_simulation(c);
+  std::printf("%s", summary_text(c, r).c_str());
+  EXPECT_EQ(r.world.collisions, 0u);
+  EXPECT_EQ(r.altitude_violations(), 0u);
+  EXPECT_EQ(r.geofence_violations(), 0u);
+  EXPECT_GT(r.usable_fraction(), 0.95);
 }
 
 }  // namespace
