@@ -31,6 +31,13 @@ constexpr int kNv = 2 * kNz + 1;  // variables of one interval: z_k, z_{k+1}, h
 // The final box's entries that are elastic with PlannerSettings::final_box_penalty: position and
 // Euler angles (the others are loose).
 constexpr int kElastic = 6;
+
+// One elastic row: lo <= z[var] - e+ + e- <= hi, with slacks e+, e- >= 0 costing `weight` each.
+struct ElasticRow {
+  int var = 0;
+  double lo = 0.0, hi = 0.0, weight = 0.0;
+  bool final_box = false;  // of the final box (else a position bound)
+};
 using IntervalMatrix = Eigen::Matrix<double, kNv, kNv>;
 using ZMatrix = Eigen::Matrix<double, kNz, kNz>;
 
@@ -134,6 +141,9 @@ void PlannerSettings::validate() const {
   }
   if (!(separation >= 0.0)) fail("separation must not be negative");
   if (!(final_box_penalty >= 0.0)) fail("final_box_penalty must not be negative");
+  if (!(position_bound_penalty >= 0.0) || !(elastic_bound_margin >= 0.0)) {
+    fail("position_bound_penalty and elastic_bound_margin must not be negative");
+  }
   if (!(separation_recovery_acceleration >= 0.0)) {
     fail("separation_recovery_acceleration must not be negative");
   }
@@ -146,7 +156,7 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   const ConfigNode root = ConfigNode::load_file(path);
   PlannerSettings s = PlannerSettings::defaults(aircraft);
   root.expect_only({"intervals", "h_min", "h_max", "q", "r", "q_final", "initial_box", "final_box",
-                    "final_box_penalty",
+                    "final_box_penalty", "position_bound_penalty", "elastic_bound_margin",
                     "x_min", "x_max", "u_min", "u_max", "separation", "separation_recovery_acceleration",
                     "pairing", "pairing_window",
                     "collision_form",
@@ -174,6 +184,9 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
   vec4("u_max", &s.u_max);
   s.separation = root.number_in_or("separation", 0.0, 100.0, s.separation);
   s.final_box_penalty = root.number_in_or("final_box_penalty", 0.0, 1e9, s.final_box_penalty);
+  s.position_bound_penalty =
+      root.number_in_or("position_bound_penalty", 0.0, 1e9, s.position_bound_penalty);
+  s.elastic_bound_margin = root.number_in_or("elastic_bound_margin", 0.0, 1e3, s.elastic_bound_margin);
   s.separation_recovery_acceleration = root.number_in_or(
       "separation_recovery_acceleration", 0.0, 100.0, s.separation_recovery_acceleration);
   // An enumerated setting: one of `names`, mapped to the value at the same place in `values`.
@@ -231,11 +244,12 @@ class TrajectoryNlp : public Ipopt::TNLP {
         start_time_(start_time) {
     n_knots_ = s_.intervals + 1;
     h_index_ = kNz * n_knots_;
-    elastic_ = s_.final_box_penalty > 0.0 ? kElastic : 0;
     slack_index_ = h_index_ + 1;
-    n_ = kNz * n_knots_ + 1 + 2 * elastic_;
     goal_ = p_.x_goal;
     goal_(ix::kYaw) = unwrap_angle(goal_(ix::kYaw), p_.x_start(ix::kYaw));
+    build_elastic_rows();
+    n_ = kNz * n_knots_ + 1 + 2 * static_cast<int>(elastic_.size());
+    build_hard_bounds();
     build_guess();
     build_collision_rows();
     build_interval_patterns();
@@ -275,6 +289,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool deadline_hit() const { return deadline_hit_; }
   double final_cost() const { return final_cost_; }
   double final_box_excess() const { return final_box_excess_; }
+  double bound_excess() const { return bound_excess_; }
   const Eigen::VectorXd& guess() const { return guess_; }
 
   // Position of own knot k must clear peer at time t: squared-distance constraint value and
@@ -283,8 +298,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
     n = n_;
-    m = goal_row0() + elastic_;
-    nnz_jac = static_cast<int>(jac_entries_.size()) * s_.intervals + jac_collision_nnz() + 3 * elastic_;
+    m = goal_row0() + static_cast<int>(elastic_.size());
+    nnz_jac = static_cast<int>(jac_entries_.size()) * s_.intervals + jac_collision_nnz() +
+              3 * static_cast<int>(elastic_.size());
     nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
     style = TNLP::C_STYLE;
     return true;
@@ -293,24 +309,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
   bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
                        Ipopt::Number* g_l, Ipopt::Number* g_u) override {
     (void)n;
-    for (int k = 0; k < n_knots_; ++k) {
-      for (int i = 0; i < kNx; ++i) {
-        double lo = s_.x_min(i), hi = s_.x_max(i);
-        if (k == 0) {
-          // The start box alone: the plane is where it is, even outside the state bounds.
-          lo = p_.x_start(i) - s_.initial_box(i);
-          hi = p_.x_start(i) + s_.initial_box(i);
-        } else if (k == n_knots_ - 1 && i >= elastic_) {
-          lo = std::max(lo, goal_(i) - s_.final_box(i));
-          hi = std::min(hi, goal_(i) + s_.final_box(i));
-        }
-        x_l[kNz * k + i] = lo;
-        x_u[kNz * k + i] = hi;
-      }
-      for (int i = 0; i < kNu; ++i) {
-        x_l[kNz * k + kNx + i] = s_.u_min(i);
-        x_u[kNz * k + kNx + i] = s_.u_max(i);
-      }
+    for (int i = 0; i < kNz * n_knots_; ++i) {
+      x_l[i] = hard_lo_(i);
+      x_u[i] = hard_hi_(i);
     }
     x_l[h_index_] = s_.h_min;
     x_u[h_index_] = s_.h_max;
@@ -323,10 +324,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
       g_l[j] = 0.0;
       g_u[j] = defect ? 0.0 : 2e19;
     }
-    // Elastic final box: lo <= x_N(i) - e+_i + e-_i <= hi.
-    for (int i = 0; i < elastic_; ++i) {
-      g_l[goal_row0() + i] = goal_(i) - s_.final_box(i);
-      g_u[goal_row0() + i] = goal_(i) + s_.final_box(i);
+    for (std::size_t e = 0; e < elastic_.size(); ++e) {
+      g_l[goal_row0() + static_cast<int>(e)] = elastic_[e].lo;
+      g_u[goal_row0() + static_cast<int>(e)] = elastic_[e].hi;
     }
     return true;
   }
@@ -411,7 +411,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
         for (int i = 0; i < kNx; ++i) grad[kNz * k + i] = gx(i);
       }
     }
-    for (int i = slack_index_; i < n; ++i) grad[i] = s_.final_box_penalty;
+    for (std::size_t e = 0; e < elastic_.size(); ++e) {
+      grad[slack_index_ + 2 * static_cast<int>(e)] = elastic_[e].weight;
+      grad[slack_index_ + 2 * static_cast<int>(e) + 1] = elastic_[e].weight;
+    }
     return true;
   }
 
@@ -430,8 +433,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
     for (std::size_t r = 0; r < rows_.size(); ++r) {
       g[kNx * s_.intervals + static_cast<int>(r)] = collision_value(rows_[r], x);
     }
-    for (int i = 0; i < elastic_; ++i) {
-      g[goal_row0() + i] = x[kNz * s_.intervals + i] - x[slack_index_ + 2 * i] + x[slack_index_ + 2 * i + 1];
+    for (std::size_t e = 0; e < elastic_.size(); ++e) {
+      const int i = static_cast<int>(e);
+      g[goal_row0() + i] = x[elastic_[e].var] - x[slack_index_ + 2 * i] + x[slack_index_ + 2 * i + 1];
     }
     return true;
   }
@@ -464,8 +468,9 @@ class TrajectoryNlp : public Ipopt::TNLP {
           ++e;
         }
       }
-      for (int i = 0; i < elastic_; ++i) {
-        for (int c : {kNz * s_.intervals + i, slack_index_ + 2 * i, slack_index_ + 2 * i + 1}) {
+      for (std::size_t r = 0; r < elastic_.size(); ++r) {
+        const int i = static_cast<int>(r);
+        for (int c : {elastic_[r].var, slack_index_ + 2 * i, slack_index_ + 2 * i + 1}) {
           irow[e] = goal_row0() + i;
           jcol[e] = c;
           ++e;
@@ -489,7 +494,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
       for (int c = 0; c < 3; ++c) values[e++] = dp(c);
       if (interpolated()) values[e++] = dh;
     }
-    for (int i = 0; i < elastic_; ++i) {
+    for (std::size_t r = 0; r < elastic_.size(); ++r) {
       values[e++] = 1.0;
       values[e++] = -1.0;
       values[e++] = 1.0;
@@ -643,9 +648,11 @@ class TrajectoryNlp : public Ipopt::TNLP {
     }
     *min_margin = std::numeric_limits<double>::infinity();
     for (const CollisionRow& row : rows_) *min_margin = std::min(*min_margin, collision_value(row, z.data()));
-    final_box_excess_ = 0.0;
-    for (int i = 0; i < elastic_; ++i) {
-      final_box_excess_ = std::max(final_box_excess_, std::abs(xs.back()(i) - goal_(i)) - s_.final_box(i));
+    final_box_excess_ = bound_excess_ = 0.0;
+    for (const ElasticRow& r : elastic_) {
+      const double out = std::max(z(r.var) - r.hi, r.lo - z(r.var));
+      double& excess = r.final_box ? final_box_excess_ : bound_excess_;
+      excess = std::max(excess, out);
     }
     *plan = HermiteTrajectory(p_.t0, h, std::move(xs), std::move(us), std::move(fs));
     return true;
@@ -673,8 +680,67 @@ class TrajectoryNlp : public Ipopt::TNLP {
         c += (xk - goal_).cwiseAbs2().dot(s_.q_final);
       }
     }
-    for (int i = slack_index_; i < n_; ++i) c += s_.final_box_penalty * x[i];
+    for (std::size_t e = 0; e < elastic_.size(); ++e) {
+      c += elastic_[e].weight * (x[slack_index_ + 2 * e] + x[slack_index_ + 2 * e + 1]);
+    }
     return c;
+  }
+
+  // The elastic rows: the final box's position and attitude entries (final_box_penalty), and the
+  // position bounds of every knot after the first on each axis where the start lies within
+  // elastic_bound_margin of a bound (position_bound_penalty): a plane thrown, blown or flown
+  // past a bound cannot be back inside it at the next knot, and hard bounds would leave it no
+  // plan at all, where an elastic one returns the plan that turns back soonest.
+  void build_elastic_rows() {
+    const int last = kNz * s_.intervals;
+    if (s_.final_box_penalty > 0.0) {
+      for (int i = 0; i < kElastic; ++i) {
+        elastic_.push_back({last + i, goal_(i) - s_.final_box(i), goal_(i) + s_.final_box(i),
+                            s_.final_box_penalty, true});
+      }
+    }
+    if (s_.position_bound_penalty <= 0.0) return;
+    for (int a = 0; a < 3; ++a) {
+      const int i = ix::kPx + a;
+      const double x = p_.x_start(i);
+      if (x > s_.x_min(i) + s_.elastic_bound_margin && x < s_.x_max(i) - s_.elastic_bound_margin) continue;
+      for (int k = 1; k < n_knots_; ++k) {
+        elastic_.push_back({kNz * k + i, s_.x_min(i), s_.x_max(i), s_.position_bound_penalty, false});
+      }
+    }
+  }
+
+  // Hard bounds of the knots' variables: the start box for knot 0 (the plane is where it is, even
+  // outside the state bounds), the state and input bounds, the final box at the last knot; an
+  // entry with an elastic row has that row instead.
+  void build_hard_bounds() {
+    hard_lo_.resize(kNz * n_knots_);
+    hard_hi_.resize(kNz * n_knots_);
+    for (int k = 0; k < n_knots_; ++k) {
+      for (int i = 0; i < kNx; ++i) {
+        double lo = s_.x_min(i), hi = s_.x_max(i);
+        if (k == 0) {
+          lo = p_.x_start(i) - s_.initial_box(i);
+          hi = p_.x_start(i) + s_.initial_box(i);
+        } else if (k == n_knots_ - 1) {
+          lo = std::max(lo, goal_(i) - s_.final_box(i));
+          hi = std::min(hi, goal_(i) + s_.final_box(i));
+        }
+        hard_lo_(kNz * k + i) = lo;
+        hard_hi_(kNz * k + i) = hi;
+      }
+      for (int i = 0; i < kNu; ++i) {
+        hard_lo_(kNz * k + kNx + i) = s_.u_min(i);
+        hard_hi_(kNz * k + kNx + i) = s_.u_max(i);
+      }
+    }
+    // Final-box rows leave the state bounds on their entry, position-bound rows (after them, also
+    // on x_N) nothing.
+    for (const ElasticRow& r : elastic_) {
+      const int i = r.var % kNz;
+      hard_lo_(r.var) = r.final_box ? s_.x_min(i) : -2e19;
+      hard_hi_(r.var) = r.final_box ? s_.x_max(i) : 2e19;
+    }
   }
 
   // Initial guess: the given trajectory re-sampled on this grid, or a straight line.
@@ -716,11 +782,11 @@ class TrajectoryNlp : public Ipopt::TNLP {
       }
     }
     guess_(h_index_) = h;
-    // The elastic final box's slacks that its end knot needs.
-    for (int i = 0; i < elastic_; ++i) {
-      const double xn = guess_(kNz * s_.intervals + i);
-      guess_(slack_index_ + 2 * i) = std::max(0.0, xn - (goal_(i) + s_.final_box(i)));
-      guess_(slack_index_ + 2 * i + 1) = std::max(0.0, (goal_(i) - s_.final_box(i)) - xn);
+    // The slacks the guess needs to meet the elastic rows.
+    for (std::size_t e = 0; e < elastic_.size(); ++e) {
+      const double v = guess_(elastic_[e].var);
+      guess_(slack_index_ + 2 * e) = std::max(0.0, v - elastic_[e].hi);
+      guess_(slack_index_ + 2 * e + 1) = std::max(0.0, elastic_[e].lo - v);
     }
   }
 
@@ -1166,7 +1232,10 @@ class TrajectoryNlp : public Ipopt::TNLP {
   Clock clock_;
   double start_time_ = 0.0;
   int n_knots_ = 0, n_ = 0, h_index_ = 0;
-  int elastic_ = 0, slack_index_ = 0;  // elastic final-box entries; first of their 2 slacks each
+  std::vector<ElasticRow> elastic_;
+  int slack_index_ = 0;  // the first elastic row's first slack; two per row
+  Eigen::VectorXd hard_lo_, hard_hi_;  // bounds of the knots' variables
+  double bound_excess_ = 0.0;
   StateVector goal_;
   Eigen::VectorXd guess_;
   std::vector<CollisionRow> rows_;
@@ -1415,6 +1484,7 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
   result.min_clearance_margin = margin;
   result.cost = nlp->final_cost();
   result.final_box_excess = std::max(0.0, nlp->final_box_excess());
+  result.bound_excess = std::max(0.0, nlp->bound_excess());
   if (result.usable()) {
     if (!finite || max_defect > 1e-4 || margin < -1e-4) {
       result.status = SolveStatus::kFailed;

@@ -499,6 +499,34 @@ TEST(TrajectoryOptimizer, AnElasticFinalBoxThatCanBeMetGivesTheHardBoxsPlan) {
   EXPECT_NEAR(ra.cost, rb.cost, 0.01 * ra.cost);
 }
 
+// A plane at 4 m/s just past the fence's bound, heading out (thrown badly, or blown there): no
+// plan has its next knot back inside, so hard bounds leave it none; elastic ones near the start
+// give the plan that turns back in, as little outside as it can.
+TEST(TrajectoryOptimizer, APlaneJustPastAPositionBoundGetsAPlanBackInsideFromElasticBounds) {
+  Fixture f;
+  PlannerSettings s = PlannerSettings::defaults(f.model.parameters());
+  s.cpu_time_budget = 60.0;
+  s.x_max(ix::kPx) = 3.65;
+  s.x_min(ix::kPx) = -3.65;
+  s.h_min = 0.04;  // as the swarm's (agent::SwarmConfig): a plan at least 0.4 s long
+  PlanningProblem p = f.straight_problem({3.7, 0.0, 2.0});
+  p.x_goal.segment<3>(ix::kPx) << 2.0, 1.5, 2.0;  // back inside, to the left
+  p.x_goal(ix::kYaw) = 3.0;
+  PlannerSettings hard = s;
+  hard.position_bound_penalty = 0.0;
+  TrajectoryOptimizer rigid(f.model, hard), elastic(f.model, s);
+  EXPECT_FALSE(rigid.solve(p).usable());
+  const PlanResult r = elastic.solve(p);
+  ASSERT_TRUE(r.usable()) << to_string(r.status) << " " << r.message;
+  EXPECT_GT(r.bound_excess, 0.05);
+  EXPECT_LT(r.bound_excess, 1.5) << "it turns back, it does not fly on";
+  EXPECT_GT(r.plan.knot_states().back()(ix::kYaw), 0.2) << "turning back in";
+  // Away from the bounds nothing is elastic: the same problem at the centre has no excess.
+  const PlanResult centre = elastic.solve(f.straight_problem({0.0, 0.0, 2.0}));
+  ASSERT_TRUE(centre.usable());
+  EXPECT_EQ(centre.bound_excess, 0.0);
+}
+
 // A peer parked on the goal: the hard box has no plan at all; the elastic one keeps the
 // separation from it and ends short of the goal.
 TEST(TrajectoryOptimizer, APeerParkedOnTheGoalLeavesTheElasticBoxAPlanThatKeepsItsDistance) {

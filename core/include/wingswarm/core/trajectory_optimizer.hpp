@@ -76,6 +76,12 @@ struct PlannerSettings {
   /// of reach, then costs a plan that ends short of it instead of an infeasible problem; while
   /// the box can be met (the penalty above the box's multipliers) the plan is the hard box's.
   double final_box_penalty = 1000.0;
+  /// Elastic position bounds: on each axis where the start lies within elastic_bound_margin of a
+  /// position bound, that bound is kept at every later knot with an exact penalty of this much
+  /// cost per metre outside, not as a hard bound (a plane past a bound has no plan that is back
+  /// inside at the next knot); 0: hard everywhere. Above final_box_penalty: the fence first.
+  double position_bound_penalty = 1e4;
+  double elastic_bound_margin = 0.5;  ///< [m]
   StateVector x_min, x_max;    ///< state bounds (x_0 is bounded by its box only)
   InputVector u_min, u_max;    ///< input bounds
   double separation = 0.7;     ///< d between plan centres [m]
@@ -187,6 +193,8 @@ struct PlanResult {
   int recovering_peers = 0;
   /// How far the plan's end lies outside the final box, largest entry [m or rad] (elastic box).
   double final_box_excess = 0.0;
+  /// How far the plan leaves the position bounds, largest [m] (elastic bounds near the edges).
+  double bound_excess = 0.0;
   double cost = 0.0;
   bool stopped_at_deadline = false;  ///< PlanningProblem::deadline passed
   /// What this solve leaves for warm-starting the next (valid when usable()).
