@@ -280,6 +280,8 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       number("controller.tube_violation_rate", &r.tube.violation_rate, 1e-3, 0.99,
              "bound on P(a plan's path leaves its tube)"),
       number("controller.tube_max", &r.tube.max_radius, 0.0, 10.0, "largest tube [m]"),
+      number("controller.tube_epsilon", &r.tube_epsilon, 0.0, 10.0,
+             "epsilon: second window (T, 2T] held against rho + epsilon [m]"),
       number("controller.cruise_speed", &r.cruise_speed, 1.0, 20.0, "[m/s]"),
       number("controller.horizon", &r.horizon, 0.1, 10.0, "goal look-ahead [s]"),
       vector("controller.tvlqr_q", &r.weights.q, "TVLQR state weights"),

@@ -33,6 +33,7 @@ void RecedingHorizonSettings::validate() const {
     fail("prediction_step must be in (0, control_period]");
   }
   if (!(tube_radius >= 0.0)) fail("tube_radius must be >= 0");
+  if (!(tube_epsilon >= 0.0)) fail("tube_epsilon must be >= 0");
   if (!(cruise_speed > 0.0)) fail("cruise_speed must be > 0");
   if (!(horizon > 0.0)) fail("horizon must be > 0");
   if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
@@ -66,9 +67,15 @@ RecedingHorizonController::RecedingHorizonController(const FlightModel& model, A
         t.min_radius = settings_.tube_radius;
         t.max_radius = std::max(t.max_radius, t.min_radius);
         return t;
+      }()),
+      tube_next_([&] {
+        OnlineTubeSettings t = settings_.tube;
+        t.min_radius = settings_.tube_radius + settings_.tube_epsilon;
+        t.max_radius = std::max(t.max_radius, settings_.tube_radius) + settings_.tube_epsilon;
+        return t;
       }()) {
   settings_.validate();
-  obstacles_.set_tubes(settings_.tube_radius, tube_.radius());
+  obstacles_.set_tubes(settings_.tube_radius, tube_radius());
   if (!reference_) throw std::invalid_argument("receding-horizon controller: no reference");
   const TrimResult trim = trim_level_flight(model_, settings_.cruise_speed);
   if (!trim.converged) {
@@ -305,11 +312,18 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     }
     if (answer_) {
       try {
+        std::optional<HermiteTrajectory> superseded;
+        if (current_law(t) == Law::kTrack) superseded = policy_.plan();
         policy_ = TvlqrPolicy::design(model_, *answer_, settings_.weights,
                                       settings_.control_period);
         policy_sequence_ = answer_sequence_;
         ++stats_.accepted;
         out.switched = true;
+        if (next_deviation_ >= 0.0) tube_next_.add(next_deviation_);
+        superseded_ = std::move(superseded);
+        next_deviation_ = superseded_ ? 0.0 : -1.0;
+        next_until_ = superseded_ ? std::min(t + settings_.replan_interval, superseded_->end_time())
+                                  : -1.0;
       } catch (const std::exception&) {
         ++stats_.failed;
         last_solve_usable_ = false;
@@ -339,7 +353,11 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     if (sample_deviation_ >= 0.0) tube_.add(sample_deviation_);
     sample_deviation_ = law == Law::kTrack ? 0.0 : -1.0;
     sample_until_ = t + settings_.replan_interval;
-    obstacles_.set_tubes(settings_.tube_radius, tube_.radius());
+    obstacles_.set_tubes(settings_.tube_radius, tube_radius());
+  }
+  if (next_deviation_ >= 0.0 && t <= next_until_ + kTimeEps) {
+    next_deviation_ = std::max(next_deviation_,
+                               (x.segment<3>(ix::kPx) - superseded_->state(t).segment<3>(ix::kPx)).norm());
   }
   if (law == Law::kTrack) {
     out.tracking = true;
@@ -380,12 +398,12 @@ std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& re
   answer_ = result.plan;
   last_solve_usable_ = true;
   answer_sequence_ = ++sequence_;
-  return result.plan.to_shared_plan(id_, answer_sequence_, now, tube_.radius());
+  return result.plan.to_shared_plan(id_, answer_sequence_, now, tube_radius());
 }
 
 std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double now) const {
   if (policy_.empty() || policy_sequence_ == 0 || policy_.end_time() <= now) return std::nullopt;
-  return policy_.plan().to_shared_plan(id_, policy_sequence_, now, tube_.radius());
+  return policy_.plan().to_shared_plan(id_, policy_sequence_, now, tube_radius());
 }
 
 std::optional<HermiteTrajectory> RecedingHorizonController::fallback_flight(double t_law,
@@ -416,7 +434,7 @@ std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double
   const std::optional<HermiteTrajectory> predicted =
       fallback_flight(now, last_update_time_, last_estimate_);
   if (!predicted) return std::nullopt;
-  return predicted->to_shared_plan(id_, ++sequence_, now, tube_.radius());
+  return predicted->to_shared_plan(id_, ++sequence_, now, tube_radius());
 }
 
 PlanRejection RecedingHorizonController::receive(const SharedPlan& plan) {

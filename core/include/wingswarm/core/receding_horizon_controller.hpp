@@ -45,6 +45,11 @@ struct RecedingHorizonSettings {
   /// The tube measured online from this plane's own tracking (its min_radius is tube_radius),
   /// published with each plan; peers keep the excess over rho as extra separation.
   OnlineTubeSettings tube;
+  /// The paper's epsilon: a plan's second window, (T, 2T] from its start, after the next plan took
+  /// over, is held against rho + epsilon (how far a peer still planning against the superseded
+  /// plan may find the plane). The published tube is the larger of the first window's radius and
+  /// the second's less epsilon. [m]
+  double tube_epsilon = 0.15;
   double cruise_speed = 4.0;        ///< trim speed of goals and fallback [m/s]
   double horizon = 1.0;             ///< goal look-ahead and initial guess of N h [s]
   TvlqrWeights weights = TvlqrWeights::reference();
@@ -155,8 +160,10 @@ class RecedingHorizonController {
   const TvlqrPolicy& policy() const { return policy_; }
   const TrajectoryObstacleMap& obstacles() const { return obstacles_; }
   /// The tube radius this plane promises now, measured (OnlineTube) [m].
-  double tube_radius() const { return tube_.radius(); }
+  double tube_radius() const { return std::max(tube_.radius(), tube_next_.radius() - settings_.tube_epsilon); }
   const OnlineTube& tube() const { return tube_; }
+  /// The second window's tube (against rho + epsilon) [m].
+  const OnlineTube& tube_next() const { return tube_next_; }
   const StateVector& actuators() const { return actuators_; }
   const StateVector& trim_state() const { return trim_x_; }
   const InputVector& trim_input() const { return trim_u_; }
@@ -211,6 +218,12 @@ class RecedingHorizonController {
   OnlineTube tube_;
   double sample_until_ = -1.0;    // the open sample's interval ends then [s]
   double sample_deviation_ = -1.0;  // its largest deviation so far; < 0: none open [m]
+  // The second window: the largest deviation from the plan superseded at the last switch, over
+  // the interval after it.
+  OnlineTube tube_next_;
+  std::optional<HermiteTrajectory> superseded_;
+  double next_until_ = -1.0;        // [s]
+  double next_deviation_ = -1.0;    // < 0: none open [m]
   StateVector last_estimate_ = StateVector::Zero();  // x of the last update()
   double last_update_time_ = -1.0;                    // [s]
 };
