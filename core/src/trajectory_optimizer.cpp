@@ -6,6 +6,7 @@
 #include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
 #include <fcl/geometry/shape/capsule.h>
 #include <fcl/geometry/shape/sphere.h>
+#include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
 
 #include <Eigen/Geometry>
@@ -14,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <optional>
+#include <set>
 #include <random>
 #include <cmath>
 #include <stdexcept>
@@ -239,9 +241,10 @@ PlannerSettings load_planner_settings(const std::string& path, const AircraftPar
 class TrajectoryNlp : public Ipopt::TNLP {
  public:
   TrajectoryNlp(const FlightModel& model, const ModelPattern& pattern, const PlannerSettings& s,
-                const PlanningProblem& p, const WarmStart* warm, Clock clock, double start_time)
+                const PlanningProblem& p, const WarmStart* warm, Clock clock, double start_time,
+                std::set<std::pair<int, AgentId>> forced = {})
       : model_(model), pattern_(pattern), s_(s), p_(p), warm_(warm), clock_(std::move(clock)),
-        start_time_(start_time) {
+        start_time_(start_time), forced_(std::move(forced)) {
     n_knots_ = s_.intervals + 1;
     h_index_ = kNz * n_knots_;
     slack_index_ = h_index_ + 1;
@@ -814,16 +817,31 @@ class TrajectoryNlp : public Ipopt::TNLP {
       for (int k = 0; k <= s_.intervals; ++k) pts.push_back(map.sample(peer, p_.t0 + h * k)->p_W);
       const double peer_radius =
           0.5 * s_.separation + map.margin(peer) + 0.5 * s_.acceleration_bound * h * h / 8.0;
+      // Time-aware: own segment k against the peer's over the same span (interpolated pairing,
+      // whose rows compare the same times); the window pairing compares every segment.
+      std::vector<bool> knot_near(static_cast<std::size_t>(n_knots_), false);
       bool near = false;
-      for (std::size_t i = 0; i + 1 < pts.size() && !near; ++i) {
+      for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
         auto obj = segment_object(pts[i], pts[i + 1], peer_radius);
-        struct Data { bool hit = false; } data;
-        own_manager->collide(obj.get(), &data, [](fcl::CollisionObjectd*, fcl::CollisionObjectd*,
-                                                  void* cdata) {
-          static_cast<Data*>(cdata)->hit = true;
-          return true;  // stop at the first overlap
-        });
-        near = data.hit;
+        bool hit = false;
+        if (interpolated()) {
+          fcl::CollisionRequestd request;
+          fcl::CollisionResultd result;
+          hit = fcl::collide(own_objects[i].get(), obj.get(), request, result) > 0;
+        } else {
+          struct Data { bool hit = false; } data;
+          own_manager->collide(obj.get(), &data, [](fcl::CollisionObjectd*, fcl::CollisionObjectd*,
+                                                    void* cdata) {
+            static_cast<Data*>(cdata)->hit = true;
+            return true;  // stop at the first overlap
+          });
+          hit = data.hit;
+        }
+        if (hit) knot_near[i] = knot_near[i + 1] = true;
+        near = near || hit;
+      }
+      for (int k = 0; k < n_knots_; ++k) {
+        if (forced_.count({k, peer}) != 0) knot_near[static_cast<std::size_t>(k)] = near = true;
       }
       if (!near) continue;
       peers_.push_back(peer);
@@ -832,6 +850,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
         const std::optional<Recovery> rec = recovery_for(peer);
         if (rec) recovery_[peer] = *rec;
         for (int k = 0; k <= s_.intervals; ++k) {
+          if (!knot_near[static_cast<std::size_t>(k)]) continue;
           CollisionRow row{k, peer, -1, {}};
           if (rec) {
             if (k == 0) continue;  // the start box decides knot 0
@@ -1241,6 +1260,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
   std::vector<CollisionRow> rows_;
   std::vector<AgentId> peers_;
   int peers_total_ = 0;
+  std::set<std::pair<int, AgentId>> forced_;  // (knot, peer) rows kept whatever the broad phase says
   std::map<AgentId, double> peer_speed_;
   std::map<AgentId, Recovery> recovery_;
   std::vector<int> hess_rows_, hess_cols_;
@@ -1266,6 +1286,30 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
  public:
   int peers_total() const { return peers_total_; }
+
+  /// The hard safety check of the time-aware broad phase: the (knot, peer) pairs without a row
+  /// whose knot, at solution z, is closer to the peer's plan than the row would require (the
+  /// inflated separation at z's h). Interpolated pairing only (the window pairing's broad phase
+  /// is not time-aware).
+  std::set<std::pair<int, AgentId>> unrowed_violations(const Eigen::VectorXd& z) {
+    std::set<std::pair<int, AgentId>> out;
+    if (!interpolated() || p_.obstacles == nullptr || s_.separation <= 0.0) return out;
+    std::set<std::pair<int, AgentId>> rowed;
+    for (const CollisionRow& r : rows_) rowed.insert({r.knot, r.peer});
+    const double h = z(h_index_);
+    for (AgentId peer : p_.obstacles->peers()) {
+      if (peer_speed_.count(peer) == 0) peer_speed_[peer] = p_.obstacles->max_speed(peer);
+      double d2, dd2, ddd2;
+      inflated_separation(peer, h, &d2, &dd2, &ddd2);
+      for (int k = 1; k < n_knots_; ++k) {
+        if (rowed.count({k, peer}) != 0) continue;
+        const Eigen::Vector3d p = z.segment<3>(kNz * k + ix::kPx);
+        const Eigen::Vector3d q = p_.obstacles->sample(peer, p_.t0 + h * k)->p_W;
+        if ((p - q).squaredNorm() < d2 - 1e-9) out.insert({k, peer});
+      }
+    }
+    return out;
+  }
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -1433,26 +1477,38 @@ PlanResult TrajectoryOptimizer::solve(const PlanningProblem& problem) {
     o.SetNumericValue("mu_init", 0.1);
   }
 
-  Ipopt::SmartPtr<TrajectoryNlp> nlp =
-      new TrajectoryNlp(model_, impl_->pattern, settings_, problem, warm ? problem.warm_start : nullptr, clock_,
-                        t_start);
+  // Solved once with the rows the time-aware broad phase keeps; if the solution comes closer to
+  // a peer at a knot without a row than that row would allow (the solution moved further from
+  // its guess than the broad phase's slack, or h moved the knots' times), solved again with those
+  // rows kept, at most twice more.
+  Ipopt::SmartPtr<TrajectoryNlp> nlp;
+  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+  std::set<std::pair<int, AgentId>> forced;
+  for (int pass = 0; pass < 3; ++pass) {
+    nlp = new TrajectoryNlp(model_, impl_->pattern, settings_, problem,
+                            warm ? problem.warm_start : nullptr, clock_, t_start, forced);
+    try {
+      status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
+    } catch (const std::exception& e) {
+      result.status = SolveStatus::kFailed;
+      result.message = std::string("Ipopt threw: ") + e.what();
+      return result;
+    }
+    if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = impl_->app->Statistics(); IsValid(stats)) {
+      result.iterations += stats->IterationCount();
+      result.solve_time += stats->TotalCPUTime();
+    }
+    const bool converged = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+    if (!converged || nlp->solution().size() == 0) break;
+    const std::set<std::pair<int, AgentId>> missed = nlp->unrowed_violations(nlp->solution());
+    if (missed.empty()) break;
+    ++result.broad_phase_misses;
+    forced.insert(missed.begin(), missed.end());
+  }
   result.collision_constraints = nlp->collision_rows();
   result.peers_considered = nlp->peers_considered();
   result.peers_total = nlp->peers_total();
   result.recovering_peers = nlp->recovering_peers();
-
-  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
-  try {
-    status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
-  } catch (const std::exception& e) {
-    result.status = SolveStatus::kFailed;
-    result.message = std::string("Ipopt threw: ") + e.what();
-    return result;
-  }
-  if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = impl_->app->Statistics(); IsValid(stats)) {
-    result.iterations = stats->IterationCount();
-    result.solve_time = stats->TotalCPUTime();
-  }
   if (clock_) result.solve_time = clock_() - t_start;
 
   switch (status) {

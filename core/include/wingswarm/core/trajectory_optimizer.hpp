@@ -21,7 +21,9 @@
 //    (times from the initial guess, fixed during the solve); an infinite window is the paper's
 //    every-pair form, which treats the peer's whole path as a static obstacle.
 // A broad phase (FCL, capsules around the swept segments of the initial guess and of each peer's
-// plan) drops peers that cannot come within reach of this solve.
+// plan) drops peers that cannot come within reach of this solve. With the interpolated pairing it is
+// time-aware: own segment k against the peer's over the same span, and only the knots of segments
+// that meet get rows; a solution closer to a peer at a knot without a row is solved again with it.
 
 #include <Eigen/Core>
 
@@ -187,6 +189,9 @@ struct PlanResult {
   double min_clearance_margin = std::numeric_limits<double>::infinity();
   int collision_constraints = 0;
   int peers_considered = 0;       ///< peers kept by the broad phase
+  /// Solves run again because the solution came too close to a peer at a knot the time-aware
+  /// broad phase had left without a row (0-2).
+  int broad_phase_misses = 0;
   int peers_total = 0;
   /// Peers that were inside the separation at the start, whose rows asked for a growing gap
   /// (PlannerSettings::separation_recovery_rate).
