@@ -6,11 +6,13 @@ add_library(wingswarm_analysis STATIC
   src/run_folder_reader.cpp
   src/run_analysis.cpp
   src/json_writer.cpp
+  src/chain_latency.cpp
   src/child_process.cpp
   src/report_writer.cpp
   src/paper_study.cpp
   src/swarm_launcher.cpp
   src/slurm_study.cpp
+  src/surface_steps.cpp
   src/netlab.cpp
   src/network_sweep.cpp
   src/topic_tool.cpp)
@@ -18,15 +20,16 @@ add_library(wingswarm::analysis ALIAS wingswarm_analysis)
 target_include_directories(wingswarm_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wingswarm_analysis
   PUBLIC wingswarm::core wingswarm::sim_world
-  PRIVATE wingswarm::dds wingswarm::warnings)
+  PRIVATE wingswarm::dds wingswarm::rc wingswarm::warnings)
 # The renderer is found in the source tree (env WINGSWARM_REPORT_SCRIPT overrides).
 target_compile_definitions(wingswarm_analysis PRIVATE
-  WINGSWARM_ANALYSIS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  WINGSWARM_ANALYSIS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  WINGSWARM_LAB_SIM_DIR="${PROJECT_SOURCE_DIR}/config/lab-sim")
 
 add_executable(wingswarm main.cpp)
 target_link_libraries(wingswarm PRIVATE wingswarm::analysis CLI11::CLI11 wingswarm::warnings)
 # `wingswarm fly` starts these from the build tree (and `wingswarm view` runs wingswarm-view).
-add_dependencies(wingswarm wingswarm-agent wingswarm-world wingswarm-view)
+add_dependencies(wingswarm wingswarm-agent wingswarm-world wingswarm-view wingswarm-mocap rc_gateway)
 
 wingswarm_add_gtest(NAME analysis_csv_table_test LABEL unit
   SOURCES tests/csv_table_test.cpp LIBS wingswarm::analysis)

@@ -9,6 +9,10 @@
 //   wingswarm netsweep --out DIR [--losses 0,0.1,0.3,0.5] [--traffic plan,state] [--seeds 1-3]
 //                                             the network lab over a grid of injected loss
 //   wingswarm fly ... --view [PORT]           the same, with the live view on localhost:PORT (8080)
+//   wingswarm fly ... --io lab [--lab DIR] [--steps]   the world as the lab: every real process
+//                                             (mocap gateway, agents, rc_gateways; docs/lab-sim.md)
+//   wingswarm steps --id N --config FILE [--domain D] [--profile P] [--amplitude A] [--out CSV]
+//                                             a single-surface test of plane N as its commands
 //   wingswarm view [RUN_DIR] [...]            wingswarm-view: the live swarm or a run's replay
 //   wingswarm merge RUN                       merges a flight flown by hand (agents in RUN/agents/N)
 //   wingswarm config [--scenario ...] [--set KEY=VALUE] [--out FILE]   a scenario file
@@ -41,6 +45,7 @@
 #include "paper_study.hpp"
 #include "slurm_study.hpp"
 #include "child_process.hpp"
+#include "surface_steps.hpp"
 #include "swarm_launcher.hpp"
 #include "topic_tool.hpp"
 #include "report_writer.hpp"
@@ -275,6 +280,41 @@ int main(int argc, char** argv) {
       ->default_str("8080")
       ->check(CLI::Range(1, 65535));
 
+  fly->add_option("--io", fo.io,
+                  "dds (the world publishes state, obeys commands) or lab (the world is the lab: "
+                  "NatNet and MSP on ptys, with wingswarm-mocap and an rc_gateway per plane)")
+      ->check(CLI::IsMember({"dds", "lab"}))
+      ->capture_default_str();
+  fly->add_option("--lab", fo.lab_dir,
+                  "--io lab: the lab folder (lab.yaml, mocap.yaml, rc_gateway_N.yaml; default "
+                  "config/lab-sim)")
+      ->check(CLI::ExistingDirectory);
+  fly->add_flag("--steps", fo.surface_steps,
+                "--io lab, 1 plane: `wingswarm steps` commands it instead of its agent (the "
+                "single-surface axis and sign check)");
+  fly->add_option("--world-arg", fo.world_args,
+                  "one more argument of wingswarm-world (e.g. --natnet-pause=8,0.5); repeatable")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+
+  // steps: a single-surface test of one plane, published as its commands.
+  CLI::App* steps = app.add_subcommand(
+      "steps", "a single-surface test: one plane's commands, trim then aileron, elevator and "
+               "rudder steps (in place of its agent)");
+  analysis::SurfaceStepOptions so_steps;
+  steps->add_option("--id", so_steps.plane, "the plane")->check(CLI::Range(1, 1000));
+  steps->add_option("--config", so_steps.config_file, "the swarm's scenario file (aircraft, "
+                    "cruise speed)")->required()->check(CLI::ExistingFile);
+  steps->add_option("--domain", so_steps.domain, "DDS domain")->check(CLI::Range(0, 232));
+  steps->add_option("--profile", so_steps.profile, "DDS participant profile")->capture_default_str();
+  steps->add_option("--epoch", so_steps.epoch, "swarm time = system clock - epoch [s]");
+  steps->add_option("--out", so_steps.out_csv, "CSV of every command sent");
+  steps->add_option("--amplitude", so_steps.steps.amplitude, "each step on top of trim [rad]")
+      ->capture_default_str();
+  steps->add_option("--hold", so_steps.steps.hold, "each step's length [s]")->capture_default_str();
+  steps->add_option("--rest", so_steps.steps.rest, "trim after each step [s]")->capture_default_str();
+  steps->add_option("--settle", so_steps.steps.settle, "trim before the first step [s]")
+      ->capture_default_str();
+
   // view: wingswarm-view (built beside this program), with every argument passed on.
   CLI::App* view = app.add_subcommand(
       "view", "the swarm in the browser: live over DDS, or RUN_DIR replayed (wingswarm-view)");
@@ -494,6 +534,13 @@ int main(int argc, char** argv) {
       std::printf("%s\nsweep: %s/sweep.csv, %s/sweep.md\n", table.c_str(), sw.out_dir.c_str(),
                   sw.out_dir.c_str());
       return g_stop.load() ? 130 : 0;
+    }
+    if (steps->parsed()) {
+      struct sigaction sa {};
+      sa.sa_handler = on_signal;
+      sigaction(SIGINT, &sa, nullptr);
+      sigaction(SIGTERM, &sa, nullptr);
+      return analysis::run_surface_steps(so_steps, stdout, g_stop);
     }
     if (fly->parsed()) {
       fo.config_file = fly_flags.config_file;

@@ -9,9 +9,10 @@ target_link_libraries(wingswarm_sim_world PUBLIC wingswarm::core wingswarm::plan
   PRIVATE wingswarm::dds Threads::Threads wingswarm::warnings)
 
 add_executable(wingswarm-sim main.cpp)
-add_library(wingswarm_world_node STATIC src/world_node.cpp)
+# The world as a process: over DDS, or at the lab's interfaces (NatNet server, relays on ptys).
+add_library(wingswarm_world_node STATIC src/world_node.cpp src/lab_io.cpp)
 target_link_libraries(wingswarm_world_node PUBLIC wingswarm::sim_world wingswarm::dds
-  PRIVATE Threads::Threads wingswarm::warnings)
+  wingswarm::mocap_gateway wingswarm::rc PRIVATE Threads::Threads util wingswarm::warnings)
 add_executable(wingswarm-world world_main.cpp)
 target_link_libraries(wingswarm-world PRIVATE wingswarm_world_node CLI11::CLI11 wingswarm::warnings)
 target_link_libraries(wingswarm-sim PRIVATE wingswarm::sim_world CLI11::CLI11 wingswarm::warnings)

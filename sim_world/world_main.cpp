@@ -1,6 +1,8 @@
 // wingswarm-world: the simulated world of a swarm as its own process over DDS (DESIGN.md,
 // sim_world): planes' truth, state at the mocap rate, commands consumed as the RC gateway would.
 //   wingswarm-world --config FILE [--domain D] [--profile NAME] [--clock real|lockstep] [--out DIR]
+//   wingswarm-world --config FILE --io lab --lab config/lab-sim/lab.yaml --out DIR ...
+//     the world as the lab: NatNet server and a PPM relay per plane on a pty (docs/lab-sim.md)
 // Ctrl-C or SIGTERM ends it cleanly, keeping the run folder written so far.
 
 #include <CLI/CLI.hpp>
@@ -49,8 +51,69 @@ int main(int argc, char** argv) {
                  "PLANE,START,SECONDS: no state of that plane published for SECONDS from START "
                  "(a body hidden from the cameras; repeatable)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  std::string io = "dds";
+  app.add_option("--io", io, "dds (state and command over DDS) or lab (NatNet and MSP on ptys)")
+      ->check(CLI::IsMember({"dds", "lab"}));
+  app.add_option("--lab", o.lab_file, "--io lab: the lab file (config/lab-sim/lab.yaml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--pty-dir", o.pty_dir, "--io lab: link plane N's pty at DIR/planeN (default OUT/ptys)");
+  app.add_option("--launch-hold", o.launch_hold,
+                 "--io lab: a plane flies its throw until its relay arms, at most this long [s] "
+                 "(default: the lab file's launch_hold)")->check(CLI::Range(0.0, 60.0));
+  bool no_wait = false;
+  app.add_flag("--no-wait", no_wait, "fly at once, without waiting for agents' status");
+  std::vector<std::string> pauses, restarts, closes;
+  app.add_option("--natnet-pause", pauses,
+                 "START,SECONDS: --io lab: no NatNet frame sent for SECONDS from START (repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option("--natnet-restart", restarts,
+                 "AT: --io lab: Motive restarts at AT, frame counter and clock from zero (repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option("--close-pty", closes,
+                 "PLANE,AT: --io lab: that plane's serial line dies at AT (repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   wingswarm::dds::add_security_options(app, &o.security, "sim_world");
   CLI11_PARSE(app, argc, argv);
+  o.io = io == "lab" ? wingswarm::sim::WorldIo::kLab : wingswarm::sim::WorldIo::kDds;
+  o.wait_for_agents = !no_wait;
+  const bool lab_only = !pauses.empty() || !restarts.empty() || !closes.empty();
+  if (lab_only && o.io != wingswarm::sim::WorldIo::kLab) {
+    std::fprintf(stderr, "wingswarm-world: --natnet-pause, --natnet-restart and --close-pty are "
+                 "faults of the lab: they need --io lab\n");
+    return 2;
+  }
+  for (const std::string& p : pauses) {
+    wingswarm::sim::WorldOptions::Pause x;
+    char tail = 0;
+    if (std::sscanf(p.c_str(), "%lf,%lf%c", &x.start, &x.duration, &tail) != 2 ||
+        !(x.start >= 0.0) || !(x.duration > 0.0)) {
+      std::fprintf(stderr, "wingswarm-world: --natnet-pause wants START,SECONDS (start >= 0, "
+                   "seconds > 0), not '%s'\n", p.c_str());
+      return 2;
+    }
+    o.natnet_pauses.push_back(x);
+  }
+  for (const std::string& r : restarts) {
+    double at = -1.0;
+    char tail = 0;
+    if (std::sscanf(r.c_str(), "%lf%c", &at, &tail) != 1 || !(at >= 0.0)) {
+      std::fprintf(stderr, "wingswarm-world: --natnet-restart wants AT >= 0 [s], not '%s'\n",
+                   r.c_str());
+      return 2;
+    }
+    o.natnet_restarts.push_back(at);
+  }
+  for (const std::string& c : closes) {
+    wingswarm::sim::WorldOptions::LineCut x;
+    char tail = 0;
+    if (std::sscanf(c.c_str(), "%d,%lf%c", &x.plane, &x.at, &tail) != 2 || x.plane < 1 ||
+        !(x.at >= 0.0)) {
+      std::fprintf(stderr, "wingswarm-world: --close-pty wants PLANE,AT (plane >= 1, at >= 0), "
+                   "not '%s'\n", c.c_str());
+      return 2;
+    }
+    o.pty_closes.push_back(x);
+  }
   for (const std::string& d : dropouts) {
     wingswarm::sim::WorldOptions::Dropout x;
     char tail = 0;

@@ -61,3 +61,18 @@ add_test(NAME tests_docker_flight_test
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/network/docker_flight_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(tests_docker_flight_test PROPERTIES
   LABELS network TIMEOUT 1200 RUN_SERIAL TRUE)
+
+# The simulated lab: every real process of a flight (wingswarm-world --io lab, wingswarm-mocap,
+# agents, rc_gateways) over NatNet, MSP on ptys and DDS.
+wingswarm_add_gtest(NAME tests_lab_flight_test LABEL network TIMEOUT 600
+  SOURCES network/lab_flight_test.cpp LIBS wingswarm::analysis wingswarm::sim_world)
+if(TARGET tests_lab_flight_test)
+  add_dependencies(tests_lab_flight_test wingswarm wingswarm-agent wingswarm-world wingswarm-mocap
+                   rc_gateway)
+  target_compile_definitions(tests_lab_flight_test PRIVATE
+    WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
+    WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
+    WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
+    WINGSWARM_MOCAP="$<TARGET_FILE:wingswarm-mocap>"
+    WINGSWARM_RC_GATEWAY="$<TARGET_FILE:rc_gateway>")
+endif()

@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "chain_latency.hpp"
 #include "child_process.hpp"
 #include "netlab.hpp"
 #include "wingswarm/agent/agent_log.hpp"
@@ -35,6 +36,7 @@ double seconds_since(SteadyClock::time_point t0) {
 }
 
 struct Child {
+  enum class Kind { kWorld, kAgent, kMocap, kRcGateway, kSteps };
   std::string name;
   std::vector<std::string> argv;
   std::string log;
@@ -45,6 +47,8 @@ struct Child {
   double cpu = 0.0;          // user + system [s]
   bool killed = false;       // by a fault drill
   double stop_seconds = -1;  // from our SIGTERM to its exit [s]; < 0: not stopped by us
+  Kind kind = Kind::kAgent;
+  bool after_lab_ready = false;  // starts once the world has linked the ptys
 };
 
 // Reaps c if it has ended (without waiting), with its exit code and CPU time; true if it has.
@@ -124,14 +128,7 @@ void write_table(const fs::path& path, const std::string& header,
   }
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double at = p * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(at));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (at - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
+double percentile(std::vector<double> v, double p) { return quantile(std::move(v), p); }
 
 // A column of a merged table by its header name.
 int column(const std::string& header, const std::string& name) {
@@ -390,6 +387,18 @@ std::string merge_distributed_run(const std::string& out_dir) {
                   100.0 * peer_loss_min, 100.0 * peer_loss_max, 100.0 * plan_loss_max);
     o << line;
   }
+  // A lab flight: the chain's latency, pose true to the command it caused at the relay.
+  ChainLatency chain;
+  const bool lab_run = fs::is_regular_file(out / "relay.csv");
+  if (lab_run) {
+    chain = measure_chain_latency(out.string());
+    std::snprintf(line, sizeof line,
+                  "  chain latency, pose true to its command at the relay, ms: median %.1f, p99 "
+                  "%.1f, max %.1f (%zu commands traced of %zu that changed the pulses)\n",
+                  1e3 * chain.median, 1e3 * chain.p99, 1e3 * chain.max, chain.samples.size(),
+                  chain.changes);
+    o << line;
+  }
   std::snprintf(line, sizeof line, "  wall time %.1f s, real-time factor %.2f\n", wall,
                 wall > 0.0 ? duration / wall : 0.0);
   o << line;
@@ -417,6 +426,12 @@ std::string merge_distributed_run(const std::string& out_dir) {
     << "\nnetwork_plan_dropped: " << (net_seen > 0.0 ? net_dropped / net_seen : 0.0)
     << "\nnetwork_state_datagrams: " << state_seen
     << "\nnetwork_state_dropped: " << (state_seen > 0.0 ? state_dropped / state_seen : 0.0) << "\n";
+  if (lab_run) {
+    y << "chain_latency_median: " << chain.median << "\nchain_latency_p99: " << chain.p99
+      << "\nchain_latency_max: " << chain.max << "\nchain_latency_samples: " << chain.samples.size()
+      << "\nchain_latency_candidates: " << chain.changes
+      << "\nchain_latency_unmatched: " << chain.unmatched << "\n";
+  }
   std::ofstream(out / "summary.yaml") << y.str();
   return o.str();
 }
@@ -437,8 +452,39 @@ std::string scenario_file_text(const std::string& config_file, const std::vector
   return agent::to_yaml(scenario_config(config_file, sets));
 }
 
+std::string default_lab_dir() { return WINGSWARM_LAB_SIM_DIR; }
+
 FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& stop) {
   agent::SwarmConfig config = scenario_config(options.config_file, options.sets);
+  if (options.io != "dds" && options.io != "lab") {
+    throw std::invalid_argument("--io must be dds or lab, not " + options.io);
+  }
+  const bool lab_io = options.io == "lab";
+  if (lab_io && (options.clock != "real" || options.hosts != "local" ||
+                 !options.secure_dir.empty())) {
+    throw std::invalid_argument("--io lab flies in real time on this host, without --secure (the "
+                                "gateways' own DDS settings): not with --clock lockstep, --hosts "
+                                "netns or --secure");
+  }
+  if (options.surface_steps && (!lab_io || config.scenario.planes != 1)) {
+    throw std::invalid_argument("the surface steps fly one plane through the lab: --io lab "
+                                "--planes 1");
+  }
+  const fs::path lab_dir = options.lab_dir.empty() ? fs::path(default_lab_dir())
+                                                   : fs::absolute(options.lab_dir);
+  if (lab_io) {
+    std::vector<std::string> files = {"lab.yaml", "mocap.yaml"};
+    for (int i = 1; i <= config.scenario.planes; ++i) {
+      files.push_back("rc_gateway_" + std::to_string(i) + ".yaml");
+    }
+    for (const std::string& f : files) {
+      if (!fs::is_regular_file(lab_dir / f)) {
+        throw std::invalid_argument("--lab " + lab_dir.string() + ": no " + f + " (a lab folder "
+                                    "holds lab.yaml, mocap.yaml and rc_gateway_N.yaml for each of "
+                                    "the " + std::to_string(config.scenario.planes) + " planes)");
+      }
+    }
+  }
   if (options.clock != "real" && options.clock != "lockstep") {
     throw std::invalid_argument("--clock must be real or lockstep, not " + options.clock);
   }
@@ -450,8 +496,12 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
     throw std::invalid_argument("network.loss_* and network.cut_agent need a network to act on: "
                                 "fly with --hosts netns");
   }
-  const std::string profile =
-      !options.profile.empty() ? options.profile : in_lab ? "wingswarm.udp" : "wingswarm.loopback";
+  // The lab's gateways use Fast DDS's builtin transports (their config files' dds: sections): the
+  // agents and the world use the same.
+  const std::string profile = !options.profile.empty() ? options.profile
+                              : in_lab                 ? "wingswarm.udp"
+                              : lab_io                 ? "wingswarm.default"
+                                                       : "wingswarm.loopback";
   if (in_lab && profile == "wingswarm.loopback") {
     throw std::invalid_argument("the loopback profile cannot reach other hosts: use wingswarm.udp "
                                 "with --hosts netns");
@@ -470,7 +520,19 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   const std::string world_exe = options.world_exe.empty()
                                     ? (build / "sim_world" / "wingswarm-world").string()
                                     : options.world_exe;
-  for (const std::string& exe : {agent_exe, world_exe}) {
+  const std::string mocap_exe = options.mocap_exe.empty()
+                                    ? (build / "mocap_gateway" / "wingswarm-mocap").string()
+                                    : options.mocap_exe;
+  const std::string rc_exe = options.rc_gateway_exe.empty()
+                                 ? (build / "rc_gateway" / "rc_gateway").string()
+                                 : options.rc_gateway_exe;
+  const std::string tool_exe = options.tool_exe.empty() ? own_executable() : options.tool_exe;
+  std::vector<std::string> exes = {agent_exe, world_exe};
+  if (lab_io) {
+    exes.push_back(mocap_exe);
+    exes.push_back(rc_exe);
+  }
+  for (const std::string& exe : exes) {
     if (access(exe.c_str(), X_OK) != 0) throw std::runtime_error("cannot run " + exe);
   }
   const double epoch = std::floor(std::chrono::duration<double>(
@@ -511,13 +573,53 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   }
   std::vector<Child> children;
   Child world{"world", {world_exe}, (out / "world.log").string(), options.world_delay};
+  world.kind = Child::Kind::kWorld;
   for (const auto& a : common) world.argv.push_back(a);
   world.argv.push_back("--out");
   world.argv.push_back(out.string());
+  if (lab_io) {
+    for (const std::string& a : {std::string("--io"), std::string("lab"), std::string("--lab"),
+                                 (lab_dir / "lab.yaml").string()}) {
+      world.argv.push_back(a);
+    }
+    if (options.surface_steps) {
+      // No agent: fly at once, and the throw lasts until the steps' commands have armed the link.
+      for (const char* a : {"--no-wait", "--launch-hold", "6"}) world.argv.push_back(a);
+    }
+  }
   for (const auto& a : options.world_args) world.argv.push_back(a);
   world.argv = host_args(0, world.argv);
   children.push_back(world);
-  for (int i = 1; i <= config.scenario.planes; ++i) {
+  if (lab_io) {
+    Child mocap{"mocap", {mocap_exe, "--config", (lab_dir / "mocap.yaml").string(), "--domain",
+                          std::to_string(options.domain), "--stats-interval", "5"},
+                (out / "mocap.log").string()};
+    mocap.kind = Child::Kind::kMocap;
+    children.push_back(mocap);
+    for (int i = 1; i <= config.scenario.planes; ++i) {
+      const std::string n = std::to_string(i);
+      Child rc{"rc_gateway " + n,
+               {rc_exe, "--config", (lab_dir / ("rc_gateway_" + n + ".yaml")).string(), "--port",
+                (out / "ptys" / ("plane" + n)).string(), "--domain",
+                std::to_string(options.domain), "--stats-interval", "5"},
+               (out / ("rc_gateway_" + n + ".log")).string()};
+      rc.kind = Child::Kind::kRcGateway;
+      rc.after_lab_ready = true;
+      children.push_back(rc);
+    }
+  }
+  if (options.surface_steps) {
+    Child steps{"steps", {tool_exe, "steps", "--id", "1", "--domain",
+                          std::to_string(options.domain), "--profile", profile, "--epoch",
+                          std::to_string(static_cast<long long>(epoch)), "--config", config_path,
+                          "--out", (out / "steps.csv").string()},
+                (out / "steps.log").string()};
+    for (const auto& a : options.steps_args) steps.argv.push_back(a);
+    steps.kind = Child::Kind::kSteps;
+    steps.after_lab_ready = true;
+    children.push_back(steps);
+  }
+  for (int i = 1; i <= config.scenario.planes && !options.surface_steps; ++i) {
     const fs::path dir = out / "agents" / std::to_string(i);
     fs::create_directories(dir);
     Child a{"agent " + std::to_string(i), {agent_exe, "--id", std::to_string(i)},
@@ -573,6 +675,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
 
   const auto t0 = SteadyClock::now();
   bool stopping = false;
+  bool lab_ready = false;  // the world said its ptys are linked
   double stop_sent = -1.0;
   double flying_at = -1.0;               // when the world said it flies [s after the launch]
   double cut_down = -1.0, cut_up = -1.0;  // swarm times of the link cut
@@ -584,15 +687,22 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
                        [](const Child& c) { return c.pid > 0 && !c.done; });
   };
   const auto pending = [&] {
-    return std::any_of(children.begin(), children.end(), [](const Child& c) { return c.pid < 0; });
+    return std::any_of(children.begin(), children.end(),
+                       [&](const Child& c) { return c.pid < 0 && !children.front().done; });
   };
   while (alive() || (!stopping && pending())) {
     const double now = seconds_since(t0);
     for (Child& c : children) {
-      if (!stopping && c.pid < 0 && now >= c.start_after) c.pid = spawn_process(c.argv, c.log);
+      if (!stopping && c.pid < 0 && now >= c.start_after && (lab_ready || !c.after_lab_ready)) {
+        c.pid = spawn_process(c.argv, c.log);
+      }
     }
     for (const auto& [id, at] : options.kill_agents) {
-      Child& c = children.at(static_cast<std::size_t>(id));
+      const auto it = std::find_if(children.begin(), children.end(), [id = id](const Child& x) {
+        return x.kind == Child::Kind::kAgent && x.name == "agent " + std::to_string(id);
+      });
+      if (it == children.end()) continue;
+      Child& c = *it;
       if (c.pid > 0 && !c.done && now >= at && !c.killed) {
         kill(c.pid, SIGKILL);
         c.killed = true;
@@ -634,6 +744,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
         const auto at = l.find("t = ");
         if (at != std::string::npos) progress = l.substr(at);
         if (flying_at < 0.0 && l.find("flying") != std::string::npos) flying_at = now;
+        if (l.find("wingswarm-world: lab:") != std::string::npos) lab_ready = true;
       }
     }
     if (lab && config.network.cut_agent > 0 && flying_at >= 0.0 && !stopping) {
@@ -676,9 +787,19 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   summary.world_exit = children.front().exit_code;
   std::ostringstream cpu;
   cpu << "  CPU per process [s]: world " << number(children.front().cpu);
+  bool first_agent = true;
   for (std::size_t i = 1; i < children.size(); ++i) {
+    if (children[i].kind != Child::Kind::kAgent) continue;
     summary.agent_exits.push_back(children[i].exit_code);
-    cpu << (i == 1 ? "; agents " : ", ") << number(children[i].cpu);
+    cpu << (first_agent ? "; agents " : ", ") << number(children[i].cpu);
+    first_agent = false;
+  }
+  for (std::size_t i = 1; i < children.size(); ++i) {
+    if (children[i].kind == Child::Kind::kAgent) continue;
+    cpu << "; " << children[i].name << " " << number(children[i].cpu);
+    if (children[i].kind == Child::Kind::kRcGateway) {
+      summary.gateway_exits.push_back(children[i].exit_code);
+    }
   }
   if (view.pid > 0) cpu << "; view " << number(view.cpu);
   cpu << "\n";
@@ -688,8 +809,10 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
       f << name << ": {exit: " << c.exit_code << ", cpu: " << c.cpu
         << ", stop_seconds: " << c.stop_seconds << "}\n";
     };
-    for (std::size_t i = 0; i < children.size(); ++i) {
-      entry(i == 0 ? std::string("world") : "agent_" + std::to_string(i), children[i]);
+    for (const Child& c : children) {
+      std::string name = c.name;
+      std::replace(name.begin(), name.end(), ' ', '_');
+      entry(name, c);
     }
     if (view.pid > 0) entry("viewer", view);
   }

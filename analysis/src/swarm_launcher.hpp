@@ -6,6 +6,12 @@
 // simulator's format, and prints the summary: collisions, distances, tracking, solve-time
 // percentiles, deadline misses, plans received and plan latency; in a network lab also what the
 // network dropped and what each agent measured of its peers' plans (network.yaml).
+//
+// --io lab: the exact processes of a real flight, with the world as the lab (docs/lab-sim.md):
+// wingswarm-world --io lab (Motive over NatNet, a PPM relay per plane on a pty), one
+// wingswarm-mocap, and per plane one wingswarm-agent and one rc_gateway, all from a lab folder's
+// config files (config/lab-sim/). Each rc_gateway is started once the world has linked the ptys,
+// with --port OUT/ptys/planeN. The summary adds the chain's latency (chain_latency.hpp).
 
 #include <atomic>
 #include <string>
@@ -31,6 +37,17 @@ struct FlyOptions {
   /// DDS Security folder (scripts/swarm_pki.sh) for the world and every agent; empty: off.
   std::string secure_dir;
   std::string agent_exe, world_exe;  ///< empty: beside this program (build tree)
+  /// "dds": the world publishes state and obeys commands over DDS; "lab": the world is the lab,
+  /// and the mocap gateway and an rc_gateway per plane fly too.
+  std::string io = "dds";
+  /// lab: the folder of lab.yaml, mocap.yaml and rc_gateway_N.yaml; empty: config/lab-sim.
+  std::string lab_dir;
+  std::string mocap_exe, rc_gateway_exe;  ///< empty: the build tree's
+  /// lab: the command source is `wingswarm steps` for plane 1 instead of the agents (the axis and
+  /// sign check), with these arguments (e.g. --amplitude 0.2); the world does not wait.
+  bool surface_steps = false;
+  std::vector<std::string> steps_args;
+  std::string tool_exe;  ///< `wingswarm` for the steps; empty: this program
   bool progress = true;            ///< a progress line on the terminal
   double stop_timeout = 2.0;       ///< a process not gone this long after SIGTERM is killed [s]
   /// Per agent id (1-based), extra seconds before it starts (start-order tests); may be empty.
@@ -49,6 +66,7 @@ struct FlyOptions {
 struct FlySummary {
   int world_exit = -1;
   std::vector<int> agent_exits;    ///< per agent
+  std::vector<int> gateway_exits;  ///< lab: per rc_gateway
   std::string text;                ///< the printed summary
 };
 
@@ -63,5 +81,8 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
 /// Merges the agents' tables (OUT/agents/N/*.csv) into OUT's, sorted by time, with the tracking
 /// error of each command against the truth; writes OUT/summary.yaml; returns the summary text.
 std::string merge_distributed_run(const std::string& out_dir);
+
+/// The shipped lab folder of the source tree (config/lab-sim).
+std::string default_lab_dir();
 
 }  // namespace wingswarm::analysis

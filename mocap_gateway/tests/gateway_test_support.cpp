@@ -223,15 +223,13 @@ void NatNetTestServer::handle_commands() {
     if (id == natnet::MessageId::kEchoRequest && options_.answer_echo &&
         packet.payload.size() == natnet::kEchoRequestBytes) {
       ++echoes_;
-      LittleEndianWriter w;
-      w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::MessageId::kEchoResponse));
-      w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::kEchoResponseBytes));
       std::uint64_t request = 0;
       std::memcpy(&request, packet.payload.data(), 8);
-      w.put(request);
-      w.put(server_ticks(
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_steady_).count()));
-      command_->send_to(w.bytes, from);
+      command_->send_to(natnet::encode_echo_response(
+                            request, server_ticks(std::chrono::duration<double>(
+                                                      std::chrono::steady_clock::now() - start_steady_)
+                                                      .count())),
+                        from);
     }
     if (id == natnet::MessageId::kDiscovery) ++discoveries_;
     if (id == natnet::MessageId::kConnect || id == natnet::MessageId::kDiscovery) {
@@ -248,11 +246,11 @@ void NatNetTestServer::handle_commands() {
         inet_pton(AF_INET, options_.multicast_group.c_str(), &a);
         std::memcpy(info.multicast_group.data(), &a, 4);
       }
-      command_->send_to(encode_server_info(info), from);
+      command_->send_to(natnet::encode_server_info(info), from);
     } else if (id == natnet::MessageId::kRequestModelDef) {
       std::vector<natnet::RigidBodyDescription> defs;
       for (const auto& b : bodies_) defs.push_back({b.name, b.id, -1, {}});
-      command_->send_to(encode_model_definitions(defs, options_.version), from);
+      command_->send_to(natnet::encode_model_definitions(defs, options_.version), from);
     }
   }
 }
@@ -261,7 +259,7 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
   if (!options_.stream) return;
   const double tau = static_cast<double>(k) / rate_;
   const auto tracked = tracked_now();
-  FrameContent c;
+  natnet::FrameContent c;
   c.frame_number = static_cast<std::int32_t>(k);
   for (const auto& b : bodies_) {
     natnet::RigidBodyPose pose;
@@ -288,7 +286,7 @@ void NatNetTestServer::send_frame(std::uint64_t k) {
   c.data_received = ticks(tau + 0.001);
   const auto now = std::chrono::steady_clock::now();
   c.transmit = ticks(std::chrono::duration<double>(now - start_steady_).count());
-  const auto bytes = encode_frame(c, options_.version);
+  const auto bytes = natnet::encode_frame(c, options_.version);
   std::vector<Endpoint> clients;
   {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -112,8 +112,8 @@ TEST(NatNetRecordedFrame, VersionsBefore3AreUnsupported) {
             ParseError::kUnsupportedVersion);
 }
 
-testing::FrameContent rich_frame() {
-  testing::FrameContent c;
+FrameContent rich_frame() {
+  FrameContent c;
   c.frame_number = 4711;
   RigidBodyPose a;
   a.id = 1;
@@ -145,7 +145,7 @@ class NatNetLayout : public ::testing::TestWithParam<Version> {};
 TEST_P(NatNetLayout, EncodedFrameRoundTrips) {
   const Version v = GetParam();
   const auto content = rich_frame();
-  const auto bytes = testing::encode_frame(content, v);
+  const auto bytes = encode_frame(content, v);
   Packet packet;
   ASSERT_EQ(split_packet(bytes, packet), ParseError::kNone);
   FrameOfData f;
@@ -174,14 +174,14 @@ TEST_P(NatNetLayout, AFrameParsedWithTheOtherLayoutIsRejected) {
   // 4.1 adds section byte counts: reading one layout as the other cannot add up.
   const Version v = GetParam();
   const Version other = v.has_section_sizes() ? kV30 : kV41;
-  const auto bytes = testing::encode_frame(rich_frame(), v);
+  const auto bytes = encode_frame(rich_frame(), v);
   FrameOfData f;
   EXPECT_NE(parse_frame_of_data(std::span(bytes).subspan(4), other, f), ParseError::kNone);
 }
 
 TEST_P(NatNetLayout, ModelDefinitionsGiveRigidBodyNames) {
   const Version v = GetParam();
-  const auto bytes = testing::encode_model_definitions(
+  const auto bytes = encode_model_definitions(
       {{"Alpha", 1, -1, {0.0F, 0.1F, 0.0F}}, {"Bravo", 2, -1, {}}}, v);
   Packet packet;
   ASSERT_EQ(split_packet(bytes, packet), ParseError::kNone);
@@ -197,8 +197,8 @@ TEST_P(NatNetLayout, ModelDefinitionsGiveRigidBodyNames) {
 
 TEST_P(NatNetLayout, EveryTruncationOfAFrameOrModelDefIsRejected) {
   const Version v = GetParam();
-  const auto frame = testing::encode_frame(rich_frame(), v);
-  const auto defs = testing::encode_model_definitions({{"Alpha", 1, -1, {}}}, v);
+  const auto frame = encode_frame(rich_frame(), v);
+  const auto defs = encode_model_definitions({{"Alpha", 1, -1, {}}}, v);
   for (std::size_t n = 0; n + 4 < frame.size(); ++n) {
     FrameOfData f;
     EXPECT_NE(parse_frame_of_data(std::span(frame).subspan(4, n), v, f), ParseError::kNone) << n;
@@ -217,7 +217,7 @@ INSTANTIATE_TEST_SUITE_P(Versions, NatNetLayout, ::testing::Values(kV30, kV40, k
                          });
 
 TEST(NatNetSectionSizes, ALyingSectionByteCountIsRejected) {
-  auto bytes = testing::encode_frame(rich_frame(), kV41);
+  auto bytes = encode_frame(rich_frame(), kV41);
   // The marker-set byte count follows the frame number and the marker-set count.
   bytes[4 + 8] ^= 0x01;
   FrameOfData f;
@@ -225,7 +225,7 @@ TEST(NatNetSectionSizes, ALyingSectionByteCountIsRejected) {
 }
 
 TEST(NatNetModelDefinitions, AnUnknownPre41DatasetStopsParsingButKeepsEarlierBodies) {
-  auto bytes = testing::encode_model_definitions({{"Alpha", 1, -1, {}}}, kV30);
+  auto bytes = encode_model_definitions({{"Alpha", 1, -1, {}}}, kV30);
   // Append a force-plate dataset (type 3), whose 3.x layout we do not parse, and bump the count.
   bytes.insert(bytes.end(), {3, 0, 0, 0, 9, 9, 9, 9});
   bytes[4] += 1;
@@ -237,7 +237,7 @@ TEST(NatNetModelDefinitions, AnUnknownPre41DatasetStopsParsingButKeepsEarlierBod
 }
 
 TEST(NatNetModelDefinitions, ANameWithoutItsNulIsRejected) {
-  testing::LittleEndianWriter w;
+  LittleEndianWriter w;
   w.put<std::int32_t>(1);
   w.put<std::int32_t>(1);
   for (char c : std::string("NoTerminator")) w.put(c);
@@ -254,7 +254,7 @@ TEST(NatNetServerInfo, RoundTripsAndRejectsWrongSizes) {
   info.data_port = 1511;
   info.multicast = true;
   info.multicast_group = {239, 255, 42, 99};
-  const auto bytes = testing::encode_server_info(info);
+  const auto bytes = encode_server_info(info);
   ASSERT_EQ(bytes.size(), 4 + kServerInfoBytes);
   Packet packet;
   ASSERT_EQ(split_packet(bytes, packet), ParseError::kNone);

@@ -24,7 +24,7 @@ const natnet::Version kVersions[] = {{3, 0, 0, 0}, {3, 1, 0, 0}, {4, 0, 0, 0}, {
 
 Bytes random_frame(std::mt19937_64& rng, const natnet::Version& v) {
   std::uniform_int_distribution<int> small(0, 3);
-  testing::FrameContent c;
+  natnet::FrameContent c;
   c.frame_number = static_cast<std::int32_t>(rng());
   for (int i = small(rng); i > 0; --i) {
     natnet::RigidBodyPose b;
@@ -41,7 +41,7 @@ Bytes random_frame(std::mt19937_64& rng, const natnet::Version& v) {
   c.labeled_markers = small(rng);
   c.force_plates = small(rng);
   c.devices = small(rng);
-  return testing::encode_frame(c, v);
+  return natnet::encode_frame(c, v);
 }
 
 // One random mutation: flip a byte, overwrite an aligned i32 with an extreme, cut, or extend.
@@ -90,7 +90,7 @@ TEST(ParserCorruption, CorruptedNatNetPacketsNeverCrashAndRarelyParse) {
   for (int trial = 0; trial < kTrials; ++trial) {
     const auto& v = kVersions[rng() % 5];
     Bytes b = rng() % 2 == 0 ? random_frame(rng, v)
-                             : testing::encode_model_definitions({{"A", 1, -1, {}}, {"B", 2, 0, {}}}, v);
+                             : natnet::encode_model_definitions({{"A", 1, -1, {}}, {"B", 2, 0, {}}}, v);
     for (int m = 1 + static_cast<int>(rng() % 3); m > 0; --m) mutate(rng, b);
     natnet::Packet packet;
     if (natnet::split_packet(b, packet) != natnet::ParseError::kNone) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -42,6 +43,23 @@ double interpolate(const std::vector<CalibrationPoint>& points, double value) {
     }
   }
   return points.back().pulse_us;
+}
+
+// Its inverse: the value at a pulse, clamped to the measured end points (pulses may run either
+// way: a reversed servo's decrease with the value).
+double value_at(const std::vector<CalibrationPoint>& points, double pulse_us) {
+  const bool rising = points.back().pulse_us > points.front().pulse_us;
+  const auto before = [rising](double a, double b) { return rising ? a <= b : a >= b; };
+  if (before(pulse_us, points.front().pulse_us)) return points.front().value;
+  if (before(points.back().pulse_us, pulse_us)) return points.back().value;
+  for (std::size_t i = 1; i < points.size(); ++i) {
+    if (before(pulse_us, points[i].pulse_us)) {
+      const auto& a = points[i - 1];
+      const auto& b = points[i];
+      return a.value + (pulse_us - a.pulse_us) * (b.value - a.value) / (b.pulse_us - a.pulse_us);
+    }
+  }
+  return points.back().value;
 }
 
 double command_value(ChannelFunction f, const core::ActuatorCommand& c) {
@@ -272,6 +290,41 @@ std::optional<Pulses> ChannelMap::map(const core::ActuatorCommand& command) cons
     const auto f = calibration_.channels[i].function;
     out[i] = pulse(
         i, f == ChannelFunction::kArm ? (command.armed ? 1.0 : 0.0) : command_value(f, command));
+  }
+  return out;
+}
+
+double ChannelMap::value(std::size_t channel, double pulse_us) const {
+  const auto& c = calibration_.channels.at(channel);
+  if (c.function == ChannelFunction::kArm || c.function == ChannelFunction::kConstant) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return value_at(c.points, pulse_us);
+}
+
+core::ActuatorCommand ChannelMap::command(const std::uint16_t* pulses) const {
+  core::ActuatorCommand out;
+  for (std::size_t i = 0; i < calibration_.channels.size(); ++i) {
+    const double v = value(i, pulses[i]);
+    switch (calibration_.channels[i].function) {
+      case ChannelFunction::kThrottle:
+        out.throttle = v;
+        break;
+      case ChannelFunction::kAileron:
+        out.aileron = v;
+        break;
+      case ChannelFunction::kElevator:
+        out.elevator = v;
+        break;
+      case ChannelFunction::kRudder:
+        out.rudder = v;
+        break;
+      case ChannelFunction::kArm:
+        out.armed = pulses[i] >= kArmOnThreshold;
+        break;
+      case ChannelFunction::kConstant:
+        break;
+    }
   }
   return out;
 }

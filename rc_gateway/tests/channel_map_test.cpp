@@ -224,5 +224,34 @@ TEST(RcChannelMap, DefaultLayoutIsThrottleAileronElevatorRudderArm) {
   EXPECT_EQ(map.failsafe()[2], 1500);
 }
 
+TEST(RcChannelMap, TheInverseGivesBackEveryCommandWithinHalfAMicrosecondOfItsChannel) {
+  // GIVEN the example calibration (a reversed elevator, a three-point aileron, a clamped rudder)
+  const ChannelMap map(example());
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), t(0.0, 1.0);
+  for (int k = 0; k < 200; ++k) {
+    const core::ActuatorCommand c = command(t(rng), u(rng), u(rng), 0.5 * u(rng), k % 2 == 0);
+    // WHEN it is mapped to pulses and the pulses back to a command
+    const auto pulses = map.map(c);
+    ASSERT_TRUE(pulses);
+    const core::ActuatorCommand back = map.command(pulses->data());
+    // THEN each value is the command's within the value of half a microsecond of its channel
+    EXPECT_NEAR(back.throttle, c.throttle, 0.5 / 800.0);
+    EXPECT_NEAR(back.aileron, c.aileron, 0.5 * 0.55 / 485.0);
+    EXPECT_NEAR(back.elevator, c.elevator, 0.5 * 1.2 / 960.0);
+    EXPECT_NEAR(back.rudder, c.rudder, 0.5 * 1.4 / 800.0);
+    EXPECT_EQ(back.armed, c.armed);
+  }
+}
+
+TEST(RcChannelMap, PulsesBeyondTheMeasuredEndPointsInvertToTheEndPoints) {
+  const ChannelMap map(example());
+  // Channel 4 is the reversed elevator: 1960 us is -0.6 rad, 1000 us is +0.6 rad.
+  EXPECT_DOUBLE_EQ(map.value(4, 2100.0), -0.6);
+  EXPECT_DOUBLE_EQ(map.value(4, 900.0), 0.6);
+  EXPECT_DOUBLE_EQ(map.value(4, 1480.0), 0.0);
+  EXPECT_TRUE(std::isnan(map.value(0, 2000.0)));  // the arm channel has no value
+}
+
 }  // namespace
 }  // namespace wingswarm::rc

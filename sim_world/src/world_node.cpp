@@ -16,6 +16,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <filesystem>
 #include <sstream>
 #include <thread>
 
@@ -23,6 +24,9 @@
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
+#include "lab_io.hpp"
+#include "wingswarm/core/frames.hpp"
+#include "wingswarm/rc/gateway_settings.hpp"
 #include "world.hpp"
 
 namespace wingswarm::sim {
@@ -37,6 +41,21 @@ double steady_seconds() {
 double system_seconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
+std::uint32_t relay_micros() {  // the relay's free-running u32 microsecond counter
+  return static_cast<std::uint32_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        SteadyClock::now().time_since_epoch())
+                                        .count());
+}
+
+// The lab's devices (--io lab) and what they count.
+struct Lab {
+  LabSettings settings;
+  std::unique_ptr<MotiveServer> motive;
+  std::vector<std::unique_ptr<RelayLink>> relays;  // index = plane id - 1
+  std::vector<rc::LinkState> relay_state;          // last seen, for events
+  std::vector<bool> restarted, closed;             // faults done
+  std::uint64_t frames_paused = 0;                 // frames not sent: the stream stopped
+};
 
 // What the agents said, per plane (index = id - 1).
 struct AgentInbox {
@@ -56,7 +75,14 @@ class WorldNode {
   void on_status(const msg::Status& m, std::uint32_t plane);
   void on_plan(const msg::Trajectory& m, std::uint32_t plane);
   bool wait_until_ready();
+  bool hold_for_launch();  // --io lab: wait_until_ready with the planes in their throwers' hands
   void publish_states(double flown);  // flown: time since the start [s]
+  bool hidden(int i, double flown) const;
+  // --io lab: the frame of every body to the mocap gateway; the relays' bytes, each step.
+  void stream_frame(double t, double flown);
+  void poll_lab(double flown);
+  void apply_relays(double t, double flown, double period);
+  void on_state(const msg::State& m);
   void progress(double t, double t_end);
   void write_summary(double flown, double wall);
 
@@ -77,6 +103,8 @@ class WorldNode {
   std::map<std::uint32_t, std::set<fdds::InstanceHandle_t>> command_writers_;  // per plane
   std::map<std::uint32_t, std::pair<std::uint32_t, double>> latest_plan_;  // plane -> (number, stamp)
   double progress_printed_ = -1e9;
+  std::unique_ptr<Lab> lab_;
+  std::uint64_t states_rejected_ = 0;  // --io lab: unreadable states from the mocap gateway
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::Writer<msg::StatePubSubType>> state_writer_;
   std::unique_ptr<dds::Writer<msg::ClockPubSubType>> clock_writer_;
@@ -84,6 +112,7 @@ class WorldNode {
   std::vector<std::unique_ptr<dds::Reader<msg::CommandPubSubType>>> command_readers_;
   std::vector<std::unique_ptr<dds::Reader<msg::StatusPubSubType>>> status_readers_;
   std::vector<std::unique_ptr<dds::Reader<msg::TrajectoryPubSubType>>> plan_readers_;
+  std::unique_ptr<dds::Reader<msg::StatePubSubType>> state_reader_;  // --io lab: recorded only
 };
 
 agent::SwarmConfig load(const WorldOptions& o) {
@@ -113,6 +142,58 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
                            "plans_published", "samples_rejected", "failsafe_cycles", "peers_seen",
                            "min_separation"});
   run_.open_csv("plan_latency", {"t_receipt", "plane", "sequence", "latency"});
+  if (o.io == WorldIo::kLab) {
+    if (lockstep_) throw std::invalid_argument("--io lab flies in real time only (--clock real)");
+    if (o.lab_file.empty()) throw std::invalid_argument("--io lab needs --lab FILE");
+    if (o.out_dir.empty() && o.pty_dir.empty()) {
+      throw std::invalid_argument("--io lab needs --out DIR or --pty-dir DIR (where the ptys are)");
+    }
+    lab_ = std::make_unique<Lab>();
+    lab_->settings = load_lab_settings(o.lab_file);
+    if (o.launch_hold >= 0.0) lab_->settings.launch_hold = o.launch_hold;
+    const int n = config_.scenario.planes;
+    std::vector<mocap::natnet::RigidBodyDescription> bodies;
+    const std::filesystem::path ptys =
+        o.pty_dir.empty() ? std::filesystem::path(o.out_dir) / "ptys" : std::filesystem::path(o.pty_dir);
+    std::ostringstream lab_yaml;
+    lab_yaml << "lab_file: " << lab_->settings.file << "\nnatnet_command_port: "
+             << lab_->settings.natnet.command_port << "\nrelays:\n";
+    for (int id = 1; id <= n; ++id) {
+      const auto it = std::find_if(lab_->settings.relays.begin(), lab_->settings.relays.end(),
+                                   [id](const LabSettings::Relay& r) { return static_cast<int>(r.plane) == id; });
+      if (it == lab_->settings.relays.end()) {
+        throw std::invalid_argument(lab_->settings.file + ": relays: no relay for plane " +
+                                    std::to_string(id) + " of the scenario's " +
+                                    std::to_string(n));
+      }
+      const rc::GatewaySettings gateway = rc::load_gateway_settings(it->rc_gateway);
+      const std::string link = (ptys / ("plane" + std::to_string(id))).string();
+      lab_->relays.push_back(std::make_unique<RelayLink>(static_cast<core::AgentId>(id), link,
+                                                         gateway.calibration, gateway.policy()));
+      bodies.push_back({"Plane" + std::to_string(id), id, -1, {}});
+      lab_yaml << "  - {plane: " << id << ", pty: " << link << ", rc_gateway: " << it->rc_gateway
+               << "}\n";
+    }
+    lab_->relay_state.assign(static_cast<std::size_t>(n), rc::LinkState::kDisarmed);
+    lab_->restarted.assign(o.natnet_restarts.size(), false);
+    lab_->closed.assign(o.pty_closes.size(), false);
+    const double epoch = o.epoch;
+    lab_->motive = std::make_unique<MotiveServer>(lab_->settings.natnet, bodies,
+                                                  [epoch] { return system_seconds() - epoch; });
+    run_.write_file("lab.yaml", lab_yaml.str());
+    run_.open_csv("natnet_frames", {"t_true", "t_sent", "frame", "plane", "x_M", "y_M", "z_M",
+                                    "qx", "qy", "qz", "qw", "tracked"});
+    run_.open_csv("relay", {"t", "plane", "state", "ch1", "ch2", "ch3", "ch4", "ch5", "ch6",
+                            "ch7", "ch8", "aileron", "elevator", "rudder", "throttle"});
+    run_.open_csv("lab_states", {"t_receipt", "plane", "stamp", "frame", "quality", "x", "y", "z",
+                                 "roll", "pitch", "yaw", "vx_W", "vy_W", "vz_W", "wx_B", "wy_B",
+                                 "wz_B"});
+    std::printf("wingswarm-world: lab: NatNet on %s:%u (%s), %d relay pty(s) in %s\n",
+                lab_->settings.natnet.address.c_str(), lab_->motive->command_port(),
+                lab_->settings.natnet.multicast ? "multicast" : "unicast", n,
+                ptys.string().c_str());
+    std::fflush(stdout);
+  }
   dds::ParticipantSettings ps;
   ps.domain_id = o.domain;
   ps.name = "wingswarm-world";
@@ -123,9 +204,15 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
   ps.security = o.security;
   if (ps.security.enabled() && ps.security.identity.empty()) ps.security.identity = "sim_world";
   participant_ = std::make_unique<dds::Participant>(ps);
-  state_writer_ = std::make_unique<dds::Writer<msg::StatePubSubType>>(
-      *participant_, dds::topics::kState,
-      lockstep_ ? dds::profiles::kLockstepState : dds::profiles::kState);
+  if (lab_) {
+    state_reader_ = std::make_unique<dds::Reader<msg::StatePubSubType>>(
+        *participant_, dds::topics::kState, dds::profiles::kState,
+        [this](const msg::State& m, const fdds::SampleInfo&) { on_state(m); });
+  } else {
+    state_writer_ = std::make_unique<dds::Writer<msg::StatePubSubType>>(
+        *participant_, dds::topics::kState,
+        lockstep_ ? dds::profiles::kLockstepState : dds::profiles::kState);
+  }
   if (lockstep_) {
     clock_writer_ = std::make_unique<dds::Writer<msg::ClockPubSubType>>(
         *participant_, dds::topics::kClock, dds::profiles::kClock);
@@ -217,7 +304,149 @@ void WorldNode::on_plan(const msg::Trajectory& m, std::uint32_t plane) {
   }
 }
 
+void WorldNode::on_state(const msg::State& m) {
+  const double now = system_seconds() - options_.epoch;
+  std::string why;
+  const std::optional<core::MeasuredState> s = dds::from_msg(m, &why);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!s || s->agent_id < 1 || s->agent_id > agents_.size()) {
+    ++states_rejected_;
+    return;
+  }
+  std::vector<double> row = {now, static_cast<double>(s->agent_id), s->stamp,
+                             static_cast<double>(s->frame_number),
+                             static_cast<double>(s->quality)};
+  for (int a = 0; a < 3; ++a) row.push_back(s->p_W(a));
+  for (int a = 0; a < 3; ++a) row.push_back(s->euler_zyx(a));
+  for (int a = 0; a < 3; ++a) row.push_back(s->v_W(a));
+  for (int a = 0; a < 3; ++a) row.push_back(s->w_B(a));
+  run_.row("lab_states", row);
+}
+
+bool WorldNode::hidden(int i, double flown) const {
+  return std::any_of(options_.dropouts.begin(), options_.dropouts.end(),
+                     [&](const WorldOptions::Dropout& d) {
+                       return d.plane == i + 1 && flown >= d.start && flown < d.start + d.duration;
+                     });
+}
+
+void WorldNode::stream_frame(double t, double flown) {
+  for (std::size_t k = 0; k < options_.natnet_restarts.size(); ++k) {
+    if (!lab_->restarted[k] && flown >= options_.natnet_restarts[k]) {
+      lab_->restarted[k] = true;
+      lab_->motive->restart();
+      std::printf("wingswarm-world: lab: Motive restarts at t = %.2f s (frame counter reset)\n",
+                  flown);
+      std::fflush(stdout);
+    }
+  }
+  const bool paused = std::any_of(options_.natnet_pauses.begin(), options_.natnet_pauses.end(),
+                                  [&](const WorldOptions::Pause& p) {
+                                    return flown >= p.start && flown < p.start + p.duration;
+                                  });
+  if (paused) {
+    ++lab_->frames_paused;
+    return;
+  }
+  std::vector<mocap::natnet::RigidBodyPose> bodies;
+  for (int i = 0; i < world_.planes(); ++i) {
+    const core::MeasuredState& m = world_.measurement(i);
+    const bool tracked = !world_.down(i) && !hidden(i, flown);
+    bodies.push_back(motive_rigid_body(static_cast<std::int32_t>(m.agent_id), m.p_W,
+                                       core::rotation_matrix(m.euler_zyx), tracked));
+  }
+  const double sent = system_seconds() - options_.epoch;
+  const std::int32_t frame = lab_->motive->send_frame(t, bodies);
+  for (const auto& b : bodies) {
+    run_.row("natnet_frames", {t, sent, static_cast<double>(frame), static_cast<double>(b.id),
+                               b.position[0], b.position[1], b.position[2], b.quaternion[0],
+                               b.quaternion[1], b.quaternion[2], b.quaternion[3],
+                               b.tracking_valid() ? 1.0 : 0.0});
+  }
+}
+
+void WorldNode::poll_lab(double flown) {
+  lab_->motive->poll();
+  for (std::size_t k = 0; k < options_.pty_closes.size(); ++k) {
+    const auto& cut = options_.pty_closes[k];
+    if (!lab_->closed[k] && flown >= cut.at && cut.plane >= 1 &&
+        cut.plane <= static_cast<int>(lab_->relays.size())) {
+      lab_->closed[k] = true;
+      lab_->relays[static_cast<std::size_t>(cut.plane - 1)]->close();
+      std::printf("wingswarm-world: lab: plane %d's serial line closed at t = %.2f s\n", cut.plane,
+                  flown);
+      std::fflush(stdout);
+    }
+  }
+  const std::uint32_t now_us = relay_micros();
+  const double now = system_seconds() - options_.epoch;
+  for (auto& relay : lab_->relays) {
+    for (const RelayFrame& f : relay->poll(now_us)) {
+      const core::ActuatorCommand c = relay->channel_map().command(f.pulses);
+      std::vector<double> row = {now, static_cast<double>(relay->plane()),
+                                 static_cast<double>(f.state)};
+      for (std::size_t ch = 0; ch < rc::kMaxChannels; ++ch) {
+        row.push_back(ch < f.count ? static_cast<double>(f.pulses[ch]) : 0.0);
+      }
+      for (double v : {c.aileron, c.elevator, c.rudder, c.throttle}) row.push_back(v);
+      run_.row("relay", row);
+    }
+  }
+}
+
+void WorldNode::apply_relays(double t, double flown, double period) {
+  for (std::size_t i = 0; i < lab_->relays.size(); ++i) {
+    const RelayLink& relay = *lab_->relays[i];
+    const rc::LinkState state = relay.state();
+    if (state != lab_->relay_state[i] && state == rc::LinkState::kFailsafe) {
+      world_.event(t, static_cast<core::AgentId>(i + 1), 0, Event::kFailsafe, flown);
+    }
+    lab_->relay_state[i] = state;
+    // The throw: until its relay first arms, a plane flies its launch trim (for launch_hold).
+    if (relay.ever_armed() || flown >= lab_->settings.launch_hold) {
+      world_.apply(static_cast<int>(i), relay.output(), period);
+    }
+    world_.log_truth(static_cast<int>(i), t);
+  }
+}
+
+bool WorldNode::hold_for_launch() {
+  // Motive streams the planes, still at their launch poses, while the agents start and the RC
+  // links come up: each agent sees its plane before the launch and commands it disarmed
+  // (passive), which its rc_gateway needs before it arms. The flight starts prelaunch seconds
+  // after every agent is ready.
+  const double give_up = steady_seconds() + options_.ready_timeout;
+  double ready_since = options_.wait_for_agents ? -1.0 : steady_seconds();
+  const auto period = std::chrono::duration_cast<SteadyClock::duration>(
+      std::chrono::duration<double>(1.0 / config_.world.mocap_rate));
+  auto next = SteadyClock::now();
+  while (!stop_.load()) {
+    std::this_thread::sleep_until(next);
+    next += period;
+    if (SteadyClock::now() > next) next = SteadyClock::now() + period;
+    const double now = system_seconds() - options_.epoch;
+    world_.measure(now);
+    stream_frame(now, -1.0);
+    poll_lab(-1.0);
+    int ready = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const AgentInbox& a : agents_) ready += a.status && a.status->ready() ? 1 : 0;
+    }
+    if (ready_since < 0.0 && ready == static_cast<int>(agents_.size())) ready_since = steady_seconds();
+    if (ready_since >= 0.0 && steady_seconds() - ready_since >= lab_->settings.prelaunch) return true;
+    if (ready_since < 0.0 && steady_seconds() > give_up) {
+      std::fprintf(stderr, "wingswarm-world: %d of %zu agents ready after %.0f s\n", ready,
+                   agents_.size(), options_.ready_timeout);
+      return false;
+    }
+  }
+  return false;
+}
+
 bool WorldNode::wait_until_ready() {
+  if (lab_) return hold_for_launch();
+  if (!options_.wait_for_agents) return true;
   const double give_up = steady_seconds() + options_.ready_timeout;
   std::unique_lock<std::mutex> lock(mutex_);
   while (!stop_.load()) {
@@ -236,12 +465,7 @@ bool WorldNode::wait_until_ready() {
 
 void WorldNode::publish_states(double flown) {
   for (int i = 0; i < world_.planes(); ++i) {
-    const bool hidden = std::any_of(options_.dropouts.begin(), options_.dropouts.end(),
-                                    [&](const WorldOptions::Dropout& d) {
-                                      return d.plane == i + 1 && flown >= d.start &&
-                                             flown < d.start + d.duration;
-                                    });
-    if (!hidden) state_writer_->write(dds::to_msg(world_.measurement(i)));
+    if (!hidden(i, flown)) state_writer_->write(dds::to_msg(world_.measurement(i)));
   }
 }
 
@@ -285,9 +509,14 @@ int WorldNode::run() {
       next += step;
       t = t_start + dt * static_cast<double>(k);
     }
+    if (lab_) poll_lab(t - t_start);
     if (k % world_.mocap_every() == 0) {
       world_.measure(t);
-      publish_states(t - t_start);
+      if (lab_) {
+        stream_frame(t, t - t_start);
+      } else {
+        publish_states(t - t_start);
+      }
     }
     const bool control_tick = k % control_every == 0 && k >= world_.mocap_every();
     if (control_tick) {
@@ -331,6 +560,8 @@ int WorldNode::run() {
           world_.apply(static_cast<int>(i), c, period);
           world_.log_truth(static_cast<int>(i), t);
         }
+      } else if (lab_) {
+        apply_relays(t, t - t_start, period);
       } else {
         std::lock_guard<std::mutex> lock(mutex_);
         const double now = steady_seconds();
@@ -388,7 +619,27 @@ void WorldNode::write_summary(double flown, double wall) {
     << "\nhull_contacts: " << w.hull_contacts << "\npair_crossings: " << w.pair_crossings
     << "\ncommands_rejected: " << commands_rejected_ << "\nstatuses_rejected: " << statuses_rejected_
     << "\nsamples_wrong_partition: " << samples_wrong_partition_
-    << "\nsecurity: " << (options_.security.enabled() ? "on" : "off") << "\nplanes_detail:\n";
+    << "\nsecurity: " << (options_.security.enabled() ? "on" : "off")
+    << "\nio: " << (lab_ ? "lab" : "dds");
+  if (lab_) {
+    const MotiveCounters& m = lab_->motive->counters();
+    o << "\nlab:\n  natnet_frames: " << m.frames << "\n  natnet_frames_paused: "
+      << lab_->frames_paused << "\n  natnet_connects: " << m.connects
+      << "\n  natnet_model_requests: " << m.model_requests << "\n  natnet_echoes: " << m.echoes
+      << "\n  natnet_keepalives: " << m.keepalives << "\n  natnet_malformed: " << m.malformed
+      << "\n  natnet_unrecognized: " << m.unrecognized << "\n  natnet_restarts: " << m.restarts
+      << "\n  states_rejected: " << states_rejected_ << "\n  relays:\n";
+    for (const auto& r : lab_->relays) {
+      const rc::MspDecoderStats& d = r->decoder_stats();
+      o << "    - {plane: " << r->plane() << ", frames: " << r->stats().frames_applied
+        << ", acks: " << r->stats().acks_sent << ", clamped: " << r->stats().clamped
+        << ", garbage_bytes: " << d.garbage_bytes << ", crc_errors: " << d.crc_errors
+        << ", rejected: " << d.rejected << ", failsafe_events: " << r->failsafe_events()
+        << ", ever_armed: " << (r->ever_armed() ? "true" : "false")
+        << ", line_open: " << (r->open() ? "true" : "false") << "}\n";
+    }
+  }
+  o << "\nplanes_detail:\n";
   for (int i = 0; i < world_.planes(); ++i) {
     o << "  - id: " << i + 1 << "\n    altitude_violations: " << world_.fence(i).altitude_violations()
       << "\n    geofence_violations: " << world_.fence(i).horizontal_violations()

@@ -9,6 +9,11 @@
 // depend on the machine's speed. An agent silent for lockstep_timeout is dropped (its plane fails
 // safe). Real time: the world steps on the system clock (less --epoch) and applies the newest
 // command of each plane at every control period.
+//
+// --io lab (real time only): no state is published and no command obeyed over DDS; the world is
+// the lab (lab_io.hpp): a Motive server streams the noisy poses over NatNet and a relay per plane
+// on a pty decodes rc_gateway's MSP frames, whose output the plane flies. It still reads the bus
+// to record what each stage saw (the mocap gateway's states, the agents' status and plans).
 
 #include <atomic>
 #include <string>
@@ -19,6 +24,10 @@
 namespace wingswarm::sim {
 
 enum class WorldClock { kReal, kLockstep };
+
+/// Where the world meets the swarm: over DDS (state out, command in, as the gateways would), or
+/// at the lab's own interfaces (NatNet out, MSP over a pty per plane in; lab_io.hpp).
+enum class WorldIo { kDds, kLab };
 
 struct WorldOptions {
   std::string config_file;          ///< the swarm's scenario file
@@ -42,6 +51,26 @@ struct WorldOptions {
     double start = 0.0, duration = 0.0;
   };
   std::vector<Dropout> dropouts;
+
+  WorldIo io = WorldIo::kDds;
+  std::string lab_file;             ///< kLab: the lab file (config/lab-sim/lab.yaml)
+  /// kLab: where plane N's pty is linked for its rc_gateway: pty_dir/planeN; empty: OUT/ptys.
+  std::string pty_dir;
+  double launch_hold = -1.0;        ///< kLab: overrides the lab file's launch_hold if >= 0 [s]
+  bool wait_for_agents = true;      ///< false: fly at once (a command source without status)
+  /// Faults at the lab's edges, on the flight's clock [s]: the NatNet stream stops for a while
+  /// (the server answers on), Motive restarts (frame counter and clock from zero), a plane's
+  /// serial line dies (its pty closed).
+  struct Pause {
+    double start = 0.0, duration = 0.0;
+  };
+  std::vector<Pause> natnet_pauses;
+  std::vector<double> natnet_restarts;
+  struct LineCut {
+    int plane = 0;
+    double at = 0.0;
+  };
+  std::vector<LineCut> pty_closes;
 };
 
 /// Flies the world until the scenario's duration or `stop`. Returns the exit code.

@@ -79,6 +79,14 @@ class ChannelMap {
   /// One channel's pulse for a physical value (clamped to the measured and safe ranges) [us].
   std::uint16_t pulse(std::size_t channel, double value) const;
 
+  /// The inverse of the calibration: the physical value of a surface or throttle channel whose
+  /// pulse is `pulse_us` (clamped to the measured range; what the plane does with the pulse a
+  /// relay puts out), or NaN for an arm or constant channel.
+  double value(std::size_t channel, double pulse_us) const;
+  /// The command a plane flies from one frame's pulses (`count()` entries): each function's
+  /// value() (a function without a channel: 0), armed from the arm channel.
+  core::ActuatorCommand command(const std::uint16_t* pulses) const;
+
   std::uint8_t count() const { return static_cast<std::uint8_t>(calibration_.channels.size()); }
   std::uint8_t arm_channel() const { return arm_channel_; }
   RcFrameRules rules() const { return {count(), arm_channel_}; }

@@ -1,7 +1,10 @@
 #pragma once
-// Test helper: writes NatNet packets in the exact layouts of shared/reference/protocols.md (the
-// inverse of natnet_protocol.hpp), for the test server, round-trip tests and fuzz seeds.
+// Writes NatNet packets in the exact layouts of shared/reference/protocols.md (the inverse of
+// natnet_protocol.hpp): what the simulated lab's Motive server sends (sim_world/src/lab_io.hpp),
+// and the tests' server, round-trip tests and fuzz seeds. The filler sections of FrameContent
+// (marker sets, skeletons, ...) exercise a parser; a server that has none leaves them at 0.
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -9,7 +12,7 @@
 
 #include "natnet_protocol.hpp"
 
-namespace wingswarm::mocap::testing {
+namespace wingswarm::mocap::natnet {
 
 /// Appends little-endian fields to a byte vector.
 class LittleEndianWriter {
@@ -41,7 +44,7 @@ class LittleEndianWriter {
 /// Content of a frame to encode (rigid bodies plus filler sections to exercise the parser).
 struct FrameContent {
   std::int32_t frame_number = 0;
-  std::vector<natnet::RigidBodyPose> rigid_bodies;
+  std::vector<RigidBodyPose> rigid_bodies;
   int marker_sets = 0;        ///< each with 2 markers
   int unlabeled_markers = 0;
   int skeletons = 0;          ///< each with 2 rigid bodies
@@ -54,7 +57,7 @@ struct FrameContent {
   std::int16_t frame_params = 0;
 };
 
-inline void put_rigid_body(LittleEndianWriter& w, const natnet::RigidBodyPose& b) {
+inline void put_rigid_body(LittleEndianWriter& w, const RigidBodyPose& b) {
   w.put(b.id);
   for (float x : b.position) w.put(x);
   for (float x : b.quaternion) w.put(x);
@@ -63,10 +66,10 @@ inline void put_rigid_body(LittleEndianWriter& w, const natnet::RigidBodyPose& b
 }
 
 /// A FRAMEOFDATA packet (header included) for `version`.
-inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const natnet::Version& v) {
+inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const Version& v) {
   const bool sized = v.has_section_sizes();
   LittleEndianWriter w;
-  w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::MessageId::kFrameOfData));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(MessageId::kFrameOfData));
   w.put<std::uint16_t>(0);  // payload size, filled at the end
   w.put(f.frame_number);
   auto section = [&](int count, auto&& body) {
@@ -88,7 +91,7 @@ inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const natne
   section(f.skeletons, [&](int i) {
     w.put<std::int32_t>(100 + i);
     w.put<std::int32_t>(2);
-    natnet::RigidBodyPose b;
+    RigidBodyPose b;
     b.quaternion = {0, 0, 0, 1};
     put_rigid_body(w, b);
     put_rigid_body(w, b);
@@ -97,7 +100,7 @@ inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const natne
     section(f.assets, [&](int i) {
       w.put<std::int32_t>(200 + i);
       w.put<std::int32_t>(1);
-      natnet::RigidBodyPose b;
+      RigidBodyPose b;
       put_rigid_body(w, b);
       w.put<std::int32_t>(2);
       for (int m = 0; m < 2; ++m) {
@@ -141,20 +144,20 @@ inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const natne
   }
   w.put(f.frame_params);
   w.put<std::int32_t>(0);  // end tag
-  const auto size = static_cast<std::uint16_t>(w.bytes.size() - natnet::kHeaderBytes);
+  const auto size = static_cast<std::uint16_t>(w.bytes.size() - kHeaderBytes);
   std::memcpy(w.bytes.data() + 2, &size, 2);
   return w.bytes;
 }
 
 /// A SERVERINFO packet (header included).
-inline std::vector<std::uint8_t> encode_server_info(const natnet::ServerInfo& info) {
+inline std::vector<std::uint8_t> encode_server_info(const ServerInfo& info) {
   LittleEndianWriter w;
-  w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::MessageId::kServerInfo));
-  w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::kServerInfoBytes));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(MessageId::kServerInfo));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(kServerInfoBytes));
   std::vector<std::uint8_t> name(256, 0);
   std::memcpy(name.data(), info.application_name.data(), std::min<std::size_t>(255, info.application_name.size()));
   w.bytes.insert(w.bytes.end(), name.begin(), name.end());
-  const auto put_version = [&](const natnet::Version& v) {
+  const auto put_version = [&](const Version& v) {
     w.put(v.major);
     w.put(v.minor);
     w.put(v.build);
@@ -169,13 +172,24 @@ inline std::vector<std::uint8_t> encode_server_info(const natnet::ServerInfo& in
   return w.bytes;
 }
 
+/// An ECHORESPONSE packet (header included): the request's value and the server clock [ticks].
+inline std::vector<std::uint8_t> encode_echo_response(std::uint64_t request,
+                                                      std::uint64_t server_ticks) {
+  LittleEndianWriter w;
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(MessageId::kEchoResponse));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(kEchoResponseBytes));
+  w.put(request);
+  w.put(server_ticks);
+  return w.bytes;
+}
+
 /// A MODELDEF packet with one marker set, the given rigid bodies, and (4.1+) one dataset of an
 /// unused type (a camera) that the parser must skip by its byte size.
 inline std::vector<std::uint8_t> encode_model_definitions(
-    const std::vector<natnet::RigidBodyDescription>& bodies, const natnet::Version& v) {
+    const std::vector<RigidBodyDescription>& bodies, const Version& v) {
   const bool sized = v.has_section_sizes();
   LittleEndianWriter w;
-  w.put<std::uint16_t>(static_cast<std::uint16_t>(natnet::MessageId::kModelDef));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(MessageId::kModelDef));
   w.put<std::uint16_t>(0);
   w.put<std::int32_t>(static_cast<std::int32_t>(bodies.size()) + 1 + (sized ? 1 : 0));
   const auto dataset = [&](std::int32_t type, auto&& body) {
@@ -212,9 +226,9 @@ inline std::vector<std::uint8_t> encode_model_definitions(
       for (int k = 0; k < 7; ++k) w.put<float>(0.0F);
     });
   }
-  const auto size = static_cast<std::uint16_t>(w.bytes.size() - natnet::kHeaderBytes);
+  const auto size = static_cast<std::uint16_t>(w.bytes.size() - kHeaderBytes);
   std::memcpy(w.bytes.data() + 2, &size, 2);
   return w.bytes;
 }
 
-}  // namespace wingswarm::mocap::testing
+}  // namespace wingswarm::mocap::natnet
