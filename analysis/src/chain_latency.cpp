@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 
 using Pulses = std::array<double, 8>;
 
-constexpr double kSameStamp = 1e-6;  // stamps are written with 9 significant digits [s]
+constexpr double kSameStamp = 2e-6;  // both files write a stamp alike (to 1 us on the system clock) [s]
 constexpr double kMaxCommandToRelay = 0.5;  // a command not at the relay within this: unmatched [s]
 
 std::string need(const fs::path& dir, const std::string& name) {

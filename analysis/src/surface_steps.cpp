@@ -27,7 +27,7 @@ void SurfaceStepSettings::validate() const {
 }
 
 double step_start(const SurfaceStepSettings& s, StepSurface surface) {
-  return s.disarmed + s.settle + (static_cast<int>(surface) - 1) * (s.hold + s.rest);
+  return s.disarmed + s.settle + (static_cast<int>(surface) - 1) * (2.0 * s.hold + s.rest);
 }
 
 StepCommand step_command(const SurfaceStepSettings& s, const core::ActuatorCommand& trim,
@@ -38,12 +38,12 @@ StepCommand step_command(const SurfaceStepSettings& s, const core::ActuatorComma
   out.command.armed = t >= s.disarmed;
   for (StepSurface f : {StepSurface::kAileron, StepSurface::kElevator, StepSurface::kRudder}) {
     const double t0 = step_start(s, f);
-    if (t >= t0 && t < t0 + s.hold) {
+    if (t >= t0 && t < t0 + 2.0 * s.hold) {
       out.surface = f;
       double* v = f == StepSurface::kAileron    ? &out.command.aileron
                   : f == StepSurface::kElevator ? &out.command.elevator
                                                 : &out.command.rudder;
-      *v += s.amplitude;
+      *v += t < t0 + s.hold ? s.amplitude : -s.amplitude;  // the doublet's second half undoes it
     }
   }
   return out;
@@ -80,7 +80,8 @@ int run_surface_steps(const SurfaceStepOptions& o, std::FILE* log, const std::at
   if (!o.out_csv.empty()) {
     csv.open(o.out_csv);
     if (!csv) throw std::runtime_error("steps: cannot write " + o.out_csv);
-    csv.precision(10);
+    csv.setf(std::ios::fixed);
+    csv.precision(6);
     csv << "t,plane,surface,armed,aileron,elevator,rudder,throttle\n";
   }
   std::fprintf(log, "wingswarm steps: plane %d, trim aileron %.4f elevator %.4f rudder %.4f "

@@ -2,9 +2,10 @@
 // `wingswarm steps`: a single-surface test of one plane, a command source on the bus in place of
 // its agent (docs/lab-sim.md, "Axis and sign check"). It publishes that plane's commands at the
 // control rate: disarmed for a moment (the RC link arms only after a disarmed input), then level
-// trim at cruise speed, then one step of each surface in turn (aileron, elevator, rudder) by
-// `amplitude` on top of trim for `hold`, trim again for `rest` after each; then trim until
-// stopped. Every command goes into a CSV (t, surface, the command).
+// trim at cruise speed, then a doublet of each surface in turn (aileron, elevator, rudder):
+// `amplitude` on top of trim for `hold`, minus it for `hold` (which undoes most of the first
+// step's motion), trim for `rest`; then trim until stopped. The response to a step is the change
+// of its axis' body rate over the first half. Every command goes into a CSV (t, surface, ...).
 
 #include <atomic>
 #include <cstdio>
@@ -23,10 +24,10 @@ struct SurfaceStepSettings {
   /// Disarmed commands first [s]: the RC link arms only after a disarmed input, and the
   /// gateway must have discovered this writer by then.
   double disarmed = 2.0;
-  double settle = 1.5;      ///< then trim, armed [s]
-  double amplitude = 0.15;  ///< each step, on top of trim [rad]
-  double hold = 0.3;        ///< how long each step lasts [s]
-  double rest = 1.2;        ///< trim after each step [s]
+  double settle = 1.0;      ///< then trim, armed [s]
+  double amplitude = 0.1;   ///< each step, on top of trim [rad]
+  double hold = 0.3;        ///< how long each half of a doublet lasts [s]
+  double rest = 0.6;        ///< trim after each doublet [s]
   double rate = 50.0;       ///< commands per second [Hz]
   /// @throws std::invalid_argument naming the setting if out of range.
   void validate() const;
@@ -41,7 +42,7 @@ struct StepCommand {
 /// The sequence's command at time t after its start, around the trim `trim` (its deflections
 /// and throttle; armed as the sequence says).
 StepCommand step_command(const SurfaceStepSettings& s, const core::ActuatorCommand& trim, double t);
-/// When the step of `surface` starts, after the sequence's start [s].
+/// When the doublet of `surface` starts, after the sequence's start [s].
 double step_start(const SurfaceStepSettings& s, StepSurface surface);
 /// Level trim at the cruise speed of `config` (its aircraft, nominal). @throws if it fails.
 core::ActuatorCommand cruise_trim(const agent::SwarmConfig& config);

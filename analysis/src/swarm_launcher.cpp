@@ -389,7 +389,8 @@ std::string merge_distributed_run(const std::string& out_dir) {
   }
   // A lab flight: the chain's latency, pose true to the command it caused at the relay.
   ChainLatency chain;
-  const bool lab_run = fs::is_regular_file(out / "relay.csv");
+  // (Without agents, e.g. the surface steps, there is no command to trace.)
+  const bool lab_run = fs::is_regular_file(out / "relay.csv") && !estimates.empty();
   if (lab_run) {
     chain = measure_chain_latency(out.string());
     std::snprintf(line, sizeof line,
@@ -535,8 +536,11 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   for (const std::string& exe : exes) {
     if (access(exe.c_str(), X_OK) != 0) throw std::runtime_error("cannot run " + exe);
   }
-  const double epoch = std::floor(std::chrono::duration<double>(
-      std::chrono::system_clock::now().time_since_epoch()).count());
+  // Swarm time is the system clock less the epoch. The lab's gateways stamp with the system
+  // clock itself, as in a real lab: there the epoch is 0.
+  const double epoch = lab_io ? 0.0
+                              : std::floor(std::chrono::duration<double>(
+                                    std::chrono::system_clock::now().time_since_epoch()).count());
   std::vector<std::string> common = {"--config", config_path, "--domain",
                                      std::to_string(options.domain), "--profile", profile,
                                      "--clock", options.clock};
@@ -676,6 +680,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
   const auto t0 = SteadyClock::now();
   bool stopping = false;
   bool lab_ready = false;  // the world said its ptys are linked
+  bool world_flew = false;  // the world said its flight is over (the lab then stops the rest)
   double stop_sent = -1.0;
   double flying_at = -1.0;               // when the world said it flies [s after the launch]
   double cut_down = -1.0, cut_up = -1.0;  // swarm times of the link cut
@@ -724,7 +729,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
       std::fprintf(stderr, "\nwingswarm fly: the live view ended (exit %d): see %s\n",
                    view.exit_code, view.log.c_str());
     }
-    if (!stopping && (stop.load() || children.front().done)) {
+    if (!stopping && (stop.load() || children.front().done || (lab_io && world_flew))) {
       stopping = true;
       stop_sent = now;
       for (Child& c : children) {
@@ -745,6 +750,7 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
         if (at != std::string::npos) progress = l.substr(at);
         if (flying_at < 0.0 && l.find("flying") != std::string::npos) flying_at = now;
         if (l.find("wingswarm-world: lab:") != std::string::npos) lab_ready = true;
+        if (l.find("wingswarm-world: flew") != std::string::npos) world_flew = true;
       }
     }
     if (lab && config.network.cut_agent > 0 && flying_at >= 0.0 && !stopping) {

@@ -599,8 +599,9 @@ int WorldNode::run() {
     clock_writer_->write(end);
   }
   write_summary(t - t_start, steady_seconds() - wall0);
-  // Give the reliable writers a moment to deliver the end of the flight.
-  std::this_thread::sleep_for(std::chrono::milliseconds(lockstep_ ? 300 : 50));
+  // Give the reliable writers a moment to deliver the end of the flight. The lab keeps its ptys
+  // open a while longer: its rc_gateways are stopped first (a closed line is their error).
+  std::this_thread::sleep_for(std::chrono::milliseconds(lockstep_ ? 300 : lab_ ? 1000 : 50));
   return 0;
 }
 

@@ -133,25 +133,39 @@ TEST(LabFlight, ThreePlanesFlyTheBoxThroughTheWholeChain) {
   fs::remove_all(o.lab_dir);
 }
 
-// Mean of a body rate over [a, b) on the swarm clock, from rows (t, w).
-double mean_between(const std::vector<std::pair<double, double>>& rows, double a, double b) {
+// An angle at time t, from rows (t, angle) sorted by time: the mean of the rows within 25 ms
+// (the mocap's noise averaged over five frames); NaN if none.
+double angle_at(const std::vector<std::pair<double, double>>& rows, double t) {
   double sum = 0.0;
   int n = 0;
-  for (const auto& [t, w] : rows) {
-    if (t >= a && t < b) {
-      sum += w;
+  for (const auto& [ti, a] : rows) {
+    if (std::abs(ti - t) <= 0.025) {
+      sum += a;
       ++n;
     }
   }
   return n > 0 ? sum / n : std::nan("");
 }
 
+// A step's response on one axis: the mean rate of its angle over the step (and 0.1 s after, for
+// the chain's latency) less its mean rate over as long before it [rad/s]. From angles, not
+// from the differentiated rates: the mocap's attitude noise makes those too noisy to compare.
+double step_response(const std::vector<std::pair<double, double>>& angle, double t0, double hold) {
+  const double w = hold + 0.1;
+  return (angle_at(angle, t0 + w) - 2.0 * angle_at(angle, t0) + angle_at(angle, t0 - w)) / w;
+}
+
 TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
   // GIVEN one plane commanded by `wingswarm steps` through rc_gateway and the relay on its pty;
   // its states come back from Motive's stream through the mocap gateway
   const std::atomic<bool> stop{false};
-  analysis::FlyOptions o = lab_options("steps", 1, 10.0, test_domain(32));
+  analysis::FlyOptions o = lab_options("steps", 1, 7.0, test_domain(32));
   o.surface_steps = true;
+  // The trimmed plane, thrown level and calm: open loop it must stay up for the whole test.
+  for (const char* set : {"world.model_error=0", "world.gust_sigma=0", "world.launch_attitude_noise=0",
+                          "world.launch_speed_noise=0"}) {
+    o.sets.push_back(set);
+  }
   const analysis::FlySummary s = analysis::fly_distributed(o, stop);
   std::printf("%s", s.text.c_str());
   ASSERT_EQ(s.world_exit, 0) << logs(o.out_dir);
@@ -164,53 +178,53 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
   }
   ASSERT_EQ(chain_start.size(), 3u);
   const analysis::CsvTable st = analysis::read_csv(o.out_dir + "/lab_states.csv");
-  const char* rate[3] = {"wx_B", "wy_B", "wz_B"};
-  std::vector<std::pair<double, double>> chain_rate[3];
+  const char* angle[3] = {"roll", "pitch", "yaw"};
+  std::vector<std::pair<double, double>> chain_angle[3];
   for (std::size_t r = 0; r < st.rows(); ++r) {
     if (st.column("quality")[r] != 0.0) continue;
-    for (int a = 0; a < 3; ++a) chain_rate[a].push_back({st.column("stamp")[r], st.column(rate[a])[r]});
+    for (int a = 0; a < 3; ++a) {
+      chain_angle[a].push_back({st.column("stamp")[r], st.column(angle[a])[r]});
+    }
   }
 
-  // AND the same steps in the one-process world (same scenario file, same truth model): trim,
-  // then the sequence, applied at the control period
+  // AND the same steps in the one-process world (same scenario file, same truth model): the
+  // sequence from its arming on (the chain's plane flew its trimmed throw until then), applied
+  // at the control period
   const agent::SwarmConfig config = agent::load_swarm_config(o.out_dir + "/config.yaml");
   const core::FlightModel nominal(core::load_aircraft(config.aircraft_file));
   sim::World world(config, nominal, nullptr);
   const core::ActuatorCommand trim = analysis::cruise_trim(config);
   const double dt = world.step(), period = config.agent.controller.control_period;
   const int every = static_cast<int>(std::lround(period / dt));
-  std::vector<std::pair<double, double>> ref_rate[3];
-  for (long k = 0; k * dt < analysis::step_start(steps, analysis::StepSurface::kRudder) + 2.0; ++k) {
-    const double t = k * dt;
+  std::vector<std::pair<double, double>> ref_angle[3];
+  for (long k = 0; k * dt < analysis::step_start(steps, analysis::StepSurface::kRudder) + 1.0; ++k) {
+    const double t = steps.disarmed + k * dt;
     if (k % every == 0) {
       core::ActuatorCommand c = analysis::step_command(steps, trim, t).command;
       c.agent_id = 1;
       world.apply(0, c, period);
-      for (int a = 0; a < 3; ++a) ref_rate[a].push_back({t, world.truth(0)(core::ix::kWx + a)});
+      for (int a = 0; a < 3; ++a) ref_angle[a].push_back({t, world.truth(0)(core::ix::kRoll + a)});
     }
     world.integrate();
   }
 
   // THEN each surface's step moves its own axis the same way in both: aileron the roll rate,
-  // elevator the pitch rate, rudder the yaw rate (body axes: x forward, y left, z up)
+  // elevator the pitch rate, rudder the yaw rate (ZYX Euler angles of B: x forward, y left, z up)
   const analysis::StepSurface surfaces[3] = {analysis::StepSurface::kAileron,
                                              analysis::StepSurface::kElevator,
                                              analysis::StepSurface::kRudder};
   for (int a = 0; a < 3; ++a) {
     const double c0 = chain_start.at(a + 1);
     const double r0 = analysis::step_start(steps, surfaces[a]);
-    const auto response = [&](const std::vector<std::pair<double, double>>& w, double t0) {
-      return mean_between(w, t0 + 0.05, t0 + steps.hold + 0.15) - mean_between(w, t0 - 0.3, t0);
-    };
-    const double chain = response(chain_rate[a], c0);
-    const double ref = response(ref_rate[a], r0);
-    std::printf("%s step: %s change %.3f rad/s through the chain, %.3f in one process\n",
-                a == 0 ? "aileron" : a == 1 ? "elevator" : "rudder", rate[a], chain, ref);
+    const double chain = step_response(chain_angle[a], c0, steps.hold);
+    const double ref = step_response(ref_angle[a], r0, steps.hold);
+    std::printf("%s step: %s rate change %.3f rad/s through the chain, %.3f in one process\n",
+                a == 0 ? "aileron" : a == 1 ? "elevator" : "rudder", angle[a], chain, ref);
     ASSERT_TRUE(std::isfinite(chain) && std::isfinite(ref)) << logs(o.out_dir);
     EXPECT_GT(std::abs(ref), 0.1) << "the step must move its axis to be a test of its sign";
-    EXPECT_EQ(std::signbit(chain), std::signbit(ref)) << rate[a];
-    EXPECT_GT(std::abs(chain), 0.3 * std::abs(ref)) << rate[a];
-    EXPECT_LT(std::abs(chain), 3.0 * std::abs(ref)) << rate[a];
+    EXPECT_EQ(std::signbit(chain), std::signbit(ref)) << angle[a];
+    EXPECT_GT(std::abs(chain), 0.3 * std::abs(ref)) << angle[a];
+    EXPECT_LT(std::abs(chain), 3.0 * std::abs(ref)) << angle[a];
   }
   fs::remove_all(o.out_dir);
   fs::remove_all(o.lab_dir);
