@@ -580,8 +580,9 @@ int AgentNode::run_real_time() {
                         measured->quality != core::StateQuality::kTrackingLost &&
                         measured->quality != core::StateQuality::kStale;
     core::ControlOutput out;
-    if (!measured && !had_state) {
-      // Not yet tracked (the world or the mocap gateway is not up): nothing to command.
+    if (!had_state && !(measured && measured->valid())) {
+      // Not yet tracked (the world or the mocap gateway is not up, or only its first frame, which
+      // has no velocities, has come): nothing to command.
       if (t - last_status >= options_.status_period - 1e-6) {
         publish_status(t, discovered());
         last_status = t;
@@ -592,6 +593,8 @@ int AgentNode::run_real_time() {
     if (!usable) {
       // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back.
       out.command = failsafe_command(agent_->id(), t, glide_);
+      // A plane not yet thrown stays disarmed: its RC link arms on its first active command.
+      if (agent_->stats().controller.activation_time < 0.0) out.command.armed = false;
       quality_ = measured ? measured->quality : core::StateQuality::kStale;
       ++failsafe_cycles_;
     } else {

@@ -129,8 +129,10 @@ TEST(LabFlight, ThreePlanesFlyTheBoxThroughTheWholeChain) {
   EXPECT_GT(samples, 1000.0);
   EXPECT_GT(yaml_number(summary, "chain_latency_median"), 0.0);
   EXPECT_LT(yaml_number(summary, "chain_latency_p99"), 0.1);
-  fs::remove_all(o.out_dir);
-  fs::remove_all(o.lab_dir);
+  if (!::testing::Test::HasFailure()) {  // kept for a look otherwise
+    fs::remove_all(o.out_dir);
+    fs::remove_all(o.lab_dir);
+  }
 }
 
 // An angle at time t, from rows (t, angle) sorted by time: the mean of the rows within 25 ms
@@ -226,8 +228,10 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
     EXPECT_GT(std::abs(chain), 0.3 * std::abs(ref)) << angle[a];
     EXPECT_LT(std::abs(chain), 3.0 * std::abs(ref)) << angle[a];
   }
-  fs::remove_all(o.out_dir);
-  fs::remove_all(o.lab_dir);
+  if (!::testing::Test::HasFailure()) {  // kept for a look otherwise
+    fs::remove_all(o.out_dir);
+    fs::remove_all(o.lab_dir);
+  }
 }
 
 TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
@@ -286,8 +290,10 @@ TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
     EXPECT_GT(last.at(id).tracking, 0.9 * static_cast<double>(last.at(id).total)) << "plane " << id;
     EXPECT_GT(last.at(id).within, 0.85 * static_cast<double>(last.at(id).errors)) << "plane " << id;
   }
-  fs::remove_all(o.out_dir);
-  fs::remove_all(o.lab_dir);
+  if (!::testing::Test::HasFailure()) {  // kept for a look otherwise
+    fs::remove_all(o.out_dir);
+    fs::remove_all(o.lab_dir);
+  }
 }
 
 }  // namespace
