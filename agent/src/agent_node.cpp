@@ -576,13 +576,16 @@ int AgentNode::run_real_time() {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       measured = inbox_.state;
     }
+    // Before the throw only a valid state is used: the controller takes a state without
+    // velocities (a first frame, after a gap) for its trim at the origin, which may activate it.
+    const bool thrown = agent_->stats().controller.activation_time >= 0.0;
     const bool usable = measured && t - measured->stamp <= options_.state_timeout &&
                         measured->quality != core::StateQuality::kTrackingLost &&
-                        measured->quality != core::StateQuality::kStale;
+                        measured->quality != core::StateQuality::kStale &&
+                        (thrown || measured->valid());
     core::ControlOutput out;
-    if (!had_state && !(measured && measured->valid())) {
-      // Not yet tracked (the world or the mocap gateway is not up, or only its first frame, which
-      // has no velocities, has come): nothing to command.
+    if (!measured && !had_state) {
+      // Not yet tracked (the world or the mocap gateway is not up): nothing to command.
       if (t - last_status >= options_.status_period - 1e-6) {
         publish_status(t, discovered());
         last_status = t;
@@ -593,8 +596,12 @@ int AgentNode::run_real_time() {
     if (!usable) {
       // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back.
       out.command = failsafe_command(agent_->id(), t, glide_);
-      // A plane not yet thrown stays disarmed: its RC link arms on its first active command.
-      if (agent_->stats().controller.activation_time < 0.0) out.command.armed = false;
+      // A plane not yet thrown stays passive and disarmed: its RC link arms on its first active
+      // command.
+      if (!thrown) {
+        out.command.armed = false;
+        out.command.mode = core::CommandMode::kPassive;
+      }
       quality_ = measured ? measured->quality : core::StateQuality::kStale;
       ++failsafe_cycles_;
     } else {
