@@ -47,6 +47,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 3600.0));
   app.add_option("--state-timeout", o.state_timeout, "own state older than this: failsafe [s]")
       ->check(CLI::Range(0.001, 10.0));
+  app.add_option("--command-latency", o.command_latency,
+                 "real time: predict the own state from its stamp to this long after the cycle "
+                 "(the command's way to the surfaces) [s]; 0: none")
+      ->check(CLI::Range(0.0, 0.5));
   wingswarm::dds::add_security_options(app, &o.security, "agent<id>");
   CLI11_PARSE(app, argc, argv);
   o.clock = clock == "lockstep" ? wingswarm::agent::ClockMode::kLockstep

@@ -292,6 +292,10 @@ int main(int argc, char** argv) {
   fly->add_flag("--steps", fo.surface_steps,
                 "--io lab, 1 plane: `wingswarm steps` commands it instead of its agent (the "
                 "single-surface axis and sign check)");
+  fly->add_option("--command-latency", fo.command_latency,
+                  "every agent's --command-latency: its state predicted this far past each cycle "
+                  "[s] (default: none)")
+      ->check(CLI::Range(0.0, 0.5));
   fly->add_option("--world-arg", fo.world_args,
                   "one more argument of wingswarm-world (e.g. --natnet-pause=8,0.5); repeatable")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);

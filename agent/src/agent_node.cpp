@@ -16,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -26,6 +27,7 @@
 #include "wingswarm/agent/planning_agent.hpp"
 #include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/aircraft.hpp"
+#include "wingswarm/core/frames.hpp"
 #include "wingswarm/core/trim.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
@@ -124,6 +126,22 @@ msg::Status make_status(const PlanningAgent& agent, double now, const PlanOutcom
   }
   m.peers(links);
   return m;
+}
+
+// A measured state carried forward to time t with its velocity and body rates held (the pose
+// only; rates and quality as measured). Yaw stays continuous.
+core::MeasuredState predicted(const core::MeasuredState& m, double t) {
+  const double dt = t - m.stamp;
+  if (!(dt > 0.0)) return m;
+  core::MeasuredState p = m;
+  p.stamp = t;
+  p.p_W = m.p_W + dt * m.v_W;
+  const Eigen::Vector3d turn = dt * m.w_B;
+  Eigen::Matrix3d r = core::rotation_matrix(m.euler_zyx);
+  if (turn.norm() > 0.0) r = r * Eigen::AngleAxisd(turn.norm(), turn.normalized()).toRotationMatrix();
+  p.euler_zyx = core::euler_from_rotation(r);
+  p.euler_zyx(2) = m.euler_zyx(2) + std::remainder(p.euler_zyx(2) - m.euler_zyx(2), 2.0 * std::numbers::pi);
+  return p;
 }
 
 // The failsafe command: wings-level glide trim, throttle off.
@@ -555,6 +573,8 @@ int AgentNode::run_real_time() {
     next += step;
     if (SteadyClock::now() > next) next = SteadyClock::now() + step;  // fell behind: no burst
     const double t = system_seconds() - options_.epoch;
+    // The controller's time: when this cycle's command acts (command_latency on).
+    const double t_act = t + options_.command_latency;
     publish_copy();
     drain_plans(std::numeric_limits<double>::infinity(), t);
     std::optional<PlanOutcome> outcome;
@@ -566,7 +586,7 @@ int AgentNode::run_real_time() {
       const bool overrun = outcome->wall_time > big_t;
       if (overrun) ++overruns_;
       last_outcome_ = *outcome;
-      const Publication pub = agent_->finish(std::move(*outcome), t);
+      const Publication pub = agent_->finish(std::move(*outcome), t_act);
       publish(pub);
       // Logged at the interval's start, when the problem was posed (t0 - T).
       log_.plan(last_outcome_->t0 - big_t, agent_->id(), *last_outcome_, overrun, pub);
@@ -595,7 +615,7 @@ int AgentNode::run_real_time() {
     had_state = true;
     if (!usable) {
       // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back.
-      out.command = failsafe_command(agent_->id(), t, glide_);
+      out.command = failsafe_command(agent_->id(), t_act, glide_);
       // A plane not yet thrown stays passive and disarmed: its RC link arms on its first active
       // command.
       if (!thrown) {
@@ -606,11 +626,13 @@ int AgentNode::run_real_time() {
       ++failsafe_cycles_;
     } else {
       quality_ = measured->quality;
-      out = agent_->update(t, *measured);
+      out = agent_->update(t_act, options_.command_latency > 0.0 && measured->valid()
+                                      ? predicted(*measured, t_act)
+                                      : *measured);
       if (out.planning_due) {
         if (std::optional<PlanRequest> request = agent_->take_request()) {
           // Ready before the cycle that switches to it, at t0.
-          request->deadline = steady_seconds() + (request->problem().t0 - t) - 0.003;
+          request->deadline = steady_seconds() + (request->problem().t0 - t_act) - 0.003;
           request->cancel = &stop_;
           std::lock_guard<std::mutex> lock(mutex);
           pending = std::move(request);
@@ -619,7 +641,7 @@ int AgentNode::run_real_time() {
       }
     }
     command_writer_->write(dds::to_msg(out.command));
-    log_.cycle(t, agent_->id(), measured ? measured->stamp : 0.0, out,
+    log_.cycle(t_act, agent_->id(), measured ? measured->stamp : 0.0, out,
                std::numeric_limits<double>::quiet_NaN());
     if (t - last_status >= options_.status_period - 1e-6) {
       publish_status(t, discovered());

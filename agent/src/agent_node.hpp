@@ -39,6 +39,12 @@ struct AgentOptions {
   double epoch = 0.0;                ///< real time: swarm time = system clock - epoch [s]
   std::string out_dir;               ///< this agent's run-folder tables; empty: none
   double state_timeout = 0.1;        ///< own state older than this: failsafe [s]
+  /// Real time: the time from a command's cycle to its acting on the plane [s], >= 0. The
+  /// controller runs this far ahead of the clock: a cycle at t computes the command for
+  /// t + command_latency (its stamp), from the own state predicted from its stamp to then
+  /// (constant velocity and body rates), so the estimate, and x_hat_0 predicted from it, are
+  /// where the plane is when the command acts. 0: none (the state taken as it is).
+  double command_latency = 0.0;
   double lockstep_timeout = 30.0;    ///< longest wait for a sample in lockstep [s, wall]
   double status_period = 0.1;        ///< real time: status every this [s]
 };

@@ -373,6 +373,17 @@ def build(data, out):
                          s["altitude_violations"], s["geofence_violations"], s["overruns"],
                          fmt(s["wall_time"], 4)])
     r.table("Runs", run_header, run_rows, "One row per run folder, then the totals per scenario.")
+    lab = [x for x in runs if x.get("chain_latency_samples", 0) > 0]
+    if lab:
+        r.table("Chain latency (lab flights)",
+                ["Run", "Median [ms]", "p99 [ms]", "Max [ms]", "Commands traced"],
+                [[x["name"], fmt(1e3 * x["chain_latency_median"]), fmt(1e3 * x["chain_latency_p99"]),
+                  fmt(1e3 * x["chain_latency_max"]),
+                  f"{x['chain_latency_samples']} of {x['chain_latency_candidates']}"] for x in lab],
+                "From the time a pose was true (the NatNet frame the mocap gateway's state came "
+                "from) to the time the relay decoded the MSP frame carrying the command computed "
+                "from that state (docs/lab-sim.md). Traced: the armed commands that changed the "
+                "pulses, of which the state and the relay frame were found.")
 
     with open(os.path.join(out, "report.md"), "w", encoding="utf-8") as f:
         f.write(r.markdown())

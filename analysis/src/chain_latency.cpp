@@ -130,22 +130,23 @@ ChainLatency measure_chain_latency(const std::string& run_dir) {
     const bool changed = previous.count(plane) == 0 || previous[plane] != p;
     previous[plane] = p;
     if (!changed) continue;
-    const auto& rows = relay[plane];
-    auto at = std::lower_bound(rows.begin(), rows.end(), t_command,
-                               [](const RelayRow& a, double t) { return a.t < t; });
-    if (at != rows.begin() && std::prev(at)->pulses == p) continue;  // already there: ambiguous
-    ++out.changes;
-    while (at != rows.end() && at->t <= t_command + kMaxCommandToRelay && at->pulses != p) ++at;
     const auto stamp = stamp_of.find({plane, t_command});
-    if (at == rows.end() || at->t > t_command + kMaxCommandToRelay || stamp == stamp_of.end()) {
-      ++out.unmatched;
-      continue;
-    }
+    if (stamp == stamp_of.end()) continue;
     // The state that command was computed from, and the frame whose pose it was.
     const auto& sv = states[plane];
     const auto s = std::lower_bound(sv.begin(), sv.end(), stamp->second - kSameStamp,
                                     [](const StateRow& a, double t) { return a.stamp < t; });
-    if (s == sv.end() || std::abs(s->stamp - stamp->second) > kSameStamp) {
+    const bool state_found = s != sv.end() && std::abs(s->stamp - stamp->second) <= kSameStamp;
+    // The first frame at the relay carrying the command's pulses after that state existed (the
+    // command's own stamp is the time it is for, which a latency-compensating agent sets ahead).
+    const auto& rows = relay[plane];
+    const double from = state_found ? s->receipt : t_command;
+    auto at = std::lower_bound(rows.begin(), rows.end(), from,
+                               [](const RelayRow& a, double t) { return a.t < t; });
+    if (at != rows.begin() && std::prev(at)->pulses == p) continue;  // already there: ambiguous
+    ++out.changes;
+    while (at != rows.end() && at->t <= from + kMaxCommandToRelay && at->pulses != p) ++at;
+    if (!state_found || at == rows.end() || at->t > from + kMaxCommandToRelay) {
       ++out.unmatched;
       continue;
     }

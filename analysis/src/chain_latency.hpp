@@ -6,10 +6,12 @@
 //   t_true    the world's time at which the pose was true: the frame (natnet_frames.csv) whose
 //             number the mocap gateway's state carries (lab_states.csv: the latest frame of that
 //             number sent before the state's receipt; the counter restarts with Motive);
-//   t_command the agent's control cycle that computed the command from that state (its
-//             estimates.csv row holds the state's stamp, commands.csv the command);
-//   t_relay   the first time the relay decoded an MSP frame carrying exactly that command's pulses
-//             (relay.csv; the command mapped through the plane's calibration).
+//   t_command the command's stamp: the time it is for (its cycle's, or later by the agent's
+//             --command-latency); its estimates.csv row holds the stamp of the state it was
+//             computed from, which identifies that state in lab_states.csv;
+//   t_relay   the first time after that state's receipt that the relay decoded an MSP frame
+//             carrying exactly the command's pulses (relay.csv; the command mapped through the
+//             plane's calibration).
 //
 // latency = t_relay - t_true. Only commands whose pulses differ from the previous command's (and
 // from the relay's output just before the command) are matched: otherwise a frame of an earlier,
@@ -26,7 +28,7 @@ struct ChainSample {
   int plane = 0;
   double t_true = 0.0;     ///< the pose was true
   double t_state = 0.0;    ///< the mocap gateway's state of it reached the world's recorder
-  double t_command = 0.0;  ///< the agent's cycle computed the command
+  double t_command = 0.0;  ///< the command's stamp (the time it is for)
   double t_relay = 0.0;    ///< the relay decoded the frame carrying it
   long frame = 0;          ///< NatNet frame number
   double latency() const { return t_relay - t_true; }

@@ -233,6 +233,11 @@ void json_run(JsonWriter* j, const RunAnalysis& r) {
       .value("overruns", r.counts.overruns)
       .value("failed_solves", r.counts.failed)
       .value("wall_time", r.counts.wall_time)
+      .value("chain_latency_median", r.counts.chain_latency_median)
+      .value("chain_latency_p99", r.counts.chain_latency_p99)
+      .value("chain_latency_max", r.counts.chain_latency_max)
+      .value("chain_latency_samples", r.counts.chain_latency_samples)
+      .value("chain_latency_candidates", r.counts.chain_latency_candidates)
       .end_object();
 }
 

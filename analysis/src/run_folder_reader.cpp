@@ -76,6 +76,13 @@ RunCounts read_counts(const std::string& dir) {
   if (fs::is_regular_file(summary)) {
     const core::ConfigNode s = core::ConfigNode::load_file(summary.string());
     counts.wall_time = s.number_or("wall_time", 0.0);
+    counts.chain_latency_median = s.number_or("chain_latency_median", -1.0);
+    counts.chain_latency_p99 = s.number_or("chain_latency_p99", -1.0);
+    counts.chain_latency_max = s.number_or("chain_latency_max", -1.0);
+    counts.chain_latency_samples =
+        static_cast<std::uint64_t>(s.number_or("chain_latency_samples", 0.0));
+    counts.chain_latency_candidates =
+        static_cast<std::uint64_t>(s.number_or("chain_latency_candidates", 0.0));
   }
   return counts;
 }

@@ -45,6 +45,11 @@ struct RunCounts {
   std::uint64_t sim_altitude = 0;    ///< events 3
   std::uint64_t sim_geofence = 0;    ///< events 4
   double wall_time = 0.0;            ///< summary.yaml [s]; 0 if the run has no summary
+  /// A lab flight's chain latency, pose true to its command at the relay (summary.yaml;
+  /// chain_latency.hpp) [s]; -1 for other runs.
+  double chain_latency_median = -1.0, chain_latency_p99 = -1.0, chain_latency_max = -1.0;
+  std::uint64_t chain_latency_samples = 0;     ///< commands traced
+  std::uint64_t chain_latency_candidates = 0;  ///< commands that changed the pulses
 };
 
 struct RunFolder {

@@ -632,6 +632,10 @@ FlySummary fly_distributed(const FlyOptions& options, const std::atomic<bool>& s
                 ? options.agent_delays[static_cast<std::size_t>(i - 1)]
                 : 0.0};
     for (const auto& arg : common) a.argv.push_back(arg);
+    if (options.command_latency >= 0.0) {
+      a.argv.push_back("--command-latency");
+      a.argv.push_back(number(options.command_latency));
+    }
     a.argv.push_back("--out");
     a.argv.push_back(dir.string());
     a.argv = host_args(i, a.argv);

@@ -48,6 +48,9 @@ struct FlyOptions {
   bool surface_steps = false;
   std::vector<std::string> steps_args;
   std::string tool_exe;  ///< `wingswarm` for the steps; empty: this program
+  /// Every agent's --command-latency [s] (its state predicted that far past the cycle); < 0: the
+  /// agents' default (none).
+  double command_latency = -1.0;
   bool progress = true;            ///< a progress line on the terminal
   double stop_timeout = 2.0;       ///< a process not gone this long after SIGTERM is killed [s]
   /// Per agent id (1-based), extra seconds before it starts (start-order tests); may be empty.
