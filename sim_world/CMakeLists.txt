@@ -25,3 +25,11 @@ wingswarm_add_gtest(NAME sim_world_scenario_test LABEL scenario TIMEOUT 900
   SOURCES tests/scenario_test.cpp LIBS wingswarm::sim_world)
 wingswarm_add_gtest(NAME sim_world_scenario_long_test LABEL scenario-long TIMEOUT 7200
   SOURCES tests/scenario_long_test.cpp LIBS wingswarm::sim_world)
+
+# The simulated lab's Motive server and relays on real sockets and ptys.
+wingswarm_add_gtest(NAME sim_world_lab_io_test LABEL integration TIMEOUT 60
+  SOURCES tests/lab_io_test.cpp LIBS wingswarm_world_node)
+if(TARGET sim_world_lab_io_test)
+  target_compile_definitions(sim_world_lab_io_test PRIVATE
+    WINGSWARM_LAB_SIM_DIR="${PROJECT_SOURCE_DIR}/config/lab-sim")
+endif()

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -147,6 +148,29 @@ inline std::vector<std::uint8_t> encode_frame(const FrameContent& f, const Versi
   const auto size = static_cast<std::uint16_t>(w.bytes.size() - kHeaderBytes);
   std::memcpy(w.bytes.data() + 2, &size, 2);
   return w.bytes;
+}
+
+/// What a server says of itself in SERVERINFO (application version 3.1, as Motive 3.1 does); the
+/// multicast group from its dotted text (239.255.42.99 if the text is not one).
+inline ServerInfo make_server_info(const std::string& name, const Version& natnet_version,
+                                   std::uint64_t clock_frequency, std::uint16_t data_port,
+                                   bool multicast, const std::string& group) {
+  ServerInfo info;
+  info.application_name = name;
+  info.application_version = {3, 1, 0, 0};
+  info.natnet_version = natnet_version;
+  info.clock_frequency = clock_frequency;
+  info.data_port = data_port;
+  info.multicast = multicast;
+  info.multicast_group = {239, 255, 42, 99};
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  char tail = 0;
+  if (std::sscanf(group.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) == 4 && a < 256 &&
+      b < 256 && c < 256 && d < 256) {
+    info.multicast_group = {static_cast<std::uint8_t>(a), static_cast<std::uint8_t>(b),
+                            static_cast<std::uint8_t>(c), static_cast<std::uint8_t>(d)};
+  }
+  return info;
 }
 
 /// A SERVERINFO packet (header included).

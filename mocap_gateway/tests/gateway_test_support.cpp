@@ -233,20 +233,11 @@ void NatNetTestServer::handle_commands() {
     }
     if (id == natnet::MessageId::kDiscovery) ++discoveries_;
     if (id == natnet::MessageId::kConnect || id == natnet::MessageId::kDiscovery) {
-      natnet::ServerInfo info;
-      info.application_name = "wingswarm NatNet test server";
-      info.application_version = {3, 1, 0, 0};
-      info.natnet_version = options_.version;
-      info.clock_frequency = options_.clock_frequency;
-      info.data_port = options_.data_port;
-      info.multicast = options_.multicast;
-      info.multicast_group = {239, 255, 42, 99};
-      if (options_.multicast) {
-        in_addr a{};
-        inet_pton(AF_INET, options_.multicast_group.c_str(), &a);
-        std::memcpy(info.multicast_group.data(), &a, 4);
-      }
-      command_->send_to(natnet::encode_server_info(info), from);
+      command_->send_to(natnet::encode_server_info(natnet::make_server_info(
+                            "wingswarm NatNet test server", options_.version,
+                            options_.clock_frequency, options_.data_port, options_.multicast,
+                            options_.multicast ? options_.multicast_group : "239.255.42.99")),
+                        from);
     } else if (id == natnet::MessageId::kRequestModelDef) {
       std::vector<natnet::RigidBodyDescription> defs;
       for (const auto& b : bodies_) defs.push_back({b.name, b.id, -1, {}});

@@ -36,13 +36,19 @@ LabSettings load_lab_settings(const std::string& path) {
         static_cast<std::uint16_t>(n.integer_in_or("command_port", 1, 65535, s.natnet.command_port));
     s.natnet.multicast = n.boolean_or("multicast", s.natnet.multicast);
     s.natnet.multicast_group = n.string_or("multicast_group", s.natnet.multicast_group);
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    char tail = 0;
+    if (std::sscanf(s.natnet.multicast_group.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) != 4 ||
+        a < 224 || a > 239 || b > 255 || c > 255 || d > 255) {
+      n["multicast_group"].fail("expected an IPv4 multicast group, 224.0.0.0 to 239.255.255.255");
+    }
     s.natnet.data_port =
         static_cast<std::uint16_t>(n.integer_in_or("data_port", 1, 65535, s.natnet.data_port));
     if (n.has("version")) {
       const std::string v = n.string("version");
       unsigned major = 0, minor = 0;
-      char tail = 0;
-      if (std::sscanf(v.c_str(), "%u.%u%c", &major, &minor, &tail) != 2 || major < 3 ||
+      char rest = 0;
+      if (std::sscanf(v.c_str(), "%u.%u%c", &major, &minor, &rest) != 2 || major < 3 ||
           major > 4 || minor > 9) {
         n["version"].fail("expected a NatNet version 3.0 to 4.9 (e.g. 3.0, 4.1)");
       }
@@ -169,18 +175,11 @@ void MotiveServer::answer(std::span<const std::uint8_t> datagram, const mocap::E
         return;
       }
       if (id == natnet::MessageId::kConnect) remember();
-      natnet::ServerInfo info;
-      info.application_name = "Motive (wingswarm simulated lab)";
-      info.application_version = {3, 1, 0, 0};
-      info.natnet_version = settings_.version;
-      info.clock_frequency = settings_.clock_frequency;
-      info.data_port = settings_.data_port;
-      info.multicast = settings_.multicast;
-      unsigned a = 239, b = 255, c = 42, d = 99;
-      std::sscanf(settings_.multicast_group.c_str(), "%u.%u.%u.%u", &a, &b, &c, &d);
-      info.multicast_group = {static_cast<std::uint8_t>(a), static_cast<std::uint8_t>(b),
-                              static_cast<std::uint8_t>(c), static_cast<std::uint8_t>(d)};
-      command_.send_to(natnet::encode_server_info(info), from);
+      command_.send_to(natnet::encode_server_info(natnet::make_server_info(
+                           "Motive (wingswarm simulated lab)", settings_.version,
+                           settings_.clock_frequency, settings_.data_port, settings_.multicast,
+                           settings_.multicast_group)),
+                       from);
       ++counters_.connects;
       return;
     }

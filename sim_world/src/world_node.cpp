@@ -75,6 +75,7 @@ class WorldNode {
   void on_status(const msg::Status& m, std::uint32_t plane);
   void on_plan(const msg::Trajectory& m, std::uint32_t plane);
   bool wait_until_ready();
+  int ready_agents() const;  // with mutex_ held
   bool hold_for_launch();  // --io lab: wait_until_ready with the planes in their throwers' hands
   void publish_states(double flown);  // flown: time since the start [s]
   bool hidden(int i, double flown) const;
@@ -410,6 +411,12 @@ void WorldNode::apply_relays(double t, double flown, double period) {
   }
 }
 
+int WorldNode::ready_agents() const {
+  int ready = 0;
+  for (const AgentInbox& a : agents_) ready += a.status && a.status->ready() ? 1 : 0;
+  return ready;
+}
+
 bool WorldNode::hold_for_launch() {
   // Motive streams the planes, still at their launch poses, while the agents start and the RC
   // links come up: each agent sees its plane before the launch and commands it disarmed
@@ -431,7 +438,7 @@ bool WorldNode::hold_for_launch() {
     int ready = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      for (const AgentInbox& a : agents_) ready += a.status && a.status->ready() ? 1 : 0;
+      ready = ready_agents();
     }
     if (ready_since < 0.0 && ready == static_cast<int>(agents_.size())) ready_since = steady_seconds();
     if (ready_since >= 0.0 && steady_seconds() - ready_since >= lab_->settings.prelaunch) return true;
@@ -450,8 +457,7 @@ bool WorldNode::wait_until_ready() {
   const double give_up = steady_seconds() + options_.ready_timeout;
   std::unique_lock<std::mutex> lock(mutex_);
   while (!stop_.load()) {
-    int ready = 0;
-    for (const AgentInbox& a : agents_) ready += a.status && a.status->ready() ? 1 : 0;
+    const int ready = ready_agents();
     if (ready == static_cast<int>(agents_.size())) return true;
     if (steady_seconds() > give_up) {
       std::fprintf(stderr, "wingswarm-world: %d of %zu agents ready after %.0f s\n", ready,
