@@ -37,6 +37,12 @@ wingswarm_add_gtest(NAME analysis_json_writer_test LABEL unit
   SOURCES tests/json_writer_test.cpp LIBS wingswarm::analysis)
 wingswarm_add_gtest(NAME analysis_run_folder_reader_test LABEL unit
   SOURCES tests/run_folder_reader_test.cpp LIBS wingswarm::analysis)
+wingswarm_add_gtest(NAME analysis_chain_latency_test LABEL unit
+  SOURCES tests/chain_latency_test.cpp LIBS wingswarm::analysis wingswarm::rc)
+if(TARGET analysis_chain_latency_test)
+  target_compile_definitions(analysis_chain_latency_test PRIVATE
+    WINGSWARM_LAB_SIM_DIR="${PROJECT_SOURCE_DIR}/config/lab-sim")
+endif()
 # Flies short simulated flights, then runs the wingswarm program on them.
 wingswarm_add_gtest(NAME analysis_report_test LABEL integration TIMEOUT 600
   SOURCES tests/report_test.cpp LIBS wingswarm::analysis)
