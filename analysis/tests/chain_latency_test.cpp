@@ -24,7 +24,8 @@ std::string row(std::initializer_list<double> v) {
   char b[32];
   for (double x : v) {
     std::snprintf(b, sizeof b, "%.9g", x);
-    s += (s.empty() ? "" : ",") + std::string(b);
+    if (!s.empty()) s += ',';
+    s += b;
   }
   return s + "\n";
 }
