@@ -166,7 +166,7 @@ def figure_distances(data, out, s, span):
         ax.text(0.5, 0.5, "one plane: no pairs", ha="center", transform=ax.transAxes)
     ax.axhline(span, color="k", ls="--", lw=1.2,
                label=f"crash distance {span:.2f} m (airframe span)")
-    ax.set_xlabel("t [s]")
+    ax.set_xlabel("t since the flight's start [s]")
     ax.set_ylabel("centre distance [m]")
     ax.set_ylim(bottom=0)
     ax.set_title(f"Pairwise distance, {s['key']} (run {s['first_run']})")
@@ -237,7 +237,7 @@ def figure_sed(data, out, s):
     a1.set_title(f"Swarm energy density, {s['key']} (run {s['first_run']})")
     a2.plot(c["t"], c["mass_density"], lw=1.0, color="tab:green")
     a2.set_ylabel("mass density [kg/m^3]")
-    a2.set_xlabel("t [s]")
+    a2.set_xlabel("t since the flight's start [s]")
     return save(fig, out, f"sed_{s['key']}.png")
 
 

@@ -52,15 +52,17 @@ std::string utc_now() {
   return buf;
 }
 
-// Figure series of one run (the first of its scenario).
+// Figure series of one run (the first of its scenario), times since its first truth row (a lab
+// flight's are Unix times, which 9 digits would not resolve).
 void write_series(const RunAnalysis& r, const std::string& data_dir, const std::string& key) {
+  const double t0 = r.t.empty() ? 0.0 : r.t.front();
   {  // positions at 10 Hz of 50 Hz truth
     std::ofstream f = open_out(data_dir + "/traj_" + key + ".csv");
     f << "t,plane,x,y,z\n";
     for (std::size_t p = 0; p < r.positions.size(); ++p) {
       for (std::size_t i = 0; i < r.positions[p].size(); i += 5) {
         const Eigen::Vector3d& q = r.positions[p][i];
-        f << r.t[i] << ',' << r.plane_ids[p] << ',' << q.x() << ',' << q.y() << ',' << q.z()
+        f << r.t[i] - t0 << ',' << r.plane_ids[p] << ',' << q.x() << ',' << q.y() << ',' << q.z()
           << '\n';
       }
     }
@@ -74,7 +76,7 @@ void write_series(const RunAnalysis& r, const std::string& data_dir, const std::
     }
     f << '\n';
     for (std::size_t i = 0; i < r.t.size(); ++i) {
-      f << r.t[i];
+      f << r.t[i] - t0;
       for (const metrics::PairDistances& d : r.pair_distances) f << ',' << d.distance[i];
       f << '\n';
     }
@@ -83,7 +85,7 @@ void write_series(const RunAnalysis& r, const std::string& data_dir, const std::
     std::ofstream f = open_out(data_dir + "/sed_" + key + ".csv");
     f << "t,volume,kinetic_energy,energy_density,mass_density\n";
     for (const metrics::SwarmDensitySample& s : r.sed) {
-      f << s.t << ',' << s.volume << ',' << s.kinetic_energy << ',' << s.energy_density << ','
+      f << s.t - t0 << ',' << s.volume << ',' << s.kinetic_energy << ',' << s.energy_density << ','
         << s.mass_density << '\n';
     }
   }

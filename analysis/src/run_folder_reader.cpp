@@ -202,8 +202,10 @@ std::vector<metrics::PlanRecord> plans_from_knots(const CsvTable& knots,
         knots.fail(row, "k",
                    "knot " + std::to_string(j) + " expected, found " + std::to_string(k[row]));
       }
-      // The collocation's knots are evenly spaced (one free time step h).
-      if (std::abs(t[row] - (t[first] + h * static_cast<double>(j))) > 1e-6 * (1.0 + h)) {
+      // The collocation's knots are evenly spaced (one free time step h), to the file's 16
+      // significant digits (a lab flight's times are Unix times).
+      if (std::abs(t[row] - (t[first] + h * static_cast<double>(j))) >
+          1e-6 * (1.0 + h) + 2e-15 * std::abs(t[first])) {
         knots.fail(row, "t", "knots are not evenly spaced");
       }
       for (int i = 0; i < core::kNx; ++i) {
