@@ -309,13 +309,15 @@ int main(int argc, char** argv) {
   steps->add_option("--config", so_steps.config_file, "the swarm's scenario file (aircraft, "
                     "cruise speed)")->required()->check(CLI::ExistingFile);
   steps->add_option("--domain", so_steps.domain, "DDS domain")->check(CLI::Range(0, 232));
-  steps->add_option("--profile", so_steps.profile, "DDS participant profile")->capture_default_str();
+  steps->add_option("--profile", so_steps.profile, "DDS participant profile")
+      ->capture_default_str();
   steps->add_option("--epoch", so_steps.epoch, "swarm time = system clock - epoch [s]");
   steps->add_option("--out", so_steps.out_csv, "CSV of every command sent");
   steps->add_option("--amplitude", so_steps.steps.amplitude, "each step on top of trim [rad]")
       ->capture_default_str();
-  steps->add_option("--hold", so_steps.steps.hold, "each step's length [s]")->capture_default_str();
-  steps->add_option("--rest", so_steps.steps.rest, "trim after each step [s]")->capture_default_str();
+  steps->add_option("--hold", so_steps.steps.hold, "each half of a doublet [s]")->capture_default_str();
+  steps->add_option("--rest", so_steps.steps.rest, "trim after each doublet [s]")
+      ->capture_default_str();
   steps->add_option("--settle", so_steps.steps.settle, "trim before the first step [s]")
       ->capture_default_str();
 

@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"dds", "lab"}));
   app.add_option("--lab", o.lab_file, "--io lab: the lab file (config/lab-sim/lab.yaml)")
       ->check(CLI::ExistingFile);
-  app.add_option("--pty-dir", o.pty_dir, "--io lab: link plane N's pty at DIR/planeN (default OUT/ptys)");
+  app.add_option("--pty-dir", o.pty_dir,
+                 "--io lab: link plane N's pty at DIR/planeN (default OUT/ptys)");
   app.add_option("--launch-hold", o.launch_hold,
                  "--io lab: a plane flies its throw until its relay arms, at most this long [s] "
                  "(default: the lab file's launch_hold)")->check(CLI::Range(0.0, 60.0));
@@ -64,10 +65,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-wait", no_wait, "fly at once, without waiting for agents' status");
   std::vector<std::string> pauses, restarts, closes;
   app.add_option("--natnet-pause", pauses,
-                 "START,SECONDS: --io lab: no NatNet frame sent for SECONDS from START (repeatable)")
+                 "START,SECONDS: --io lab: no NatNet frame sent for SECONDS from START "
+                 "(repeatable)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_option("--natnet-restart", restarts,
-                 "AT: --io lab: Motive restarts at AT, frame counter and clock from zero (repeatable)")
+                 "AT: --io lab: Motive restarts at AT, frame counter and clock from zero "
+                 "(repeatable)")
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_option("--close-pty", closes,
                  "PLANE,AT: --io lab: that plane's serial line dies at AT (repeatable)")

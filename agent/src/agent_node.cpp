@@ -138,9 +138,12 @@ core::MeasuredState predicted(const core::MeasuredState& m, double t) {
   p.p_W = m.p_W + dt * m.v_W;
   const Eigen::Vector3d turn = dt * m.w_B;
   Eigen::Matrix3d r = core::rotation_matrix(m.euler_zyx);
-  if (turn.norm() > 0.0) r = r * Eigen::AngleAxisd(turn.norm(), turn.normalized()).toRotationMatrix();
+  if (turn.norm() > 0.0) {
+    r = r * Eigen::AngleAxisd(turn.norm(), turn.normalized()).toRotationMatrix();
+  }
   p.euler_zyx = core::euler_from_rotation(r);
-  p.euler_zyx(2) = m.euler_zyx(2) + std::remainder(p.euler_zyx(2) - m.euler_zyx(2), 2.0 * std::numbers::pi);
+  const double turns = std::remainder(p.euler_zyx(2) - m.euler_zyx(2), 2.0 * std::numbers::pi);
+  p.euler_zyx(2) = m.euler_zyx(2) + turns;
   return p;
 }
 

@@ -22,7 +22,8 @@ namespace fs = std::filesystem;
 
 using Pulses = std::array<double, 8>;
 
-constexpr double kSameStamp = 2e-6;  // both files write a stamp alike (to 1 us on the system clock) [s]
+constexpr double kSameStamp =
+    2e-6;  // both files write a stamp alike (to 1 us on the system clock) [s]
 constexpr double kMaxCommandToRelay = 0.5;  // a command not at the relay within this: unmatched [s]
 
 std::string need(const fs::path& dir, const std::string& name) {
@@ -94,9 +95,8 @@ ChainLatency measure_chain_latency(const std::string& run_dir) {
           {t.column("t_receipt")[r], t.column("stamp")[r], std::lround(t.column("frame")[r])});
     }
     for (auto& [plane, v] : states) {
-      std::sort(v.begin(), v.end(), [](const StateRow& a, const StateRow& b) {
-        return a.stamp < b.stamp;
-      });
+      std::sort(v.begin(), v.end(),
+                [](const StateRow& a, const StateRow& b) { return a.stamp < b.stamp; });
     }
   }
   // The agents' cycles: the state's stamp of each command time.

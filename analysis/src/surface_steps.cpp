@@ -51,7 +51,8 @@ StepCommand step_command(const SurfaceStepSettings& s, const core::ActuatorComma
 
 core::ActuatorCommand cruise_trim(const agent::SwarmConfig& config) {
   const core::FlightModel model(core::load_aircraft(config.aircraft_file));
-  const core::TrimResult trim = core::trim_level_flight(model, config.agent.controller.cruise_speed);
+  const core::TrimResult trim =
+      core::trim_level_flight(model, config.agent.controller.cruise_speed);
   if (!trim.converged) throw std::runtime_error("steps: no level trim at the cruise speed");
   core::ActuatorCommand c;
   c.aileron = trim.x(core::ix::kAileron);
@@ -84,9 +85,10 @@ int run_surface_steps(const SurfaceStepOptions& o, std::FILE* log, const std::at
     csv.precision(6);
     csv << "t,plane,surface,armed,aileron,elevator,rudder,throttle\n";
   }
-  std::fprintf(log, "wingswarm steps: plane %d, trim aileron %.4f elevator %.4f rudder %.4f "
-               "throttle %.3f; steps of %.3f rad for %.2f s from t = %.2f s\n", o.plane,
-               trim.aileron, trim.elevator, trim.rudder, trim.throttle, o.steps.amplitude,
+  std::fprintf(log,
+               "wingswarm steps: plane %d, trim aileron %.4f elevator %.4f rudder %.4f "
+               "throttle %.3f; steps of %.3f rad for %.2f s from t = %.2f s\n",
+               o.plane, trim.aileron, trim.elevator, trim.rudder, trim.throttle, o.steps.amplitude,
                o.steps.hold, step_start(o.steps, StepSurface::kAileron));
   std::fflush(log);
   using Clock = std::chrono::steady_clock;

@@ -24,11 +24,11 @@ struct SurfaceStepSettings {
   /// Disarmed commands first [s]: the RC link arms only after a disarmed input, and the
   /// gateway must have discovered this writer by then.
   double disarmed = 2.0;
-  double settle = 1.0;      ///< then trim, armed [s]
-  double amplitude = 0.1;   ///< each step, on top of trim [rad]
-  double hold = 0.3;        ///< how long each half of a doublet lasts [s]
-  double rest = 0.6;        ///< trim after each doublet [s]
-  double rate = 50.0;       ///< commands per second [Hz]
+  double settle = 1.0;     ///< then trim, armed [s]
+  double amplitude = 0.1;  ///< each step, on top of trim [rad]
+  double hold = 0.3;       ///< how long each half of a doublet lasts [s]
+  double rest = 0.6;       ///< trim after each doublet [s]
+  double rate = 50.0;      ///< commands per second [Hz]
   /// @throws std::invalid_argument naming the setting if out of range.
   void validate() const;
 };
@@ -51,9 +51,9 @@ struct SurfaceStepOptions {
   int plane = 1;
   int domain = 0;
   std::string profile = "wingswarm.default";
-  double epoch = 0.0;        ///< swarm time = system clock - epoch [s]
-  std::string config_file;   ///< the swarm's scenario file (aircraft, cruise speed)
-  std::string out_csv;       ///< every command sent; empty: none
+  double epoch = 0.0;       ///< swarm time = system clock - epoch [s]
+  std::string config_file;  ///< the swarm's scenario file (aircraft, cruise speed)
+  std::string out_csv;      ///< every command sent; empty: none
   SurfaceStepSettings steps;
 };
 

@@ -87,7 +87,8 @@ TEST(ChainLatency, EachCommandIsTracedFromItsPoseToItsFrameAtTheRelay) {
 }
 
 TEST(ChainLatency, AFolderWithoutTheLabsTablesIsNamedInTheError) {
-  const fs::path dir = fs::temp_directory_path() / ("wingswarm_chain_empty_" + std::to_string(getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("wingswarm_chain_empty_" + std::to_string(getpid()));
   fs::create_directories(dir);
   try {
     measure_chain_latency(dir.string());

@@ -1,11 +1,11 @@
 #include "lab_io.hpp"
 
-#include <Eigen/Geometry>
 #include <fcntl.h>
 #include <pty.h>
 #include <termios.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -32,13 +32,14 @@ LabSettings load_lab_settings(const std::string& path) {
     n.expect_only({"address", "command_port", "multicast", "multicast_group", "data_port",
                    "version", "clock_frequency"});
     s.natnet.address = n.string_or("address", s.natnet.address);
-    s.natnet.command_port =
-        static_cast<std::uint16_t>(n.integer_in_or("command_port", 1, 65535, s.natnet.command_port));
+    s.natnet.command_port = static_cast<std::uint16_t>(
+        n.integer_in_or("command_port", 1, 65535, s.natnet.command_port));
     s.natnet.multicast = n.boolean_or("multicast", s.natnet.multicast);
     s.natnet.multicast_group = n.string_or("multicast_group", s.natnet.multicast_group);
     unsigned a = 0, b = 0, c = 0, d = 0;
     char tail = 0;
-    if (std::sscanf(s.natnet.multicast_group.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) != 4 ||
+    if (std::sscanf(s.natnet.multicast_group.c_str(), "%u.%u.%u.%u%c", &a, &b, &c, &d, &tail) !=
+            4 ||
         a < 224 || a > 239 || b > 255 || c > 255 || d > 255) {
       n["multicast_group"].fail("expected an IPv4 multicast group, 224.0.0.0 to 239.255.255.255");
     }
@@ -48,14 +49,14 @@ LabSettings load_lab_settings(const std::string& path) {
       const std::string v = n.string("version");
       unsigned major = 0, minor = 0;
       char rest = 0;
-      if (std::sscanf(v.c_str(), "%u.%u%c", &major, &minor, &rest) != 2 || major < 3 ||
-          major > 4 || minor > 9) {
+      if (std::sscanf(v.c_str(), "%u.%u%c", &major, &minor, &rest) != 2 || major < 3 || major > 4 ||
+          minor > 9) {
         n["version"].fail("expected a NatNet version 3.0 to 4.9 (e.g. 3.0, 4.1)");
       }
       s.natnet.version = {static_cast<std::uint8_t>(major), static_cast<std::uint8_t>(minor), 0, 0};
     }
-    s.natnet.clock_frequency = static_cast<std::uint64_t>(
-        n.number_in_or("clock_frequency", 1e3, 1e10, static_cast<double>(s.natnet.clock_frequency)));
+    s.natnet.clock_frequency = static_cast<std::uint64_t>(n.number_in_or(
+        "clock_frequency", 1e3, 1e10, static_cast<double>(s.natnet.clock_frequency)));
   }
   s.launch_hold = root.number_in_or("launch_hold", 0.0, 10.0, s.launch_hold);
   s.prelaunch = root.number_in_or("prelaunch", 0.0, 60.0, s.prelaunch);
@@ -87,9 +88,11 @@ natnet::RigidBodyPose motive_rigid_body(std::int32_t id, const Eigen::Vector3d& 
   b.mean_error = 2e-4F;
   if (!tracked) return b;  // Motive sends zeros for an untracked body, its params bit cleared
   Eigen::Matrix3d R_MW;
+  // clang-format off
   R_MW << 1, 0, 0,
           0, 0, 1,
           0, -1, 0;
+  // clang-format on
   const Eigen::Vector3d p_M = R_MW * p_W;
   const Eigen::Quaterniond q_MR(R_MW * R_WB * R_MW.transpose());
   b.position = {static_cast<float>(p_M.x()), static_cast<float>(p_M.y()),
@@ -160,7 +163,8 @@ void MotiveServer::answer(std::span<const std::uint8_t> datagram, const mocap::E
   }
   const auto id = static_cast<natnet::MessageId>(packet.id);
   const auto remember = [&] {
-    if (std::find(clients_.begin(), clients_.end(), from) == clients_.end() && clients_.size() < 16) {
+    if (std::find(clients_.begin(), clients_.end(), from) == clients_.end() &&
+        clients_.size() < 16) {
       clients_.push_back(from);
     }
   };
@@ -175,11 +179,11 @@ void MotiveServer::answer(std::span<const std::uint8_t> datagram, const mocap::E
         return;
       }
       if (id == natnet::MessageId::kConnect) remember();
-      command_.send_to(natnet::encode_server_info(natnet::make_server_info(
-                           "Motive (wingswarm simulated lab)", settings_.version,
-                           settings_.clock_frequency, settings_.data_port, settings_.multicast,
-                           settings_.multicast_group)),
-                       from);
+      command_.send_to(
+          natnet::encode_server_info(natnet::make_server_info(
+              "Motive (wingswarm simulated lab)", settings_.version, settings_.clock_frequency,
+              settings_.data_port, settings_.multicast, settings_.multicast_group)),
+          from);
       ++counters_.connects;
       return;
     }
@@ -243,8 +247,9 @@ rc::RelaySettings RelayLink::relay_settings(const rc::ChannelMap& map,
     s.safe_max[i] = i < map.count() ? map.calibration().channels[i].safe_max_us : 2000;
   }
   if (!rc::relay_settings_valid(s)) {
-    throw std::invalid_argument("the relay cannot be built from this calibration (channel count, "
-                                "arm channel, failsafe pulses inside the safe ranges)");
+    throw std::invalid_argument(
+        "the relay cannot be built from this calibration (channel count, "
+        "arm channel, failsafe pulses inside the safe ranges)");
   }
   return s;
 }

@@ -13,7 +13,6 @@
 // ptys, config) throws an error naming what failed.
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -31,13 +30,13 @@ namespace wingswarm::sim {
 /// The simulated lab (config/lab-sim/lab.yaml). Paths are absolute after loading.
 struct LabSettings {
   struct NatNet {
-    std::string address = "127.0.0.1";   ///< where the command socket binds
-    std::uint16_t command_port = 1510;   ///< Motive's command port (UDP)
-    bool multicast = false;              ///< frames to multicast_group:data_port; false: unicast
+    std::string address = "127.0.0.1";  ///< where the command socket binds
+    std::uint16_t command_port = 1510;  ///< Motive's command port (UDP)
+    bool multicast = false;             ///< frames to multicast_group:data_port; false: unicast
     std::string multicast_group = "239.255.42.99";
-    std::uint16_t data_port = 1511;      ///< multicast data port, announced in SERVERINFO
+    std::uint16_t data_port = 1511;              ///< multicast data port, announced in SERVERINFO
     mocap::natnet::Version version{4, 1, 0, 0};  ///< frame layout streamed (3.0 and later)
-    std::uint64_t clock_frequency = 10000000;     ///< server clock [ticks/s]
+    std::uint64_t clock_frequency = 10000000;    ///< server clock [ticks/s]
   };
   /// One plane's serial line.
   struct Relay {
@@ -65,8 +64,8 @@ struct MotiveCounters {
   std::uint64_t model_requests = 0;  ///< REQUEST_MODELDEF answered
   std::uint64_t echoes = 0;          ///< ECHOREQUEST answered
   std::uint64_t keepalives = 0;
-  std::uint64_t malformed = 0;       ///< datagrams whose header or payload does not parse
-  std::uint64_t unrecognized = 0;    ///< other message ids (answered UNRECOGNIZED_REQUEST)
+  std::uint64_t malformed = 0;     ///< datagrams whose header or payload does not parse
+  std::uint64_t unrecognized = 0;  ///< other message ids (answered UNRECOGNIZED_REQUEST)
   std::uint64_t restarts = 0;
 };
 

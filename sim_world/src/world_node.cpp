@@ -154,14 +154,16 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
     if (o.launch_hold >= 0.0) lab_->settings.launch_hold = o.launch_hold;
     const int n = config_.scenario.planes;
     std::vector<mocap::natnet::RigidBodyDescription> bodies;
-    const std::filesystem::path ptys =
-        o.pty_dir.empty() ? std::filesystem::path(o.out_dir) / "ptys" : std::filesystem::path(o.pty_dir);
+    const std::filesystem::path ptys = o.pty_dir.empty()
+                                           ? std::filesystem::path(o.out_dir) / "ptys"
+                                           : std::filesystem::path(o.pty_dir);
     std::ostringstream lab_yaml;
     lab_yaml << "lab_file: " << lab_->settings.file << "\nnatnet_command_port: "
              << lab_->settings.natnet.command_port << "\nrelays:\n";
     for (int id = 1; id <= n; ++id) {
-      const auto it = std::find_if(lab_->settings.relays.begin(), lab_->settings.relays.end(),
-                                   [id](const LabSettings::Relay& r) { return static_cast<int>(r.plane) == id; });
+      const auto it = std::find_if(
+          lab_->settings.relays.begin(), lab_->settings.relays.end(),
+          [id](const LabSettings::Relay& r) { return static_cast<int>(r.plane) == id; });
       if (it == lab_->settings.relays.end()) {
         throw std::invalid_argument(lab_->settings.file + ": relays: no relay for plane " +
                                     std::to_string(id) + " of the scenario's " +
@@ -336,8 +338,8 @@ void WorldNode::stream_frame(double t, double flown) {
     if (!lab_->restarted[k] && flown >= options_.natnet_restarts[k]) {
       lab_->restarted[k] = true;
       lab_->motive->restart();
-      std::printf("wingswarm-world: lab: Motive restarts at t = %.2f s (frame counter reset)\n",
-                  flown);
+      std::printf("wingswarm-world: lab: Motive restarts %.2f s into the flight (frame counter "
+                  "reset)\n", flown);
       std::fflush(stdout);
     }
   }
@@ -374,8 +376,8 @@ void WorldNode::poll_lab(double flown) {
         cut.plane <= static_cast<int>(lab_->relays.size())) {
       lab_->closed[k] = true;
       lab_->relays[static_cast<std::size_t>(cut.plane - 1)]->close();
-      std::printf("wingswarm-world: lab: plane %d's serial line closed at t = %.2f s\n", cut.plane,
-                  flown);
+      std::printf("wingswarm-world: lab: plane %d's serial line closed %.2f s into the flight\n",
+                  cut.plane, flown);
       std::fflush(stdout);
     }
   }
@@ -440,8 +442,12 @@ bool WorldNode::hold_for_launch() {
       std::lock_guard<std::mutex> lock(mutex_);
       ready = ready_agents();
     }
-    if (ready_since < 0.0 && ready == static_cast<int>(agents_.size())) ready_since = steady_seconds();
-    if (ready_since >= 0.0 && steady_seconds() - ready_since >= lab_->settings.prelaunch) return true;
+    if (ready_since < 0.0 && ready == static_cast<int>(agents_.size())) {
+      ready_since = steady_seconds();
+    }
+    if (ready_since >= 0.0 && steady_seconds() - ready_since >= lab_->settings.prelaunch) {
+      return true;
+    }
     if (ready_since < 0.0 && steady_seconds() > give_up) {
       std::fprintf(stderr, "wingswarm-world: %d of %zu agents ready after %.0f s\n", ready,
                    agents_.size(), options_.ready_timeout);

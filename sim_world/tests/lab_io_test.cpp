@@ -4,8 +4,8 @@
 
 #include "lab_io.hpp"
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <unistd.h>
 
@@ -28,8 +28,8 @@ namespace fs = std::filesystem;
 namespace natnet = mocap::natnet;
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("wingswarm_lab_io_" + name + "_" +
-                                                  std::to_string(getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("wingswarm_lab_io_" + name + "_" + std::to_string(getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -107,8 +107,8 @@ TEST(MotiveServer, AnswersConnectModelDefinitionsAndEchoAndStreamsYUpFramesToIts
   const Eigen::Vector3d p_W(1.0, 2.0, 3.0);
   const Eigen::Matrix3d R_WB = core::rotation_matrix(Eigen::Vector3d(0.1, -0.2, 0.3));
   const double t_true = now();
-  server.send_frame(t_true, {motive_rigid_body(1, p_W, R_WB, true),
-                             motive_rigid_body(2, p_W, R_WB, false)});
+  server.send_frame(
+      t_true, {motive_rigid_body(1, p_W, R_WB, true), motive_rigid_body(2, p_W, R_WB, false)});
   ASSERT_TRUE(receive(client, &bytes, &p));
   natnet::FrameOfData frame;
   ASSERT_EQ(natnet::parse_frame_of_data(p.payload, s.version, frame), natnet::ParseError::kNone);
@@ -119,8 +119,9 @@ TEST(MotiveServer, AnswersConnectModelDefinitionsAndEchoAndStreamsYUpFramesToIts
   EXPECT_FLOAT_EQ(b.position[1], 3.0F);   // y_M = z_W (up)
   EXPECT_FLOAT_EQ(b.position[2], -2.0F);  // z_M = -y_W
   EXPECT_FALSE(frame.rigid_bodies[1].tracking_valid());
-  EXPECT_NEAR(static_cast<double>(frame.camera_mid_exposure) / static_cast<double>(s.clock_frequency),
-              server.server_time(t_true), 1e-6);
+  EXPECT_NEAR(
+      static_cast<double>(frame.camera_mid_exposure) / static_cast<double>(s.clock_frequency),
+      server.server_time(t_true), 1e-6);
   // AND the attitude is R_MW R_WB R_WM
   Eigen::Matrix3d R_MW;
   R_MW << 1, 0, 0, 0, 0, 1, 0, -1, 0;
@@ -200,10 +201,12 @@ TEST(RelayLink, DecodesTheGatewaysFramesAnswersThemAndFliesTheInverseCalibration
   const std::uint8_t junk[] = {'$', 'X', '<', 0, 200, 0, 99, 0, 1, 2, 3};
   ASSERT_EQ(::write(fd, junk, sizeof junk), static_cast<ssize_t>(sizeof junk));
   t_us += 1000;
-  for (int i = 0; i < 1000 && relay.decoder_stats().garbage_bytes + relay.decoder_stats().bad_headers +
-                                      relay.decoder_stats().rejected + relay.decoder_stats().crc_errors +
-                                      relay.decoder_stats().oversize ==
-                                  0; ++i) {
+  for (int i = 0;
+       i < 1000 && relay.decoder_stats().garbage_bytes + relay.decoder_stats().bad_headers +
+                           relay.decoder_stats().rejected + relay.decoder_stats().crc_errors +
+                           relay.decoder_stats().oversize ==
+                       0;
+       ++i) {
     relay.poll(t_us);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }

@@ -166,8 +166,8 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
   analysis::FlyOptions o = lab_options("steps", 1, 7.0, test_domain(32));
   o.surface_steps = true;
   // The trimmed plane, thrown level and calm: open loop it must stay up for the whole test.
-  for (const char* set : {"world.model_error=0", "world.gust_sigma=0", "world.launch_attitude_noise=0",
-                          "world.launch_speed_noise=0"}) {
+  for (const char* set : {"world.model_error=0", "world.gust_sigma=0",
+                          "world.launch_attitude_noise=0", "world.launch_speed_noise=0"}) {
     o.sets.push_back(set);
   }
   const analysis::FlySummary s = analysis::fly_distributed(o, stop);
@@ -201,7 +201,8 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
   const double dt = world.step(), period = config.agent.controller.control_period;
   const int every = static_cast<int>(std::lround(period / dt));
   std::vector<std::pair<double, double>> ref_angle[3];
-  for (long k = 0; k * dt < analysis::step_start(steps, analysis::StepSurface::kRudder) + 1.0; ++k) {
+  for (long k = 0; k * dt < analysis::step_start(steps, analysis::StepSurface::kRudder) + 1.0;
+       ++k) {
     const double t = steps.disarmed + k * dt;
     if (k % every == 0) {
       core::ActuatorCommand c = analysis::step_command(steps, trim, t).command;
@@ -223,7 +224,10 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
     const double chain = step_response(chain_angle[a], c0, steps.hold);
     const double ref = step_response(ref_angle[a], r0, steps.hold);
     std::printf("%s step: %s rate change %.3f rad/s through the chain, %.3f in one process\n",
-                a == 0 ? "aileron" : a == 1 ? "elevator" : "rudder", angle[a], chain, ref);
+                a == 0   ? "aileron"
+                : a == 1 ? "elevator"
+                         : "rudder",
+                angle[a], chain, ref);
     ASSERT_TRUE(std::isfinite(chain) && std::isfinite(ref)) << logs(o.out_dir);
     EXPECT_GT(std::abs(ref), 0.1) << "the step must move its axis to be a test of its sign";
     EXPECT_EQ(std::signbit(chain), std::signbit(ref)) << angle[a];
@@ -255,7 +259,8 @@ TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
   const auto after = commands_between(o.out_dir, t0 + 10.5, t0 + 13.5, 0.35);
   for (int id = 1; id <= 3; ++id) {
     EXPECT_GT(silence.at(id).failsafe, 5u) << "plane " << id;
-    EXPECT_GT(after.at(id).tracking, 0.9 * static_cast<double>(after.at(id).total)) << "plane " << id;
+    EXPECT_GT(after.at(id).tracking, 0.9 * static_cast<double>(after.at(id).total))
+        << "plane " << id;
   }
   // AND after Motive's restart the gateway takes the new frame counter and every plane tracks
   const core::ConfigNode world = core::ConfigNode::load_file(o.out_dir + "/world_summary.yaml");
