@@ -35,25 +35,11 @@ fs::path temp_dir(const std::string& name) {
   return d;
 }
 
-// A datagram from the server within 1 s, split; false if none came.
-bool receive(mocap::UdpSocket& s, std::vector<std::uint8_t>* bytes, natnet::Packet* p) {
-  bytes->assign(70000, 0);
-  for (int i = 0; i < 100; ++i) {
-    mocap::Endpoint from;
-    bool truncated = false;
-    if (const auto n = s.receive(*bytes, from, truncated)) {
-      bytes->resize(*n);
-      return natnet::split_packet(*bytes, *p) == natnet::ParseError::kNone;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
-
-// Polls the server until a datagram is back at the client (the server is not threaded).
+// A datagram back at the client within 1 s, split; false if none came. The server is not
+// threaded: it is polled meanwhile.
 bool exchange(MotiveServer& server, mocap::UdpSocket& client, std::vector<std::uint8_t>* bytes,
               natnet::Packet* p) {
-  for (int i = 0; i < 100; ++i) {
+  for (int i = 0; i < 200; ++i) {
     server.poll();
     bytes->assign(70000, 0);
     mocap::Endpoint from;
@@ -109,7 +95,7 @@ TEST(MotiveServer, AnswersConnectModelDefinitionsAndEchoAndStreamsYUpFramesToIts
   const double t_true = now();
   server.send_frame(
       t_true, {motive_rigid_body(1, p_W, R_WB, true), motive_rigid_body(2, p_W, R_WB, false)});
-  ASSERT_TRUE(receive(client, &bytes, &p));
+  ASSERT_TRUE(exchange(server, client, &bytes, &p));
   natnet::FrameOfData frame;
   ASSERT_EQ(natnet::parse_frame_of_data(p.payload, s.version, frame), natnet::ParseError::kNone);
   ASSERT_EQ(frame.rigid_bodies.size(), 2u);
