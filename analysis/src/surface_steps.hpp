@@ -5,7 +5,7 @@
 // trim at cruise speed, then a doublet of each surface in turn (aileron, elevator, rudder):
 // `amplitude` on top of trim for `hold`, minus it for `hold` (which undoes most of the first
 // step's motion), trim for `rest`; then trim until stopped. The response to a step is the change
-// of its axis' body rate over the first half. Every command goes into a CSV (t, surface, ...).
+// of its axis' rate over the first half. Every command goes into a CSV (t, surface, ...).
 
 #include <atomic>
 #include <cstdio>

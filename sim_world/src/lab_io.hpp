@@ -5,10 +5,11 @@
 //     group), and answers on the command port: CONNECT and DISCOVERY with SERVERINFO,
 //     REQUEST_MODELDEF with the rigid bodies' definitions, ECHOREQUEST with its clock.
 //   - RelayLink plays one plane's PPM relay at the far end of its serial line: a pseudo-terminal
-//     whose slave the world links at a path of the config, for rc_gateway to open; it feeds the
-//     bytes to the relay firmware's own code (rc_shared's PpmRelay: MSP decoder, frame rules,
-//     hold and failsafe), writes its acknowledgements back, and turns the channels it puts out
-//     into deflections and throttle through the inverse of that plane's calibration.
+//     whose slave is linked at a given path (the world's: OUT/ptys/planeN) for rc_gateway to
+//     open; it feeds the bytes to the relay firmware's own code (rc_shared's PpmRelay: MSP
+//     decoder, frame rules, hold and failsafe), writes its acknowledgements back, and turns the
+//     channels it puts out into deflections and throttle through the inverse of that plane's
+//     calibration.
 // Bad input (datagrams, serial bytes) is dropped and counted, never thrown; setting up (sockets,
 // ptys, config) throws an error naming what failed.
 
