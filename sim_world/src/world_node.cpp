@@ -47,14 +47,48 @@ std::uint32_t relay_micros() {  // the relay's free-running u32 microsecond coun
                                         .count());
 }
 
-// The lab's devices (--io lab) and what they count.
+// The lab's devices (--io lab) and what they count. The relays run on a thread of their own, as
+// the real ones are boards of their own: a stall of the world's loop (a flush, the machine's
+// load) must not stop their acknowledgements, which the gateways' ack-loss failsafe watches.
 struct Lab {
   LabSettings settings;
   std::unique_ptr<MotiveServer> motive;
-  std::vector<std::unique_ptr<RelayLink>> relays;  // index = plane id - 1
   std::vector<rc::LinkState> relay_state;          // last seen, for events
   std::vector<bool> restarted, closed;             // faults done
   std::uint64_t frames_paused = 0;                 // frames not sent: the stream stopped
+  std::mutex relay_mutex;                          // guards the relays and relay_rows
+  std::vector<std::unique_ptr<RelayLink>> relays;  // index = plane id - 1
+  std::vector<std::vector<double>> relay_rows;     // relay.csv rows not yet written
+  std::atomic<bool> relays_stop{false};
+  std::thread relay_thread;
+
+  // Polls every relay each millisecond until stopped; rows stamped on the swarm clock.
+  void run_relays(double epoch) {
+    while (!relays_stop.load()) {
+      {
+        std::lock_guard<std::mutex> lock(relay_mutex);
+        const std::uint32_t now_us = relay_micros();
+        const double now = system_seconds() - epoch;
+        for (auto& relay : relays) {
+          for (const RelayFrame& f : relay->poll(now_us)) {
+            const core::ActuatorCommand c = relay->channel_map().command(f.pulses);
+            std::vector<double> row = {now, static_cast<double>(relay->plane()),
+                                       static_cast<double>(f.state)};
+            for (std::size_t ch = 0; ch < rc::kMaxChannels; ++ch) {
+              row.push_back(ch < f.count ? static_cast<double>(f.pulses[ch]) : 0.0);
+            }
+            for (double v : {c.aileron, c.elevator, c.rudder, c.throttle}) row.push_back(v);
+            relay_rows.push_back(std::move(row));
+          }
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  ~Lab() {
+    relays_stop.store(true);
+    if (relay_thread.joinable()) relay_thread.join();
+  }
 };
 
 // What the agents said, per plane (index = id - 1).
@@ -183,6 +217,7 @@ WorldNode::WorldNode(const WorldOptions& o, const std::atomic<bool>& stop)
     const double epoch = o.epoch;
     lab_->motive = std::make_unique<MotiveServer>(lab_->settings.natnet, bodies,
                                                   [epoch] { return system_seconds() - epoch; });
+    lab_->relay_thread = std::thread([lab = lab_.get(), epoch] { lab->run_relays(epoch); });
     run_.write_file("lab.yaml", lab_yaml.str());
     run_.open_csv("natnet_frames", {"t_true", "t_sent", "frame", "plane", "x_M", "y_M", "z_M",
                                     "qx", "qy", "qz", "qw", "tracked"});
@@ -370,6 +405,7 @@ void WorldNode::stream_frame(double t, double flown) {
 
 void WorldNode::poll_lab(double flown) {
   lab_->motive->poll();
+  std::lock_guard<std::mutex> lock(lab_->relay_mutex);
   for (std::size_t k = 0; k < options_.pty_closes.size(); ++k) {
     const auto& cut = options_.pty_closes[k];
     if (!lab_->closed[k] && flown >= cut.at && cut.plane >= 1 &&
@@ -381,23 +417,12 @@ void WorldNode::poll_lab(double flown) {
       std::fflush(stdout);
     }
   }
-  const std::uint32_t now_us = relay_micros();
-  const double now = system_seconds() - options_.epoch;
-  for (auto& relay : lab_->relays) {
-    for (const RelayFrame& f : relay->poll(now_us)) {
-      const core::ActuatorCommand c = relay->channel_map().command(f.pulses);
-      std::vector<double> row = {now, static_cast<double>(relay->plane()),
-                                 static_cast<double>(f.state)};
-      for (std::size_t ch = 0; ch < rc::kMaxChannels; ++ch) {
-        row.push_back(ch < f.count ? static_cast<double>(f.pulses[ch]) : 0.0);
-      }
-      for (double v : {c.aileron, c.elevator, c.rudder, c.throttle}) row.push_back(v);
-      run_.row("relay", row);
-    }
-  }
+  for (const auto& row : lab_->relay_rows) run_.row("relay", row);
+  lab_->relay_rows.clear();
 }
 
 void WorldNode::apply_relays(double t, double flown, double period) {
+  std::lock_guard<std::mutex> lock(lab_->relay_mutex);
   for (std::size_t i = 0; i < lab_->relays.size(); ++i) {
     const RelayLink& relay = *lab_->relays[i];
     const rc::LinkState state = relay.state();
@@ -642,6 +667,7 @@ void WorldNode::write_summary(double flown, double wall) {
       << "\n  natnet_keepalives: " << m.keepalives << "\n  natnet_malformed: " << m.malformed
       << "\n  natnet_unrecognized: " << m.unrecognized << "\n  natnet_restarts: " << m.restarts
       << "\n  states_rejected: " << states_rejected_ << "\n  relays:\n";
+    std::lock_guard<std::mutex> relay_lock(lab_->relay_mutex);
     for (const auto& r : lab_->relays) {
       const rc::MspDecoderStats& d = r->decoder_stats();
       o << "    - {plane: " << r->plane() << ", frames: " << r->stats().frames_applied
