@@ -76,6 +76,13 @@ RunCounts read_counts(const std::string& dir) {
   if (fs::is_regular_file(summary)) {
     const core::ConfigNode s = core::ConfigNode::load_file(summary.string());
     counts.wall_time = s.number_or("wall_time", 0.0);
+    counts.chain_latency_median = s.number_or("chain_latency_median", -1.0);
+    counts.chain_latency_p99 = s.number_or("chain_latency_p99", -1.0);
+    counts.chain_latency_max = s.number_or("chain_latency_max", -1.0);
+    counts.chain_latency_samples =
+        static_cast<std::uint64_t>(s.number_or("chain_latency_samples", 0.0));
+    counts.chain_latency_candidates =
+        static_cast<std::uint64_t>(s.number_or("chain_latency_candidates", 0.0));
   }
   return counts;
 }
@@ -195,8 +202,10 @@ std::vector<metrics::PlanRecord> plans_from_knots(const CsvTable& knots,
         knots.fail(row, "k",
                    "knot " + std::to_string(j) + " expected, found " + std::to_string(k[row]));
       }
-      // The collocation's knots are evenly spaced (one free time step h).
-      if (std::abs(t[row] - (t[first] + h * static_cast<double>(j))) > 1e-6 * (1.0 + h)) {
+      // The collocation's knots are evenly spaced (one free time step h), to the file's 16
+      // significant digits (a lab flight's times are Unix times).
+      if (std::abs(t[row] - (t[first] + h * static_cast<double>(j))) >
+          1e-6 * (1.0 + h) + 2e-15 * std::abs(t[first])) {
         knots.fail(row, "t", "knots are not evenly spaced");
       }
       for (int i = 0; i < core::kNx; ++i) {
