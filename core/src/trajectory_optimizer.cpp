@@ -663,7 +663,7 @@ class TrajectoryNlp : public Ipopt::TNLP {
 
  private:
   bool interpolated() const { return s_.pairing == CollisionPairing::kInterpolated; }
-  // Rows: the defects, the trajectory-obstacle rows, then the elastic final box's.
+  // Rows: the defects, the trajectory-obstacle rows, then the elastic rows.
   int goal_row0() const { return kNx * s_.intervals + static_cast<int>(rows_.size()); }
   int jac_collision_nnz() const { return static_cast<int>(rows_.size()) * (interpolated() ? 4 : 3); }
   int interval_var(int k, int c) const { return c < 2 * kNz ? kNz * k + c : h_index_; }
