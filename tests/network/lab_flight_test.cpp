@@ -89,6 +89,8 @@ std::string logs(const std::string& dir) {
   return s;
 }
 
+#ifndef WINGSWARM_LAB_BLACKOUT  // tests_lab_flight_test, label network
+
 TEST(LabFlight, ThreePlanesFlyTheBoxThroughTheWholeChain) {
   // GIVEN the 3-plane box for 30 s, every real process at the lab's interfaces
   const std::atomic<bool> stop{false};
@@ -242,43 +244,18 @@ TEST(LabFlight, SurfaceStepsMoveThePlaneAsTheyDoInTheOneProcessWorld) {
   }
 }
 
-TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
-  // GIVEN the 3-plane box for 30 s through the whole chain, WHEN the NatNet stream stops for
-  // 0.5 s at 8 s, Motive restarts (frame counter reset) at 14 s, and plane 3's serial line dies
-  // at 20 s
+TEST(LabFlight, AMotiveRestartAndADeadSerialLineFailSafeWhereTheyShouldAndTheRestFliesOn) {
+  // GIVEN the 3-plane box for 24 s through the whole chain, WHEN Motive restarts (frame counter
+  // reset) at 8 s and plane 3's serial line dies at 14 s
   const std::atomic<bool> stop{false};
-  analysis::FlyOptions o = lab_options("faults", 3, 30.0, test_domain(33));
-  o.world_args = {"--natnet-pause", "8,0.5", "--natnet-restart", "14", "--close-pty", "3,20"};
+  analysis::FlyOptions o = lab_options("faults", 3, 24.0, test_domain(33));
+  o.world_args = {"--natnet-restart", "8", "--close-pty", "3,14"};
   const analysis::FlySummary s = analysis::fly_distributed(o, stop);
   std::printf("%s", s.text.c_str());
   ASSERT_EQ(s.world_exit, 0) << logs(o.out_dir);
   const double t0 = flight_start(o.out_dir);
-  const std::string summary = o.out_dir + "/summary.yaml";
-  // THEN no collision before the first fault, nor once plane 3's line is dead: the others avoid
-  // it as it glides down. The mocap faults' own window (8-20 s) is reported, not asserted: in a
-  // total blackout every agent glides blind against its peers' stale plans, and in one CI run two
-  // planes met 0.7 s after the stream came back (docs/lab-sim.md, "Limits").
-  const analysis::CsvTable events = analysis::read_csv(o.out_dir + "/world_events.csv");
-  int before_faults = 0, in_mocap_faults = 0, after_line_cut = 0;
-  for (std::size_t r = 0; r < events.rows(); ++r) {
-    if (events.column("event")[r] != 2.0) continue;  // collision start
-    const double t = events.column("t")[r] - t0;
-    (t < 8.0 ? before_faults : t < 20.0 ? in_mocap_faults : after_line_cut) += 1;
-  }
-  std::printf("collisions: %d before the faults, %d in the mocap faults' window, %d after the "
-              "line cut\n", before_faults, in_mocap_faults, after_line_cut);
-  EXPECT_EQ(before_faults, 0);
-  EXPECT_EQ(after_line_cut, 0);
-  // AND in the stream's silence every agent fails safe, and tracks again after it
-  const auto silence = commands_between(o.out_dir, t0 + 8.0, t0 + 9.0, 0.35);
-  // (A plane whose plan ran out in the silence flies its fallback until a new plan: a few
-  // intervals, seconds on a loaded machine. Recovered: tracking before the next fault.)
-  const auto after = commands_between(o.out_dir, t0 + 13.0, t0 + 13.95, 0.35);
-  for (int id = 1; id <= 3; ++id) {
-    EXPECT_GT(silence.at(id).failsafe, 5u) << "plane " << id;
-    EXPECT_GT(after.at(id).tracking, 0.9 * static_cast<double>(after.at(id).total))
-        << "plane " << id;
-  }
+  // THEN no collision: the others avoid plane 3 as it glides down
+  EXPECT_EQ(yaml_number(o.out_dir + "/summary.yaml", "collisions"), 0.0);
   // AND after Motive's restart the gateway takes the new frame counter and every plane tracks
   const core::ConfigNode world = core::ConfigNode::load_file(o.out_dir + "/world_summary.yaml");
   EXPECT_EQ(world["lab"].number("natnet_restarts"), 1.0);
@@ -286,30 +263,30 @@ TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
   std::map<int, std::size_t> valid_after_restart;
   for (std::size_t r = 0; r < st.rows(); ++r) {
     const double stamp = st.column("stamp")[r];
-    if (stamp > t0 + 15.0 && stamp < t0 + 19.0 && st.column("quality")[r] == 0.0) {
+    if (stamp > t0 + 9.0 && stamp < t0 + 13.0 && st.column("quality")[r] == 0.0) {
       EXPECT_LT(st.column("frame")[r], 600.0);  // counted from the restart
       ++valid_after_restart[static_cast<int>(st.column("plane")[r])];
     }
   }
-  const auto restarted = commands_between(o.out_dir, t0 + 18.5, t0 + 19.95, 0.35);
+  const auto restarted = commands_between(o.out_dir, t0 + 12.5, t0 + 13.95, 0.35);
   for (int id = 1; id <= 3; ++id) {
     EXPECT_GT(valid_after_restart[id], 250u) << "plane " << id;
     EXPECT_GT(restarted.at(id).tracking, 0.9 * static_cast<double>(restarted.at(id).total))
         << "plane " << id;
   }
   // AND with its line dead, plane 3's relay fails safe within its 300 ms (and only it)
-  const analysis::CsvTable& ev = events;
+  const analysis::CsvTable ev = analysis::read_csv(o.out_dir + "/world_events.csv");
   bool relay3 = false;
   for (std::size_t r = 0; r < ev.rows(); ++r) {
     if (ev.column("event")[r] != 9.0) continue;
     const int plane = static_cast<int>(ev.column("plane")[r]);
     const double t = ev.column("t")[r] - t0;
     EXPECT_EQ(plane, 3) << "a relay failed safe at " << t << " s";
-    if (plane == 3 && t >= 20.0 && t < 20.0 + 0.3 + 0.05) relay3 = true;
+    if (plane == 3 && t >= 14.0 && t < 14.0 + 0.3 + 0.05) relay3 = true;
   }
   EXPECT_TRUE(relay3);
   // AND the others fly on, tracking their plans
-  const auto last = commands_between(o.out_dir, t0 + 21.0, t0 + 30.0, 0.35);
+  const auto last = commands_between(o.out_dir, t0 + 15.0, t0 + 24.0, 0.35);
   for (int id = 1; id <= 2; ++id) {
     EXPECT_GT(last.at(id).tracking, 0.9 * static_cast<double>(last.at(id).total)) << "plane " << id;
     EXPECT_GT(last.at(id).within, 0.85 * static_cast<double>(last.at(id).errors)) << "plane " << id;
@@ -319,6 +296,37 @@ TEST(LabFlight, FaultsAtTheLabsEdgesFailSafeWhereTheyShouldAndTheRestFliesOn) {
     fs::remove_all(o.lab_dir);
   }
 }
+
+#else  // WINGSWARM_LAB_BLACKOUT: tests_lab_blackout_test, label network-faults
+
+TEST(LabFlight, ANatNetBlackoutOfHalfASecondFailsSafeAndEveryPlaneRecovers) {
+  // GIVEN the 3-plane box for 16 s through the whole chain, WHEN the NatNet stream stops for
+  // 0.5 s at 8 s
+  const std::atomic<bool> stop{false};
+  analysis::FlyOptions o = lab_options("blackout", 3, 16.0, test_domain(34));
+  o.world_args = {"--natnet-pause", "8,0.5"};
+  const analysis::FlySummary s = analysis::fly_distributed(o, stop);
+  std::printf("%s", s.text.c_str());
+  ASSERT_EQ(s.world_exit, 0) << logs(o.out_dir);
+  const double t0 = flight_start(o.out_dir);
+  // THEN in the stream's silence every agent fails safe, and tracks again after it, with no
+  // collision. (Known to fail: in two clean-clone CI runs of 22 Dec, once two planes collided
+  // 0.7 s after the stream came back, once plane 3 was lost.)
+  EXPECT_EQ(yaml_number(o.out_dir + "/summary.yaml", "collisions"), 0.0);
+  const auto silence = commands_between(o.out_dir, t0 + 8.0, t0 + 9.0, 0.35);
+  const auto after = commands_between(o.out_dir, t0 + 13.0, t0 + 15.95, 0.35);
+  for (int id = 1; id <= 3; ++id) {
+    EXPECT_GT(silence.at(id).failsafe, 5u) << "plane " << id;
+    EXPECT_GT(after.at(id).tracking, 0.9 * static_cast<double>(after.at(id).total))
+        << "plane " << id;
+  }
+  if (!::testing::Test::HasFailure()) {  // kept for a look otherwise
+    fs::remove_all(o.out_dir);
+    fs::remove_all(o.lab_dir);
+  }
+}
+
+#endif
 
 }  // namespace
 }  // namespace wingswarm
