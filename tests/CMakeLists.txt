@@ -83,6 +83,8 @@ foreach(lab_test tests_lab_flight_test tests_lab_blackout_test)
       WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
       WINGSWARM_MOCAP="$<TARGET_FILE:wingswarm-mocap>"
       WINGSWARM_RC_GATEWAY="$<TARGET_FILE:rc_gateway>")
+    if(lab_test STREQUAL "tests_lab_blackout_test")
+      target_compile_definitions(${lab_test} PRIVATE WINGSWARM_LAB_BLACKOUT=1)
+    endif()
   endif()
 endforeach()
-target_compile_definitions(tests_lab_blackout_test PRIVATE WINGSWARM_LAB_BLACKOUT=1)
