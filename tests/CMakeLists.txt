@@ -63,28 +63,16 @@ set_tests_properties(tests_docker_flight_test PROPERTIES
   LABELS network TIMEOUT 1200 RUN_SERIAL TRUE)
 
 # The simulated lab: every real process of a flight (wingswarm-world --io lab, wingswarm-mocap,
-# agents, rc_gateways) over NatNet, MSP on ptys and DDS. The same file built with
-# WINGSWARM_LAB_BLACKOUT holds the 0.5 s NatNet blackout, a known open defect (planes lost after
-# it in CI runs; docs/lab-sim.md, "Limits"), under the label network-faults, which CI does not run.
-foreach(lab_test tests_lab_flight_test tests_lab_blackout_test)
-  if(lab_test STREQUAL "tests_lab_flight_test")
-    set(lab_label network)
-  else()
-    set(lab_label network-faults)
-  endif()
-  wingswarm_add_gtest(NAME ${lab_test} LABEL ${lab_label} TIMEOUT 600
-    SOURCES network/lab_flight_test.cpp LIBS wingswarm::analysis wingswarm::sim_world)
-  if(TARGET ${lab_test})
-    add_dependencies(${lab_test} wingswarm wingswarm-agent wingswarm-world wingswarm-mocap
-                     rc_gateway)
-    target_compile_definitions(${lab_test} PRIVATE
-      WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
-      WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
-      WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
-      WINGSWARM_MOCAP="$<TARGET_FILE:wingswarm-mocap>"
-      WINGSWARM_RC_GATEWAY="$<TARGET_FILE:rc_gateway>")
-    if(lab_test STREQUAL "tests_lab_blackout_test")
-      target_compile_definitions(${lab_test} PRIVATE WINGSWARM_LAB_BLACKOUT=1)
-    endif()
-  endif()
-endforeach()
+# agents, rc_gateways) over NatNet, MSP on ptys and DDS.
+wingswarm_add_gtest(NAME tests_lab_flight_test LABEL network TIMEOUT 600
+  SOURCES network/lab_flight_test.cpp LIBS wingswarm::analysis wingswarm::sim_world)
+if(TARGET tests_lab_flight_test)
+  add_dependencies(tests_lab_flight_test wingswarm wingswarm-agent wingswarm-world
+                   wingswarm-mocap rc_gateway)
+  target_compile_definitions(tests_lab_flight_test PRIVATE
+    WINGSWARM_TOOL="$<TARGET_FILE:wingswarm>"
+    WINGSWARM_AGENT="$<TARGET_FILE:wingswarm-agent>"
+    WINGSWARM_WORLD="$<TARGET_FILE:wingswarm-world>"
+    WINGSWARM_MOCAP="$<TARGET_FILE:wingswarm-mocap>"
+    WINGSWARM_RC_GATEWAY="$<TARGET_FILE:rc_gateway>")
+endif()

@@ -28,7 +28,6 @@
 #include "wingswarm/agent/swarm_config.hpp"
 #include "wingswarm/core/aircraft.hpp"
 #include "wingswarm/core/frames.hpp"
-#include "wingswarm/core/trim.hpp"
 #include "wingswarm/dds/conversions.hpp"
 #include "wingswarm/dds/participant.hpp"
 
@@ -147,20 +146,6 @@ core::MeasuredState predicted(const core::MeasuredState& m, double t) {
   return p;
 }
 
-// The failsafe command: wings-level glide trim, throttle off.
-core::ActuatorCommand failsafe_command(core::AgentId id, double t, const core::TrimResult& glide) {
-  core::ActuatorCommand c;
-  c.agent_id = id;
-  c.stamp = t;
-  c.aileron = glide.x(core::ix::kAileron);
-  c.elevator = glide.x(core::ix::kElevator);
-  c.rudder = glide.x(core::ix::kRudder);
-  c.throttle = 0.0;
-  c.armed = true;
-  c.mode = core::CommandMode::kFailsafe;
-  return c;
-}
-
 class AgentNode {
  public:
   AgentNode(const AgentOptions& o, const std::atomic<bool>& stop);
@@ -186,7 +171,6 @@ class AgentNode {
   const std::atomic<bool>& stop_;
   SwarmConfig config_;
   core::FlightModel model_;
-  core::TrimResult glide_;
   std::unique_ptr<PlanningAgent> agent_;
   RunFolder run_;
   AgentLog log_;
@@ -233,7 +217,6 @@ AgentNode::AgentNode(const AgentOptions& o, const std::atomic<bool>& stop)
       stop_(stop),
       config_(load_config(o)),
       model_(core::load_aircraft(config_.aircraft_file)),
-      glide_(core::trim_glide(model_, config_.agent.controller.cruise_speed)),
       run_(o.out_dir.empty() ? RunFolder() : RunFolder(o.out_dir)),
       log_(run_.enabled() ? &run_ : nullptr),
       receive_(config_.network.receive, random_stream(config_.seed, o.id, Purpose::kMessages)) {
@@ -571,6 +554,7 @@ int AgentNode::run_real_time() {
   auto next = SteadyClock::now();
   double last_status = -1e9;
   bool had_state = false;
+  double last_glide_shared = -1e9;  // [s]
   while (!stop_.load()) {
     std::this_thread::sleep_until(next);
     next += step;
@@ -617,13 +601,15 @@ int AgentNode::run_real_time() {
     }
     had_state = true;
     if (!usable) {
-      // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back.
-      out.command = failsafe_command(agent_->id(), t_act, glide_);
-      // A plane not yet thrown stays passive and disarmed: its RC link arms on its first active
-      // command.
-      if (!thrown) {
-        out.command.armed = false;
-        out.command.mode = core::CommandMode::kPassive;
+      // Fixed-wing failsafe: no state, no feedback; glide wings level until state is back. A
+      // plane not yet thrown stays passive and disarmed: its RC link arms on its first active
+      // command. Once the plan is dropped, peers get the glide's prediction at once and every
+      // interval after.
+      out = agent_->failsafe(t_act);
+      if (out.share_prediction ||
+          (agent_->controller().lost() && t - last_glide_shared >= big_t - 1e-6)) {
+        publish(agent_->prediction(t_act));
+        last_glide_shared = t;
       }
       quality_ = measured ? measured->quality : core::StateQuality::kStale;
       ++failsafe_cycles_;
@@ -632,6 +618,8 @@ int AgentNode::run_real_time() {
       out = agent_->update(t_act, options_.command_latency > 0.0 && measured->valid()
                                       ? predicted(*measured, t_act)
                                       : *measured);
+      // Back from the failsafe: the fallback flies until the plan posed now takes over.
+      if (out.share_prediction) publish(agent_->prediction(t_act));
       if (out.planning_due) {
         if (std::optional<PlanRequest> request = agent_->take_request()) {
           // Ready before the cycle that switches to it, at t0.
@@ -702,7 +690,12 @@ int AgentNode::run() {
       << "\nplans_unknown_id: " << unknown << "\nplans_wrong_partition: " << wrong_partition
       << "\nplans_old: " << plans_old_
       << "\nstates_rejected: " << states_rejected
-      << "\nfailsafe_cycles: " << failsafe_cycles_ << "\nsolve_wall_max: " << s.solve_wall_max
+      << "\nfailsafe_cycles: " << failsafe_cycles_
+      << "\nfailsafe_coast_cycles: " << s.controller.coast_cycles
+      << "\nfailsafe_plans_dropped: " << s.controller.plans_dropped
+      << "\nfailsafe_resumes: " << s.controller.resumes
+      << "\nanswers_dropped: " << s.controller.answers_dropped
+      << "\nfallback_plans_shared: " << s.fallback_plans << "\nsolve_wall_max: " << s.solve_wall_max
       << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0)
       << "\nplans_held_back: " << plans_held_back_ << "\nplan_copies_dropped: "
       << plan_copies_dropped_ << "\nsamples_sent: " << samples_sent_ << "\npeers:\n";

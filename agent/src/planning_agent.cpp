@@ -74,6 +74,14 @@ core::ControlOutput PlanningAgent::update(double t, const core::MeasuredState& m
   return controller_.update(t, measured);
 }
 
+core::ControlOutput PlanningAgent::failsafe(double t) { return controller_.failsafe(t); }
+
+Publication PlanningAgent::prediction(double now) {
+  Publication pub;
+  if ((pub.plan = controller_.fallback_shared_plan(now))) ++stats_.fallback_plans;
+  return pub;
+}
+
 std::optional<PlanRequest> PlanningAgent::take_request() const {
   const core::PlanningProblem* p = controller_.planning_problem();
   if (p == nullptr) return std::nullopt;
@@ -186,7 +194,7 @@ Publication PlanningAgent::finish(PlanOutcome&& o, double now) {
   if (o.hit_deadline) ++stats_.deadline_stops;
 
   Publication pub;
-  pub.plan = controller_.accept(o.result, now);
+  pub.plan = controller_.accept(o.result, now, o.t0);
   pub.fresh = pub.plan.has_value();
   if (!pub.plan && settings_.republish_on_failure) {
     pub.plan = controller_.current_shared_plan(now);

@@ -282,6 +282,8 @@ std::vector<ConfigField> config_fields(SwarmConfig& c) {
       number("controller.tube_max", &r.tube.max_radius, 0.0, 10.0, "largest tube [m]"),
       number("controller.tube_epsilon", &r.tube_epsilon, 0.0, 10.0,
              "epsilon: second window (T, 2T] held against rho + epsilon [m]"),
+      number("controller.failsafe_coast", &r.failsafe_coast, 0.0, 10.0,
+             "no state: plan flown on, dead-reckoned, this long; then the glide [s]"),
       number("controller.cruise_speed", &r.cruise_speed, 1.0, 20.0, "[m/s]"),
       number("controller.horizon", &r.horizon, 0.1, 10.0, "goal look-ahead [s]"),
       vector("controller.tvlqr_q", &r.weights.q, "TVLQR state weights"),

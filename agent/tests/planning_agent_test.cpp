@@ -112,8 +112,10 @@ TEST(PlanningAgent, AFailedIntervalPublishesTheCurrentPlanAgainUnderItsNumber) {
   Loop loop;
   loop.fly(1.0);
   loop.until_planning_due();
-  ASSERT_TRUE(loop.agent->take_request().has_value());
+  const std::optional<PlanRequest> request = loop.agent->take_request();
+  ASSERT_TRUE(request.has_value());
   PlanOutcome failed;
+  failed.t0 = request->problem().t0;  // the outcome of that request
   failed.result.status = core::SolveStatus::kInfeasible;
   const Publication pub = loop.agent->finish(std::move(failed), loop.t);
   ASSERT_TRUE(pub.plan.has_value());

@@ -34,6 +34,7 @@ void RecedingHorizonSettings::validate() const {
   }
   if (!(tube_radius >= 0.0)) fail("tube_radius must be >= 0");
   if (!(tube_epsilon >= 0.0)) fail("tube_epsilon must be >= 0");
+  if (!(failsafe_coast >= 0.0)) fail("failsafe_coast must be >= 0");
   if (!(cruise_speed > 0.0)) fail("cruise_speed must be > 0");
   if (!(horizon > 0.0)) fail("horizon must be > 0");
   if (!(safe_z_max > safe_z_min)) fail("need safe_z_min < safe_z_max");
@@ -85,6 +86,12 @@ RecedingHorizonController::RecedingHorizonController(const FlightModel& model, A
   trim_x_ = trim.x;
   trim_u_ = trim.u;
   actuators_ = trim_x_;
+  const TrimResult glide = trim_glide(model_, settings_.cruise_speed);
+  if (!glide.converged) {
+    throw std::invalid_argument("receding-horizon controller: no glide trim at cruise_speed: " +
+                                glide.message);
+  }
+  glide_x_ = glide.x;
 
   // Fallback: infinite-horizon LQR about level trim (Riccati iterated to its fixed point). x and y
   // get no weight: the fallback holds no track, and with a moving reference they are integrators
@@ -114,6 +121,7 @@ RecedingHorizonController::RecedingHorizonController(const FlightModel& model, A
 
 RecedingHorizonController::Law RecedingHorizonController::current_law(double t) const {
   if (!active_) return Law::kPassive;
+  if (lost_) return Law::kGlide;
   if (!policy_.empty() && t <= policy_.end_time() + kTimeEps) return Law::kTrack;
   return Law::kFallback;
 }
@@ -127,6 +135,13 @@ InputVector RecedingHorizonController::law_input(Law law, double t, const StateV
     }
     case Law::kTrack:
       return policy_.control(t, x);
+    case Law::kGlide: {  // open loop: surfaces to the glide trim's deflections, throttle off
+      InputVector u = InputVector::Zero();
+      for (int i = 0; i < 3; ++i) {
+        u(i) = (glide_x_(ix::kAileron + i) - x(ix::kAileron + i)) / settings_.control_period;
+      }
+      return u;  // saturate() clamps the rates
+    }
     case Law::kFallback: {
       StateVector xr = trim_x_;
       xr(ix::kPx) = x(ix::kPx);
@@ -191,7 +206,7 @@ bool RecedingHorizonController::fly_closed_loop(Law law, double t, double durati
   const int cycles = static_cast<int>(std::lround(duration / settings_.control_period));
   for (int j = 0; j < cycles; ++j) {
     const double tau = t + settings_.control_period * j;
-    const Law l = law == Law::kPassive ? law : current_law(tau);
+    const Law l = law == Law::kPassive || law == Law::kGlide ? law : current_law(tau);
     InputVector u = law_input(l, tau, *x);
     if (!u.allFinite()) u = trim_u_;
     bool clipped = false;
@@ -209,10 +224,10 @@ StateVector RecedingHorizonController::predict(Law law, double t, const StateVec
   return fly_closed_loop(law, t, duration, &xs) ? xs : x;
 }
 
-void RecedingHorizonController::pose_problem(Law law, double t, const StateVector& x) {
+void RecedingHorizonController::pose_problem(Law law, double t, const StateVector& x,
+                                             double t0) {
   const double big_t = settings_.replan_interval;
-  const double t0 = t + big_t;
-  const StateVector x_hat = predict(law, t, x, big_t);
+  const StateVector x_hat = predict(law, t, x, t0 - t);
   problem_ = PlanningProblem{};
   problem_.t0 = t0;
   problem_.x_start = x_hat;
@@ -274,9 +289,9 @@ StateVector RecedingHorizonController::deconflict(const StateVector& goal, doubl
 }
 
 ControlOutput RecedingHorizonController::update(double t, const MeasuredState& measured) {
-  ++stats_.cycles;
-  ControlOutput out;
   StateVector x = to_state_vector(measured, actuators_);
+  if (blind_ && (!measured.valid() || !x.allFinite())) return failsafe(t);
+  if (lost_) x(ix::kYaw) = unwrap_angle(x(ix::kYaw), last_estimate_(ix::kYaw));
   if (!measured.valid() || !x.allFinite()) {
     // No usable measurement: dead-reckon from the last estimate is not available here, so hold
     // the plan's own state (the feedback term vanishes) or the trim at the last position.
@@ -289,6 +304,15 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
     const double plan_yaw = policy_.plan().state(t)(ix::kYaw);
     x(ix::kYaw) = unwrap_angle(x(ix::kYaw), plan_yaw);
   }
+  const bool resuming = lost_ && active_;
+  blind_ = false;
+  lost_ = false;
+  return step(t, x, resuming);
+}
+
+ControlOutput RecedingHorizonController::step(double t, const StateVector& x, bool resuming) {
+  ++stats_.cycles;
+  ControlOutput out;
   out.x_estimate = x;
   last_estimate_ = x;
   last_update_time_ = t;
@@ -304,7 +328,9 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
                      big_t * std::ceil((t - settings_.replan_phase) / big_t - 1e-6);
     }
   }
-  if (active_ && t >= next_switch_ - kTimeEps) {
+  if (resuming) {
+    resume(t, x, &out);
+  } else if (active_ && t >= next_switch_ - kTimeEps) {
     if (pending_) {  // no answer arrived for this switch time
       ++stats_.late;
       pending_ = false;
@@ -330,7 +356,7 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
       }
       answer_.reset();
     }
-    pose_problem(current_law(t), t, x);
+    pose_problem(current_law(t), t, x, t + settings_.replan_interval);
     out.planning_due = true;
     while (next_switch_ <= t + kTimeEps) next_switch_ += settings_.replan_interval;
   }
@@ -367,26 +393,108 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
           std::max(sample_deviation_, (x.segment<3>(ix::kPx) - out.p_desired).norm());
     }
   }
-  integrate_actuators(u, &actuators_);
-
-  out.u = u;
-  out.command.agent_id = id_;
-  out.command.stamp = t;
-  out.command.aileron = actuators_(ix::kAileron);
-  out.command.elevator = actuators_(ix::kElevator);
-  out.command.rudder = actuators_(ix::kRudder);
-  out.command.throttle = u(iu::kThrottle);
-  out.command.armed = active_;
-  out.command.mode = mode_;
+  finish_cycle(t, u, &out);
   return out;
+}
+
+void RecedingHorizonController::finish_cycle(double t, const InputVector& u, ControlOutput* out) {
+  integrate_actuators(u, &actuators_);
+  last_u_ = u;
+  out->u = u;
+  out->command.agent_id = id_;
+  out->command.stamp = t;
+  out->command.aileron = actuators_(ix::kAileron);
+  out->command.elevator = actuators_(ix::kElevator);
+  out->command.rudder = actuators_(ix::kRudder);
+  out->command.throttle = u(iu::kThrottle);
+  out->command.armed = active_;
+  out->command.mode = mode_;
+}
+
+ControlOutput RecedingHorizonController::failsafe(double t) {
+  ++stats_.blind_cycles;
+  if (!blind_) {
+    blind_ = true;
+    blind_since_ = t;
+  }
+  StateVector x = last_update_time_ >= 0.0 ? last_estimate_ : trim_x_;
+  const double cycle = settings_.control_period;
+  if (active_ && last_update_time_ >= 0.0 && t > last_update_time_ + kTimeEps) {
+    // Dead reckoning: the last cycle's input over its cycle, then the law of the moment over any
+    // cycles the caller skipped.
+    StateVector next = rk4_integrate(model_, x, last_u_, cycle, settings_.prediction_step);
+    bool finite = next.allFinite();
+    const double rest = t - last_update_time_ - cycle;
+    if (finite && rest > 0.5 * cycle) {
+      finite = fly_closed_loop(Law::kFallback, last_update_time_ + cycle, rest, &next);
+    }
+    if (finite) x = next;
+  }
+  x.segment<4>(ix::kAileron) = actuators_.segment<4>(ix::kAileron);
+  if (active_ && !lost_ && t < blind_since_ + settings_.failsafe_coast - kTimeEps) {
+    // The coast: the plan (or the fallback) flown on from the dead-reckoned state, as peers
+    // expect. Intervals flown blind give the tubes no sample.
+    ++stats_.coast_cycles;
+    ControlOutput out = step(t, x, false);
+    sample_deviation_ = -1.0;
+    next_deviation_ = -1.0;
+    out.coasting = true;
+    return out;
+  }
+  ++stats_.cycles;
+  bool dropped = false;
+  if (!lost_) {
+    dropped = active_;
+    // The plan and any answer were made for a state no longer known: a plane that flew neither
+    // must not go back to them. A pending answer is dropped when it arrives (accept()).
+    lost_ = true;
+    if (active_) ++stats_.plans_dropped;
+    policy_ = TvlqrPolicy{};
+    answer_.reset();
+    superseded_.reset();
+    sample_deviation_ = -1.0;
+    next_deviation_ = -1.0;
+  }
+  ControlOutput out;
+  last_estimate_ = x;
+  last_update_time_ = t;
+  out.x_estimate = x;
+  bool clipped = false;
+  const InputVector u = saturate(law_input(Law::kGlide, t, x), actuators_, &clipped);
+  mode_ = active_ ? CommandMode::kFailsafe : CommandMode::kPassive;
+  finish_cycle(t, u, &out);
+  out.share_prediction = dropped;
+  return out;
+}
+
+void RecedingHorizonController::resume(double t, const StateVector& x, ControlOutput* out) {
+  ++stats_.resumes;
+  pending_ = false;  // a problem posed before the state was lost is answered for nothing
+  // The first switch time at least T ahead, on the phase's grid when there is one.
+  const double big_t = settings_.replan_interval;
+  double t0 = t + big_t;
+  if (!std::isnan(settings_.replan_phase)) {
+    t0 = settings_.replan_phase + big_t * std::ceil((t0 - settings_.replan_phase) / big_t - 1e-6);
+  }
+  pose_problem(Law::kFallback, t, x, t0);
+  next_switch_ = t0;
+  out->planning_due = true;
+  out->resumed = true;
+  out->share_prediction = true;
 }
 
 const PlanningProblem* RecedingHorizonController::planning_problem() const {
   return pending_ ? &problem_ : nullptr;
 }
 
-std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& result, double now) {
+std::optional<SharedPlan> RecedingHorizonController::accept(const PlanResult& result, double now,
+                                                           double posed_t0) {
   if (!pending_) return std::nullopt;  // late: the switch time has passed (counted there)
+  if (lost_ || (!std::isnan(posed_t0) && std::abs(posed_t0 - problem_.t0) > 1e-6)) {
+    ++stats_.answers_dropped;  // posed for a state no longer known
+    if (lost_) pending_ = false;
+    return std::nullopt;
+  }
   pending_ = false;
   if (result.usable() && result.warm_start.valid) warm_ = result.warm_start;
   if (!result.usable() || result.plan.empty() ||
@@ -406,9 +514,9 @@ std::optional<SharedPlan> RecedingHorizonController::current_shared_plan(double 
   return policy_.plan().to_shared_plan(id_, policy_sequence_, now, tube_radius());
 }
 
-std::optional<HermiteTrajectory> RecedingHorizonController::fallback_flight(double t_law,
-                                                                           double t_start,
-                                                                           StateVector x) const {
+std::optional<HermiteTrajectory> RecedingHorizonController::law_flight(Law law, double t_law,
+                                                                      double t_start,
+                                                                      StateVector x) const {
   // Ten knots over about one horizon, each a whole number of control cycles (the fallback's
   // commands are held over a cycle, as in flight).
   const int n = 10;
@@ -418,21 +526,22 @@ std::optional<HermiteTrajectory> RecedingHorizonController::fallback_flight(doub
   std::vector<InputVector> us;
   for (int k = 0; k <= n; ++k) {
     bool clipped = false;
-    InputVector u = law_input(Law::kFallback, t_law + k * h, x);
+    InputVector u = law_input(law, t_law + k * h, x);
     if (!u.allFinite()) u = trim_u_;
     u = saturate(u, x, &clipped);
     xs.push_back(x);
     us.push_back(u);
     xdots.push_back(model_.f(x, u));
-    if (k < n && !fly_closed_loop(Law::kFallback, t_law + k * h, h, &x)) return std::nullopt;
+    if (k < n && !fly_closed_loop(law, t_law + k * h, h, &x)) return std::nullopt;
   }
   return HermiteTrajectory(t_start, h, std::move(xs), std::move(us), std::move(xdots));
 }
 
 std::optional<SharedPlan> RecedingHorizonController::fallback_shared_plan(double now) {
-  if (last_update_time_ < 0.0 || current_law(now) != Law::kFallback) return std::nullopt;
+  const Law law = current_law(now);
+  if (last_update_time_ < 0.0 || (law != Law::kFallback && !lost_)) return std::nullopt;
   const std::optional<HermiteTrajectory> predicted =
-      fallback_flight(now, last_update_time_, last_estimate_);
+      law_flight(law, now, last_update_time_, last_estimate_);
   if (!predicted) return std::nullopt;
   return predicted->to_shared_plan(id_, ++sequence_, now, tube_radius());
 }

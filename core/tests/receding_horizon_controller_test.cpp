@@ -233,6 +233,134 @@ TEST(RecedingHorizonController, LateResultsAreCountedAndIgnored) {
   EXPECT_TRUE(ok);
 }
 
+TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAndReplansWhenItReturns) {
+  // GIVEN a plane tracking plans with switches on 0.06 + m 0.2 s, and a problem just posed
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.replan_phase = 0.06;
+  loop.use(s);
+  bool ok = true;
+  loop.fly(0.0, 1.0, true, &ok);
+  ASSERT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  const double dt = s.control_period;
+  double t = 1.0;
+  ControlOutput out;
+  while (!(out = loop.controller->update(t, from_state_vector(1, t, loop.truth))).planning_due) {
+    loop.truth = rk4_integrate(loop.model, loop.truth, out.u, dt, 5e-3);
+    t += dt;
+  }
+  const double posed = loop.controller->planning_problem()->t0;
+  const PlanResult unanswered = loop.optimizer->solve(*loop.controller->planning_problem());
+  ASSERT_TRUE(unanswered.usable());
+  loop.truth = rk4_integrate(loop.model, loop.truth, out.u, dt, 5e-3);
+  // WHEN the state is lost for 0.5 s
+  const AircraftParameters& p = loop.model.parameters();
+  StateVector at_t = loop.truth;  // the truth at t, as the controller's estimate
+  const int coast = static_cast<int>(std::lround(s.failsafe_coast / dt));
+  for (int i = 0; i < 25; ++i) {
+    t += dt;
+    at_t = loop.truth;
+    const ControlOutput f = loop.controller->failsafe(t);
+    if (i < coast) {
+      // THEN first it coasts: the plan flown on from the dead-reckoned state (exact here: the
+      // truth is the nominal model)
+      EXPECT_TRUE(f.coasting);
+      EXPECT_EQ(f.command.mode, CommandMode::kTracking);
+      EXPECT_LT((f.x_estimate.head<3>() - at_t.head<3>()).norm(), 1e-6);
+    } else {
+      // THEN it glides open loop: failsafe, armed, throttle off, no problem posed
+      EXPECT_FALSE(f.coasting);
+      EXPECT_EQ(f.command.mode, CommandMode::kFailsafe);
+      EXPECT_TRUE(f.command.armed);
+      EXPECT_EQ(f.command.throttle, 0.0);
+      EXPECT_FALSE(f.planning_due);
+      EXPECT_EQ(f.share_prediction, i == coast);  // the glide shared as the plan is dropped
+    }
+    EXPECT_LE(f.u.head<3>().cwiseAbs().maxCoeff(), p.surface_rate_limit + 1e-12);
+    loop.truth = rk4_integrate(loop.model, loop.truth, f.u, dt, 5e-3);
+  }
+  EXPECT_TRUE(loop.controller->blind());
+  const StateVector& glide = loop.controller->glide_state();
+  EXPECT_NEAR(loop.truth(ix::kAileron), glide(ix::kAileron), 1e-9);
+  EXPECT_NEAR(loop.truth(ix::kElevator), glide(ix::kElevator), 1e-9);
+  EXPECT_EQ(loop.controller->stats().blind_cycles, 25u);
+  EXPECT_EQ(loop.controller->stats().coast_cycles, static_cast<std::uint64_t>(coast));
+  EXPECT_TRUE(loop.controller->lost());
+  EXPECT_EQ(loop.controller->stats().plans_dropped, 1u);
+  // ...drops the plan and the answer posed before (both made for a state it no longer knows)...
+  EXPECT_TRUE(loop.controller->policy().empty());
+  EXPECT_FALSE(loop.controller->current_shared_plan(t).has_value());
+  EXPECT_FALSE(loop.controller->accept(unanswered, t, posed).has_value());
+  EXPECT_EQ(loop.controller->stats().answers_dropped, 1u);
+  // ...and shares the glide dead-reckoned from its last state: where the plane really is
+  const std::optional<SharedPlan> gliding = loop.controller->fallback_shared_plan(t);
+  ASSERT_TRUE(gliding.has_value());
+  ASSERT_EQ(gliding->knots.size(), 11u);
+  std::printf("  after 0.5 s blind: dead reckoning off by %.4f m\n",
+              (gliding->knots.front().p_W - at_t.head<3>()).norm());
+  EXPECT_LT((gliding->knots.front().p_W - at_t.head<3>()).norm(), 0.02);
+  EXPECT_LT(gliding->knots.back().p_W.z(), gliding->knots.front().p_W.z());  // a glide sinks
+  // WHEN the state comes back
+  t += dt;
+  out = loop.controller->update(t, from_state_vector(1, t, loop.truth));
+  // THEN a problem is posed at once, for the first switch on the grid at least T ahead, and the
+  // fallback flies until its plan takes over there
+  EXPECT_TRUE(out.resumed);
+  EXPECT_TRUE(out.share_prediction);
+  ASSERT_TRUE(out.planning_due);
+  EXPECT_FALSE(loop.controller->blind());
+  EXPECT_EQ(out.command.mode, CommandMode::kFallback);
+  const double t0 = loop.controller->planning_problem()->t0;
+  EXPECT_GE(t0, t + s.replan_interval - 1e-9);
+  EXPECT_LT(t0, t + 2.0 * s.replan_interval);
+  EXPECT_NEAR(std::remainder(t0 - 0.06, 0.2), 0.0, 1e-9);
+  EXPECT_EQ(loop.controller->stats().resumes, 1u);
+  // (an answer to a problem of before the loss is still dropped, and leaves this one pending)
+  EXPECT_FALSE(loop.controller->accept(unanswered, t, posed).has_value());
+  ASSERT_NE(loop.controller->planning_problem(), nullptr);
+  const PlanResult fresh = loop.optimizer->solve(*loop.controller->planning_problem());
+  ASSERT_TRUE(fresh.usable());
+  EXPECT_TRUE(loop.controller->accept(fresh, t, t0).has_value());
+  loop.truth = rk4_integrate(loop.model, loop.truth, out.u, dt, 5e-3);
+  const double worst = loop.fly(t + dt, 1.0, true, &ok);
+  EXPECT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  EXPECT_GE(loop.controller->policy().start_time(), t0 - 1e-9);
+  EXPECT_LT(worst, 0.15);
+  EXPECT_TRUE(ok);
+}
+
+TEST(RecedingHorizonController, AStateBackWithinTheCoastGoesOnTrackingThePlan) {
+  // GIVEN a plane tracking plans
+  Loop loop;
+  bool ok = true;
+  loop.fly(0.0, 1.04, true, &ok);  // the last switch at 1.0, the next at 1.2
+  ASSERT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  const double start = loop.controller->policy().start_time();
+  // WHEN two cycles come without a state (0.04 s < failsafe_coast)
+  const double dt = loop.settings.control_period;
+  for (int i = 0; i < 2; ++i) {
+    const double t = 1.04 + dt * i;
+    const ControlOutput f = loop.controller->failsafe(t);
+    EXPECT_TRUE(f.coasting);  // the plan flown on, dead-reckoned
+    EXPECT_EQ(f.command.mode, CommandMode::kTracking);
+    EXPECT_FALSE(f.share_prediction);
+    loop.truth = rk4_integrate(loop.model, loop.truth, f.u, dt, 5e-3);
+  }
+  // THEN the plan is kept and still offered to peers, no glide is shared...
+  EXPECT_TRUE(loop.controller->blind());
+  EXPECT_FALSE(loop.controller->lost());
+  EXPECT_FALSE(loop.controller->policy().empty());
+  EXPECT_TRUE(loop.controller->current_shared_plan(1.08).has_value());
+  EXPECT_FALSE(loop.controller->fallback_shared_plan(1.08).has_value());
+  // ...and when the state is back the plan is tracked on, with no extra problem posed
+  const ControlOutput back = loop.controller->update(1.08, from_state_vector(1, 1.08, loop.truth));
+  EXPECT_FALSE(back.resumed);
+  EXPECT_EQ(back.command.mode, CommandMode::kTracking);
+  EXPECT_EQ(loop.controller->policy().start_time(), start);
+  EXPECT_EQ(loop.controller->stats().plans_dropped, 0u);
+  EXPECT_EQ(loop.controller->stats().resumes, 0u);
+}
+
 TEST(RecedingHorizonController, InvalidSettingsThrow) {
   RecedingHorizonSettings s;
   s.replan_interval = 0.21;

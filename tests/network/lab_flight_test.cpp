@@ -89,8 +89,6 @@ std::string logs(const std::string& dir) {
   return s;
 }
 
-#ifndef WINGSWARM_LAB_BLACKOUT  // tests_lab_flight_test, label network
-
 TEST(LabFlight, ThreePlanesFlyTheBoxThroughTheWholeChain) {
   // GIVEN the 3-plane box for 30 s, every real process at the lab's interfaces
   const std::atomic<bool> stop{false};
@@ -297,8 +295,6 @@ TEST(LabFlight, AMotiveRestartAndADeadSerialLineFailSafeWhereTheyShouldAndTheRes
   }
 }
 
-#else  // WINGSWARM_LAB_BLACKOUT: tests_lab_blackout_test, label network-faults
-
 TEST(LabFlight, ANatNetBlackoutOfHalfASecondFailsSafeAndEveryPlaneRecovers) {
   // GIVEN the 3-plane box for 16 s through the whole chain, WHEN the NatNet stream stops for
   // 0.5 s at 8 s
@@ -309,14 +305,19 @@ TEST(LabFlight, ANatNetBlackoutOfHalfASecondFailsSafeAndEveryPlaneRecovers) {
   std::printf("%s", s.text.c_str());
   ASSERT_EQ(s.world_exit, 0) << logs(o.out_dir);
   const double t0 = flight_start(o.out_dir);
-  // THEN in the stream's silence every agent fails safe, and tracks again after it, with no
-  // collision. (Known to fail: in two clean-clone CI runs of 22 Dec, once two planes collided
-  // 0.7 s after the stream came back, once plane 3 was lost.)
+  // THEN in the stream's silence every agent coasts on its plan, then fails safe, drops its plan
+  // and shares its glide; when the stream is back it replans at once and tracks again; no
+  // collision
   EXPECT_EQ(yaml_number(o.out_dir + "/summary.yaml", "collisions"), 0.0);
   const auto silence = commands_between(o.out_dir, t0 + 8.0, t0 + 9.0, 0.35);
-  const auto after = commands_between(o.out_dir, t0 + 13.0, t0 + 15.95, 0.35);
+  const auto after = commands_between(o.out_dir, t0 + 9.5, t0 + 15.95, 0.35);
   for (int id = 1; id <= 3; ++id) {
+    const std::string agent = o.out_dir + "/agents/" + std::to_string(id) + "/summary.yaml";
     EXPECT_GT(silence.at(id).failsafe, 5u) << "plane " << id;
+    EXPECT_GE(yaml_number(agent, "failsafe_coast_cycles"), 5.0) << "plane " << id;
+    EXPECT_GE(yaml_number(agent, "failsafe_plans_dropped"), 1.0) << "plane " << id;
+    EXPECT_GE(yaml_number(agent, "failsafe_resumes"), 1.0) << "plane " << id;
+    EXPECT_GE(yaml_number(agent, "fallback_plans_shared"), 2.0) << "plane " << id;
     EXPECT_GT(after.at(id).tracking, 0.9 * static_cast<double>(after.at(id).total))
         << "plane " << id;
   }
@@ -325,8 +326,6 @@ TEST(LabFlight, ANatNetBlackoutOfHalfASecondFailsSafeAndEveryPlaneRecovers) {
     fs::remove_all(o.lab_dir);
   }
 }
-
-#endif
 
 }  // namespace
 }  // namespace wingswarm

@@ -138,6 +138,15 @@ class PlanningAgent {
   /// One control cycle at swarm time t [s]. Never throws; the command is finite and in limits.
   core::ControlOutput update(double t, const core::MeasuredState& measured);
 
+  /// One control cycle at swarm time t [s] without a usable state: the controller's failsafe
+  /// glide (RecedingHorizonController::failsafe). Never throws.
+  core::ControlOutput failsafe(double t);
+
+  /// The prediction of the flight without a plan (the fallback, or the glide while blind) to
+  /// publish at `now`, e.g. when the state is lost or comes back; empty plan when a plan is
+  /// flown. Counted as fallback_plans.
+  Publication prediction(double now);
+
   /// The problem posed by the last update() that said planning_due, with its own copies
   /// (std::nullopt if none is pending).
   std::optional<PlanRequest> take_request() const;

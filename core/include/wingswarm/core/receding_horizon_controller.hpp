@@ -17,6 +17,14 @@
 // the safe band, throttle for airspeed; near the edge of the flight volume it turns back toward
 // its centre) flies until a solve succeeds again. Commands are always
 // finite and inside the actuator limits.
+// No state (failsafe()): the controller dead-reckons on its nominal model. For failsafe_coast it
+// flies on as before from the dead-reckoned state (the coast: the plan peers hold stays true, a
+// late frame or a short occlusion costs nothing). Past it the plane glides wings level at the
+// glide trim's deflections with the throttle off, open loop; the controller drops the plan and
+// any answer (both were made for a state it no longer knows) and shares the glide's prediction
+// instead (fallback_shared_plan()). The first update() with a valid state after that poses a
+// problem from that state at once, for the first switch time at least T ahead, and flies the
+// fallback until that plan takes over.
 // Activation: passive (holding the launch trim's deflections and throttle) until the estimated
 // position crosses the half-space n . p >= offset, as the hand-launched planes of the paper did.
 
@@ -50,6 +58,10 @@ struct RecedingHorizonSettings {
   /// plan may find the plane). The published tube is the larger of the first window's radius and
   /// the second's less epsilon. [m]
   double tube_epsilon = 0.15;
+  /// Without a state (failsafe()), the plan is flown on from the dead-reckoned state this long;
+  /// then it is dropped and the glide flown and shared. One interval: the span over which a
+  /// plan's tube is measured (past it the dead reckoning's error is unmeasured). [s]
+  double failsafe_coast = 0.2;
   double cruise_speed = 4.0;        ///< trim speed of goals and fallback [m/s]
   double horizon = 1.0;             ///< goal look-ahead and initial guess of N h [s]
   TvlqrWeights weights = TvlqrWeights::reference();
@@ -106,6 +118,11 @@ struct ControllerStats {
   std::uint64_t saturated_cycles = 0;   ///< cycles with any input clipped to its limits
   std::uint64_t non_finite_inputs = 0;  ///< policy outputs replaced because not finite
   std::uint64_t goals_moved = 0;        ///< goals moved off a peer's plan
+  std::uint64_t blind_cycles = 0;       ///< failsafe() calls: no state
+  std::uint64_t coast_cycles = 0;       ///< of which the plan flew on, dead-reckoned
+  std::uint64_t plans_dropped = 0;      ///< plans dropped after failsafe_coast without a state
+  std::uint64_t resumes = 0;            ///< states back after that: problems posed at once
+  std::uint64_t answers_dropped = 0;    ///< results for a problem posed before the plan was dropped
   double activation_time = -1.0;        ///< [s], < 0 while passive
 };
 
@@ -118,6 +135,13 @@ struct ControlOutput {
   Eigen::Vector3d p_desired = Eigen::Vector3d::Zero();  ///< plan position now [m]
   bool planning_due = false;                 ///< a new problem is posed: planning_problem()
   bool switched = false;                     ///< a new plan took over this cycle
+  /// The first cycle with a state after failsafe() dropped the plan (a problem is posed).
+  bool resumed = false;
+  /// The flight's prediction is worth sharing now (fallback_shared_plan()): failsafe() has just
+  /// dropped the plan, or the state is back after that and the fallback flies until a plan.
+  bool share_prediction = false;
+  /// failsafe() flew this cycle on the dead-reckoned state (x_estimate), not the glide.
+  bool coasting = false;
 };
 
 class RecedingHorizonController {
@@ -132,24 +156,37 @@ class RecedingHorizonController {
   /// Call every control_period. Never throws; the command is finite and within limits.
   ControlOutput update(double t, const MeasuredState& measured);
 
+  /// One control cycle at swarm time t [s] without a usable state: the coast, then the failsafe
+  /// glide (see the top). Passive and disarmed before activation. Never throws.
+  ControlOutput failsafe(double t);
+  /// Flying failsafe() cycles, no valid state since.
+  bool blind() const { return blind_; }
+  /// ... for longer than failsafe_coast: the plan is dropped, the glide is shared.
+  bool lost() const { return lost_; }
+
   /// The problem posed by the last cycle that returned planning_due (null if none is pending).
   /// Its pointers (obstacles, initial guess) stay valid until the next update().
   const PlanningProblem* planning_problem() const;
 
   /// Hands back the result for the pending problem. Returns the plan to share with peers when
   /// the result is usable (it takes over at the problem's t0). A usable result's warm start is
-  /// kept and passed with the next problem that shifts this plan by one interval.
-  std::optional<SharedPlan> accept(const PlanResult& result, double now);
+  /// kept and passed with the next problem that shifts this plan by one interval. `posed_t0`, the
+  /// t0 of the problem answered (NaN: the pending one): a result for another problem is dropped
+  /// (answers_dropped) and the pending problem stays pending; after failsafe() dropped the plan
+  /// every result is dropped until the state is back.
+  std::optional<SharedPlan> accept(const PlanResult& result, double now,
+                                   double posed_t0 = std::numeric_limits<double>::quiet_NaN());
 
   /// The plan being flown, to share again (same sequence number) when the pending solve failed:
   /// a peer that missed it would otherwise plan against an older one for as long as solves keep
   /// failing. std::nullopt when no plan is being tracked at `now`.
   std::optional<SharedPlan> current_shared_plan(double now) const;
 
-  /// While the fallback flies (no plan left): its own prediction, the fallback law flown on the
-  /// nominal model from the last estimate over one horizon (knots every horizon/10 in whole
-  /// control cycles), shared like a plan under a new sequence number, so that peers avoid where
-  /// it is going instead of extrapolating its last plan or forgetting it. std::nullopt when not on the fallback.
+  /// While the fallback flies (no plan left) or the failsafe glides: its own prediction, that law
+  /// flown on the nominal model from the last estimate (dead-reckoned while blind) over one
+  /// horizon (knots every horizon/10 in whole control cycles), shared like a plan under a new
+  /// sequence number, so that peers avoid where it is going instead of extrapolating its last
+  /// plan or forgetting it. std::nullopt when neither flies.
   std::optional<SharedPlan> fallback_shared_plan(double now);
 
   /// A peer's plan, as received. Returns what the obstacle map did with it.
@@ -167,12 +204,14 @@ class RecedingHorizonController {
   const StateVector& actuators() const { return actuators_; }
   const StateVector& trim_state() const { return trim_x_; }
   const InputVector& trim_input() const { return trim_u_; }
+  /// The failsafe's wings-level glide trim at cruise speed (its deflections are commanded).
+  const StateVector& glide_state() const { return glide_x_; }
   const GainMatrix& fallback_gain() const { return fallback_k_; }
   AgentId id() const { return id_; }
   const RecedingHorizonSettings& settings() const { return settings_; }
 
  private:
-  enum class Law { kPassive, kTrack, kFallback };
+  enum class Law { kPassive, kTrack, kFallback, kGlide };
   InputVector law_input(Law law, double t, const StateVector& x) const;
   InputVector saturate(const InputVector& u, const StateVector& actuators, bool* clipped) const;
   void integrate_actuators(const InputVector& u, StateVector* actuators) const;
@@ -180,11 +219,19 @@ class RecedingHorizonController {
   /// Flies the closed loop (law, saturated inputs, RK4 on the nominal model) from *x at t for
   /// `duration`, in control cycles; false (and *x unspecified) if the state became non-finite.
   bool fly_closed_loop(Law law, double t, double duration, StateVector* x) const;
-  /// The fallback law flown from x at swarm time t_law over about one horizon, as a trajectory of
-  /// 10 knots of whole control cycles starting at t_start; nullopt if it became non-finite.
-  std::optional<HermiteTrajectory> fallback_flight(double t_law, double t_start,
-                                                   StateVector x) const;
-  void pose_problem(Law law, double t, const StateVector& x);
+  /// `law` (the fallback or the glide) flown from x at swarm time t_law over about one horizon, as
+  /// a trajectory of 10 knots of whole control cycles starting at t_start; nullopt if it became
+  /// non-finite.
+  std::optional<HermiteTrajectory> law_flight(Law law, double t_law, double t_start,
+                                              StateVector x) const;
+  /// Poses the problem for t0 (> t) from x at t, predicted over [t, t0] under `law`.
+  void pose_problem(Law law, double t, const StateVector& x, double t0);
+  /// The state is back after failsafe(): forget the blind flight's samples and pose at once.
+  void resume(double t, const StateVector& x, ControlOutput* out);
+  /// One cycle from the estimate x (measured, or dead-reckoned in the coast).
+  ControlOutput step(double t, const StateVector& x, bool resuming);
+  /// The command of a cycle from its saturated input (integrates the actuator states).
+  void finish_cycle(double t, const InputVector& u, ControlOutput* out);
   StateVector deconflict(const StateVector& goal, double t_end);
   Law current_law(double t) const;
 
@@ -195,6 +242,7 @@ class RecedingHorizonController {
   TrajectoryObstacleMap obstacles_;
   StateVector trim_x_;
   InputVector trim_u_;
+  StateVector glide_x_;
   GainMatrix fallback_k_;
   StateVector actuators_;  // deflections and thrust the controller believes (other entries unused)
 
@@ -224,8 +272,12 @@ class RecedingHorizonController {
   std::optional<HermiteTrajectory> superseded_;
   double next_until_ = -1.0;        // [s]
   double next_deviation_ = -1.0;    // < 0: none open [m]
-  StateVector last_estimate_ = StateVector::Zero();  // x of the last update()
+  StateVector last_estimate_ = StateVector::Zero();  // x of the last cycle (dead-reckoned blind)
   double last_update_time_ = -1.0;                    // [s]
+  InputVector last_u_ = InputVector::Zero();          // applied over the last cycle
+  bool blind_ = false;                                // failsafe() since the last valid state
+  bool lost_ = false;                                 // ... past failsafe_coast: plan dropped
+  double blind_since_ = 0.0;                          // [s]
 };
 
 }  // namespace wingswarm::core
