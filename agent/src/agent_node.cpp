@@ -606,9 +606,9 @@ int AgentNode::run_real_time() {
       // command. Once the plan is dropped, peers get the glide's prediction at once and every
       // interval after.
       out = agent_->failsafe(t_act);
-      if (out.share_prediction ||
+      if (out.share_flight ||
           (agent_->controller().lost() && t - last_glide_shared >= big_t - 1e-6)) {
-        publish(agent_->prediction(t_act));
+        publish(agent_->shared_flight(t_act));
         last_glide_shared = t;
       }
       quality_ = measured ? measured->quality : core::StateQuality::kStale;
@@ -618,8 +618,8 @@ int AgentNode::run_real_time() {
       out = agent_->update(t_act, options_.command_latency > 0.0 && measured->valid()
                                       ? predicted(*measured, t_act)
                                       : *measured);
-      // Back from the failsafe: the fallback flies until the plan posed now takes over.
-      if (out.share_prediction) publish(agent_->prediction(t_act));
+      // Back from the failsafe: the dropped plan or the fallback flies until the plan posed now.
+      if (out.share_flight) publish(agent_->shared_flight(t_act));
       if (out.planning_due) {
         if (std::optional<PlanRequest> request = agent_->take_request()) {
           // Ready before the cycle that switches to it, at t0.
@@ -694,6 +694,7 @@ int AgentNode::run() {
       << "\nfailsafe_coast_cycles: " << s.controller.coast_cycles
       << "\nfailsafe_plans_dropped: " << s.controller.plans_dropped
       << "\nfailsafe_resumes: " << s.controller.resumes
+      << "\nfailsafe_plans_resumed: " << s.controller.plans_resumed
       << "\nanswers_dropped: " << s.controller.answers_dropped
       << "\nfallback_plans_shared: " << s.fallback_plans << "\nsolve_wall_max: " << s.solve_wall_max
       << "\nsolve_wall_mean: " << (s.solves ? s.solve_wall_sum / s.solves : 0.0)

@@ -76,8 +76,9 @@ core::ControlOutput PlanningAgent::update(double t, const core::MeasuredState& m
 
 core::ControlOutput PlanningAgent::failsafe(double t) { return controller_.failsafe(t); }
 
-Publication PlanningAgent::prediction(double now) {
+Publication PlanningAgent::shared_flight(double now) {
   Publication pub;
+  if ((pub.plan = controller_.current_shared_plan(now))) return pub;
   if ((pub.plan = controller_.fallback_shared_plan(now))) ++stats_.fallback_plans;
   return pub;
 }

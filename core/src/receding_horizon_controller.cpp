@@ -449,6 +449,7 @@ ControlOutput RecedingHorizonController::failsafe(double t) {
     // must not go back to them. A pending answer is dropped when it arrives (accept()).
     lost_ = true;
     if (active_) ++stats_.plans_dropped;
+    dropped_ = policy_.empty() ? std::nullopt : std::optional<TvlqrPolicy>(std::move(policy_));
     policy_ = TvlqrPolicy{};
     answer_.reset();
     superseded_.reset();
@@ -463,24 +464,34 @@ ControlOutput RecedingHorizonController::failsafe(double t) {
   const InputVector u = saturate(law_input(Law::kGlide, t, x), actuators_, &clipped);
   mode_ = active_ ? CommandMode::kFailsafe : CommandMode::kPassive;
   finish_cycle(t, u, &out);
-  out.share_prediction = dropped;
+  out.share_flight = dropped;
   return out;
 }
 
 void RecedingHorizonController::resume(double t, const StateVector& x, ControlOutput* out) {
   ++stats_.resumes;
   pending_ = false;  // a problem posed before the state was lost is answered for nothing
+  // Back inside the dropped plan's tube: it is flown again (under a new number, newer than the
+  // glide peers hold) instead of the fallback until the next plan.
+  if (dropped_ && t < dropped_->end_time() - kTimeEps &&
+      (x.segment<3>(ix::kPx) - dropped_->plan().state(t).segment<3>(ix::kPx)).norm() <=
+          tube_radius()) {
+    policy_ = std::move(*dropped_);
+    policy_sequence_ = ++sequence_;
+    ++stats_.plans_resumed;
+  }
+  dropped_.reset();
   // The first switch time at least T ahead, on the phase's grid when there is one.
   const double big_t = settings_.replan_interval;
   double t0 = t + big_t;
   if (!std::isnan(settings_.replan_phase)) {
     t0 = settings_.replan_phase + big_t * std::ceil((t0 - settings_.replan_phase) / big_t - 1e-6);
   }
-  pose_problem(Law::kFallback, t, x, t0);
+  pose_problem(current_law(t), t, x, t0);
   next_switch_ = t0;
   out->planning_due = true;
   out->resumed = true;
-  out->share_prediction = true;
+  out->share_flight = true;
 }
 
 const PlanningProblem* RecedingHorizonController::planning_problem() const {

@@ -253,11 +253,11 @@ TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAnd
   const PlanResult unanswered = loop.optimizer->solve(*loop.controller->planning_problem());
   ASSERT_TRUE(unanswered.usable());
   loop.truth = rk4_integrate(loop.model, loop.truth, out.u, dt, 5e-3);
-  // WHEN the state is lost for 0.5 s
+  // WHEN the state is lost for 1 s (longer than the plan it was flying lasts)
   const AircraftParameters& p = loop.model.parameters();
   StateVector at_t = loop.truth;  // the truth at t, as the controller's estimate
   const int coast = static_cast<int>(std::lround(s.failsafe_coast / dt));
-  for (int i = 0; i < 25; ++i) {
+  for (int i = 0; i < 50; ++i) {
     t += dt;
     at_t = loop.truth;
     const ControlOutput f = loop.controller->failsafe(t);
@@ -274,7 +274,7 @@ TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAnd
       EXPECT_TRUE(f.command.armed);
       EXPECT_EQ(f.command.throttle, 0.0);
       EXPECT_FALSE(f.planning_due);
-      EXPECT_EQ(f.share_prediction, i == coast);  // the glide shared as the plan is dropped
+      EXPECT_EQ(f.share_flight, i == coast);  // the glide shared as the plan is dropped
     }
     EXPECT_LE(f.u.head<3>().cwiseAbs().maxCoeff(), p.surface_rate_limit + 1e-12);
     loop.truth = rk4_integrate(loop.model, loop.truth, f.u, dt, 5e-3);
@@ -283,7 +283,7 @@ TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAnd
   const StateVector& glide = loop.controller->glide_state();
   EXPECT_NEAR(loop.truth(ix::kAileron), glide(ix::kAileron), 1e-9);
   EXPECT_NEAR(loop.truth(ix::kElevator), glide(ix::kElevator), 1e-9);
-  EXPECT_EQ(loop.controller->stats().blind_cycles, 25u);
+  EXPECT_EQ(loop.controller->stats().blind_cycles, 50u);
   EXPECT_EQ(loop.controller->stats().coast_cycles, static_cast<std::uint64_t>(coast));
   EXPECT_TRUE(loop.controller->lost());
   EXPECT_EQ(loop.controller->stats().plans_dropped, 1u);
@@ -296,7 +296,7 @@ TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAnd
   const std::optional<SharedPlan> gliding = loop.controller->fallback_shared_plan(t);
   ASSERT_TRUE(gliding.has_value());
   ASSERT_EQ(gliding->knots.size(), 11u);
-  std::printf("  after 0.5 s blind: dead reckoning off by %.4f m\n",
+  std::printf("  after 1 s blind: dead reckoning off by %.4f m\n",
               (gliding->knots.front().p_W - at_t.head<3>()).norm());
   EXPECT_LT((gliding->knots.front().p_W - at_t.head<3>()).norm(), 0.02);
   EXPECT_LT(gliding->knots.back().p_W.z(), gliding->knots.front().p_W.z());  // a glide sinks
@@ -304,9 +304,9 @@ TEST(RecedingHorizonController, WithoutAStateItCoastsThenGlidesSharesTheGlideAnd
   t += dt;
   out = loop.controller->update(t, from_state_vector(1, t, loop.truth));
   // THEN a problem is posed at once, for the first switch on the grid at least T ahead, and the
-  // fallback flies until its plan takes over there
+  // fallback flies until its plan takes over there (the dropped plan has ended)
   EXPECT_TRUE(out.resumed);
-  EXPECT_TRUE(out.share_prediction);
+  EXPECT_TRUE(out.share_flight);
   ASSERT_TRUE(out.planning_due);
   EXPECT_FALSE(loop.controller->blind());
   EXPECT_EQ(out.command.mode, CommandMode::kFallback);
@@ -343,7 +343,7 @@ TEST(RecedingHorizonController, AStateBackWithinTheCoastGoesOnTrackingThePlan) {
     const ControlOutput f = loop.controller->failsafe(t);
     EXPECT_TRUE(f.coasting);  // the plan flown on, dead-reckoned
     EXPECT_EQ(f.command.mode, CommandMode::kTracking);
-    EXPECT_FALSE(f.share_prediction);
+    EXPECT_FALSE(f.share_flight);
     loop.truth = rk4_integrate(loop.model, loop.truth, f.u, dt, 5e-3);
   }
   // THEN the plan is kept and still offered to peers, no glide is shared...
@@ -359,6 +359,38 @@ TEST(RecedingHorizonController, AStateBackWithinTheCoastGoesOnTrackingThePlan) {
   EXPECT_EQ(loop.controller->policy().start_time(), start);
   EXPECT_EQ(loop.controller->stats().plans_dropped, 0u);
   EXPECT_EQ(loop.controller->stats().resumes, 0u);
+}
+
+TEST(RecedingHorizonController, BackInsideTheDroppedPlansTubeItFliesThatPlanAgain) {
+  // GIVEN a plane tracking plans
+  Loop loop;
+  bool ok = true;
+  loop.fly(0.0, 1.04, true, &ok);
+  ASSERT_EQ(loop.controller->mode(), CommandMode::kTracking);
+  const double dt = loop.settings.control_period;
+  const int coast = static_cast<int>(std::lround(loop.settings.failsafe_coast / dt));
+  // WHEN the state stays away just past the coast (the plan dropped, the glide shared)
+  double t = 1.04;
+  std::uint32_t glide_sequence = 0;
+  for (int i = 0; i <= coast + 1; ++i, t += dt) {
+    const ControlOutput f = loop.controller->failsafe(t);
+    if (f.share_flight) glide_sequence = loop.controller->fallback_shared_plan(t)->sequence;
+    loop.truth = rk4_integrate(loop.model, loop.truth, f.u, dt, 5e-3);
+  }
+  ASSERT_TRUE(loop.controller->lost());
+  ASSERT_GT(glide_sequence, 0u);
+  // THEN, the state back two glide cycles later inside the plan's tube, that plan flies again,
+  // shared under a number newer than the glide's, while the next plan is solved
+  const ControlOutput back = loop.controller->update(t, from_state_vector(1, t, loop.truth));
+  EXPECT_TRUE(back.resumed);
+  EXPECT_TRUE(back.share_flight);
+  EXPECT_TRUE(back.planning_due);
+  EXPECT_EQ(back.command.mode, CommandMode::kTracking);
+  EXPECT_EQ(loop.controller->stats().plans_resumed, 1u);
+  const std::optional<SharedPlan> again = loop.controller->current_shared_plan(t);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_GT(again->sequence, glide_sequence);
+  EXPECT_TRUE(ok);
 }
 
 TEST(RecedingHorizonController, InvalidSettingsThrow) {

@@ -142,10 +142,10 @@ class PlanningAgent {
   /// glide (RecedingHorizonController::failsafe). Never throws.
   core::ControlOutput failsafe(double t);
 
-  /// The prediction of the flight without a plan (the fallback, or the glide while blind) to
-  /// publish at `now`, e.g. when the state is lost or comes back; empty plan when a plan is
-  /// flown. Counted as fallback_plans.
-  Publication prediction(double now);
+  /// What is flown at `now`, to publish when the controller says so (ControlOutput::share_flight):
+  /// the plan tracked (a new number after a failsafe), else the prediction of the flight without
+  /// one (the fallback, or the glide; counted as fallback_plans).
+  Publication shared_flight(double now);
 
   /// The problem posed by the last update() that said planning_due, with its own copies
   /// (std::nullopt if none is pending).

@@ -23,8 +23,9 @@
 // glide trim's deflections with the throttle off, open loop; the controller drops the plan and
 // any answer (both were made for a state it no longer knows) and shares the glide's prediction
 // instead (fallback_shared_plan()). The first update() with a valid state after that poses a
-// problem from that state at once, for the first switch time at least T ahead, and flies the
-// fallback until that plan takes over.
+// problem from that state at once, for the first switch time at least T ahead; until that plan
+// takes over it flies the dropped plan again if the plane is back inside its tube (a short gap,
+// e.g. Motive restarting), else the fallback.
 // Activation: passive (holding the launch trim's deflections and throttle) until the estimated
 // position crosses the half-space n . p >= offset, as the hand-launched planes of the paper did.
 
@@ -122,6 +123,7 @@ struct ControllerStats {
   std::uint64_t coast_cycles = 0;       ///< of which the plan flew on, dead-reckoned
   std::uint64_t plans_dropped = 0;      ///< plans dropped after failsafe_coast without a state
   std::uint64_t resumes = 0;            ///< states back after that: problems posed at once
+  std::uint64_t plans_resumed = 0;      ///< of which found the plane in the dropped plan's tube
   std::uint64_t answers_dropped = 0;    ///< results for a problem posed before the plan was dropped
   double activation_time = -1.0;        ///< [s], < 0 while passive
 };
@@ -137,9 +139,10 @@ struct ControlOutput {
   bool switched = false;                     ///< a new plan took over this cycle
   /// The first cycle with a state after failsafe() dropped the plan (a problem is posed).
   bool resumed = false;
-  /// The flight's prediction is worth sharing now (fallback_shared_plan()): failsafe() has just
-  /// dropped the plan, or the state is back after that and the fallback flies until a plan.
-  bool share_prediction = false;
+  /// What is flown is worth sharing now: failsafe() has just dropped the plan (the glide's
+  /// prediction, fallback_shared_plan()), or the state is back after that (the dropped plan
+  /// flown again, current_shared_plan(), or the fallback's prediction).
+  bool share_flight = false;
   /// failsafe() flew this cycle on the dead-reckoned state (x_estimate), not the glide.
   bool coasting = false;
 };
@@ -270,6 +273,7 @@ class RecedingHorizonController {
   // the interval after it.
   OnlineTube tube_next_;
   std::optional<HermiteTrajectory> superseded_;
+  std::optional<TvlqrPolicy> dropped_;  // the plan failsafe() dropped, while lost
   double next_until_ = -1.0;        // [s]
   double next_deviation_ = -1.0;    // < 0: none open [m]
   StateVector last_estimate_ = StateVector::Zero();  // x of the last cycle (dead-reckoned blind)
