@@ -393,6 +393,69 @@ TEST(RecedingHorizonController, BackInsideTheDroppedPlansTubeItFliesThatPlanAgai
   EXPECT_TRUE(ok);
 }
 
+// Straight flight along +x whose goal steps sideways by +-offset at every new problem: each plan
+// heads elsewhere than the one it supersedes, as when peers keep moving a plane's goal.
+class ZigzagPattern final : public ReferencePattern {
+ public:
+  ZigzagPattern(GoalShape shape, double offset) : shape_(shape), offset_(offset) {}
+  StateVector goal(double /*t0*/, const StateVector& x_start) override {
+    side_ = -side_;
+    const Eigen::Vector3d p(x_start(ix::kPx) + shape_.speed * shape_.lookahead,
+                            side_ * offset_, x_start(ix::kPz));
+    return goal_state(shape_, p, 0.0, 0.0);
+  }
+  void launch_pose(double /*fraction*/, Eigen::Vector3d* p_W, double* yaw) const override {
+    *p_W = Eigen::Vector3d(0.0, 0.0, 2.0);
+    *yaw = 0.0;
+  }
+  std::unique_ptr<ReferencePattern> clone() const override {
+    return std::make_unique<ZigzagPattern>(*this);
+  }
+
+ private:
+  GoalShape shape_;
+  double offset_;
+  double side_ = 1.0;
+};
+
+TEST(RecedingHorizonController, PlansThatKeepLeavingTheirPredecessorGrowTheTubeThroughItsSecondWindow) {
+  // GIVEN a plane on the nominal model whose every plan heads 3 m to the other side of its
+  // predecessor's goal, and a tube that measures after 5 plans
+  Loop loop;
+  RecedingHorizonSettings s;
+  s.tube.min_samples = 5;
+  s.tube.window = 20;
+  s.tube.delta = 0.5;            // a bound that means something after 17 samples
+  s.tube.violation_rate = 0.5;
+  s.tube_radius = 0.03;          // rho and epsilon below what these plans part by in 0.2 s
+  s.tube_epsilon = 0.02;
+  GoalShape shape;
+  shape.trim = loop.controller->trim_state();
+  loop.controller = std::make_unique<RecedingHorizonController>(
+      loop.model, 1, s, std::make_unique<ZigzagPattern>(shape, 1.5));
+  loop.truth = loop.controller->trim_state();
+  loop.truth.segment<3>(ix::kPx) << 0.0, 0.0, 2.0;
+  bool ok = true;
+  // WHEN it flies 4 s (20 plans)
+  const double worst = loop.fly(0.0, 4.0, true, &ok);
+  // THEN the second windows (the superseded plan over the next interval, against rho + epsilon)
+  // grow their tube past rho + epsilon, and the published tube is that radius less epsilon,
+  // above the first windows' (tracking is near perfect: the plans part, not the plane)
+  std::printf("  zigzag: worst tracking %.3f m, first window %.3f m (%zu), second %.3f m (%zu)\n",
+              worst, loop.controller->tube().radius(), loop.controller->tube().samples(),
+              loop.controller->tube_next().radius(), loop.controller->tube_next().samples());
+  EXPECT_TRUE(ok);
+  EXPECT_GE(loop.controller->tube_next().samples(), 10u);
+  EXPECT_GT(loop.controller->tube_next().radius(), s.tube_radius + s.tube_epsilon + 0.02);
+  EXPECT_GT(loop.controller->tube_next().radius() - s.tube_epsilon,
+            loop.controller->tube().radius());
+  EXPECT_DOUBLE_EQ(loop.controller->tube_radius(),
+                   loop.controller->tube_next().radius() - s.tube_epsilon);
+  const std::optional<SharedPlan> shared = loop.controller->current_shared_plan(3.9);
+  ASSERT_TRUE(shared.has_value());
+  EXPECT_DOUBLE_EQ(shared->tube_radius, loop.controller->tube_radius());
+}
+
 TEST(RecedingHorizonController, InvalidSettingsThrow) {
   RecedingHorizonSettings s;
   s.replan_interval = 0.21;
