@@ -293,8 +293,9 @@ ControlOutput RecedingHorizonController::update(double t, const MeasuredState& m
   if (blind_ && (!measured.valid() || !x.allFinite())) return failsafe(t);
   if (lost_) x(ix::kYaw) = unwrap_angle(x(ix::kYaw), last_estimate_(ix::kYaw));
   if (!measured.valid() || !x.allFinite()) {
-    // No usable measurement: dead-reckon from the last estimate is not available here, so hold
-    // the plan's own state (the feedback term vanishes) or the trim at the last position.
+    // A measurement without velocities (a first frame, after a gap shorter than the agent's state
+    // timeout): hold the plan's own state (the feedback term vanishes) or the trim. A longer gap
+    // is failsafe()'s, which dead-reckons.
     x = policy_.empty() ? trim_x_ : policy_.plan().state(t);
     x.segment<4>(ix::kAileron) = actuators_.segment<4>(ix::kAileron);
   }
